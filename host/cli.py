@@ -1,0 +1,51 @@
+"""The ``npulse`` command line. Subcommands live in small modules, each with ``register(sub)``.
+
+Library code raises typed errors (``NpulseError`` and subclasses); this is the only place that
+turns them into messages on stderr and non-zero exit codes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib import import_module
+
+from npulse import __version__
+from npulse.protocol.errors import NpulseError
+
+COMMAND_MODULES = (
+    "npulse.host.cmd_codebook",
+    "npulse.host.cmd_encode",
+    "npulse.host.cmd_codegen",
+    "npulse.host.cmd_figures",
+    "npulse.host.demo",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="npulse", description="Optical telemetry with LED N-pulse codes.")
+    parser.add_argument("--version", action="version", version=f"npulse {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except NpulseError as exc:
+        print(f"npulse: error: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        return 0
+    except KeyboardInterrupt:
+        print("npulse: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,111 @@
+"""``npulse figures fig3|fig4 -o FILE.png [--csv FILE.csv]``: the paper's protocol figures.
+
+fig3: the pulse trains of "HELLO" under fixed and dynamic N-pulse, drawn from the timeline itself.
+fig4: total transmission time vs number of symbols N for the three schemes (closed forms).
+"""
+
+from __future__ import annotations
+
+import csv
+import numpy as np
+
+from npulse.protocol import closed_forms as cf
+from npulse.protocol import messages
+from npulse.protocol.codebook import load_codebook
+from npulse.protocol.errors import NpulseError
+from npulse.protocol.generated import HelloCodec
+from npulse.protocol.timeline import build_timeline
+
+FIGURES = ("fig3", "fig4")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("figures", help="draw the paper's figures (fig3, fig4)")
+    p.add_argument("figure", choices=FIGURES)
+    p.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    p.add_argument("--csv", metavar="FILE.csv", help="also write the numbers behind the figure")
+    p.add_argument("--codebook", metavar="FILE", help="fig3: codebook (default: the generated codec of codebooks/examples/hello.yaml)")
+    p.add_argument("--message", default="HELLO", help="fig3: the message (default HELLO)")
+    p.add_argument("--t-p-us", type=int, default=2000, help="fig4: pulse period (default 2000)")
+    p.add_argument("--b-periods", type=int, default=5, help="fig4: B in pulse periods (default 5)")
+    p.add_argument("--f", type=float, default=0.2, help="fig4: fraction of frequent symbols (default 0.2)")
+    p.add_argument("--q", type=float, default=0.8, help="fig4: their share of occurrences (default 0.8)")
+    p.set_defaults(func=run)
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
+        raise NpulseError(f"figures need matplotlib: {exc}") from None
+    return plt
+
+
+def fig4_table(t_p: int, B: int, f: float, q: float, n_max: int = 1000) -> dict[str, np.ndarray]:
+    N = np.arange(0, n_max + 1)
+    return {"N": N, "fixed_ms": cf.total_fixed_us(N, t_p) / 1000, "dynamic_ms": cf.total_dynamic_us(N, t_p, B) / 1000,
+            "optimized_ms": cf.total_optimized_us(N, t_p, B, f, q) / 1000}
+
+
+def run(args) -> int:
+    plt = _pyplot()
+    if args.figure == "fig4":
+        table = fig4_table(args.t_p_us, args.b_periods * args.t_p_us, args.f, args.q)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        for ax, n_max in zip(axes, (1000, 50)):
+            sel = table["N"] <= n_max
+            ax.plot(table["N"][sel], table["fixed_ms"][sel], "--", color="purple", label="fixed N-pulse")
+            ax.plot(table["N"][sel], table["dynamic_ms"][sel], "-", color="green", label="dynamic N-pulse")
+            ax.plot(table["N"][sel], table["optimized_ms"][sel], "-", color="orange", label="optimized dynamic N-pulse")
+            ax.set_xlabel("number of symbols N")
+            ax.set_ylabel("total transmission time (ms)")
+            ax.set_xlim(0, n_max)
+            ax.grid(alpha=0.3)
+        axes[0].set_title("N in [0, 1000]")
+        axes[1].set_title("zoom: N in [0, 50]")
+        axes[0].legend()
+        fig.suptitle(f"Fig. 4: t_p = {args.t_p_us / 1000:g} ms, B = {args.b_periods} t_p, optimized f = {args.f}, q = {args.q}")
+        rows = zip(*(table[k] for k in ("N", "fixed_ms", "dynamic_ms", "optimized_ms")))
+        header = ("N", "fixed_ms", "dynamic_ms", "optimized_ms")
+    else:
+        cb = load_codebook(args.codebook) if args.codebook else HelloCodec.codebook()
+        tr = messages.offline(cb, [args.message])
+        fig, axes = plt.subplots(2, 1, figsize=(11, 4.5), sharex=True)
+        rows, header = [], ("scheme", "edge", "t_ms", "level")
+        end = 0
+        for ax, scheme in zip(axes, ("fixed", "dynamic")):
+            tl = build_timeline(cb, [tr], scheme, redundancy=1)
+            edges = tl.edges[0]
+            copy = tl.copies[0]
+            t = np.concatenate(([0], np.repeat(edges, 2), [copy.start_us + copy.slot_us])) / 1000
+            level = np.concatenate(([0, 0], np.tile([1, 1, 0, 0], len(edges) // 2)))[: len(t)]
+            ax.plot(t, level, drawstyle="default", color="tab:blue")
+            x = copy.start_us
+            for name in copy.symbols:
+                ax.text(x / 1000, 1.12, name, fontsize=9)
+                x += (cb.frame_periods * cb.link.t_p) if scheme == "fixed" else cb.symbol(name).pulses * cb.link.t_p + cb.link.B
+            ax.set_ylim(-0.1, 1.35)
+            ax.set_yticks([0, 1], ["OFF", "ON"])
+            pulses = sum(cb.symbol(n).pulses for n in copy.symbols)
+            desc = (f"{len(copy.symbols)} frames x {cb.frame_periods} t_p" if scheme == "fixed"
+                    else f"{pulses} t_p + {len(copy.symbols)}B")
+            ax.set_title(f"{scheme} N-pulse: {args.message!r} = {desc} = {copy.slot_us / 1000:g} ms", fontsize=10)
+            end = max(end, copy.slot_us)
+            rows += [(scheme, i, e / 1000, 1 - i % 2) for i, e in enumerate(edges.tolist())]
+        axes[1].set_xlabel("time (ms)")
+        axes[1].set_xlim(0, end / 1000)
+        fig.suptitle(f"Fig. 3: codebook {cb.name}")
+    fig.tight_layout()
+    fig.savefig(args.output, dpi=120)
+    plt.close(fig)
+    print(f"wrote {args.output}")
+    if args.csv:
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(rows)
+        print(f"wrote {args.csv}")
+    return 0

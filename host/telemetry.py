@@ -1,0 +1,93 @@
+"""Which MAVLink fields become which npulse sensor channel, and their conversion to SI units.
+
+Each row: (message type, field, sensor name, axis, scale) with value_SI = raw * scale. Units follow
+the MAVLink common dialect: ATTITUDE rad; SCALED_IMU*/RAW_IMU mG, mrad/s, mgauss (ArduPilot sends
+RAW_IMU in the same units); SYS_STATUS mV, cA, %; BATTERY_STATUS mV (voltages[0]), cA, %;
+GLOBAL_POSITION_INT mm, cm/s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+G0 = 9.80665
+
+
+@dataclass(frozen=True)
+class FieldMap:
+    msg: str
+    field: str
+    sensor: str
+    axis: str
+    scale: float
+
+
+FIELDS: tuple[FieldMap, ...] = (
+    FieldMap("ATTITUDE", "roll", "attitude", "x", 1.0),
+    FieldMap("ATTITUDE", "pitch", "attitude", "y", 1.0),
+    FieldMap("ATTITUDE", "yaw", "attitude", "z", 1.0),
+    *(FieldMap(m, f"{a}gyro", "gyroscope", a, 1e-3) for m in ("SCALED_IMU", "RAW_IMU", "SCALED_IMU2") for a in "xyz"),
+    *(FieldMap(m, f"{a}acc", "accelerometer", a, G0 * 1e-3) for m in ("SCALED_IMU", "RAW_IMU", "SCALED_IMU2") for a in "xyz"),
+    *(FieldMap(m, f"{a}mag", "magnetometer", a, 0.1) for m in ("SCALED_IMU", "RAW_IMU", "SCALED_IMU2") for a in "xyz"),
+    FieldMap("SYS_STATUS", "voltage_battery", "battery", "x", 1e-3),
+    FieldMap("SYS_STATUS", "current_battery", "battery", "y", 1e-2),
+    FieldMap("SYS_STATUS", "battery_remaining", "battery", "z", 1.0),
+    FieldMap("BATTERY_STATUS", "voltages", "battery", "x", 1e-3),
+    FieldMap("BATTERY_STATUS", "current_battery", "battery", "y", 1e-2),
+    FieldMap("BATTERY_STATUS", "battery_remaining", "battery", "z", 1.0),
+    FieldMap("GLOBAL_POSITION_INT", "relative_alt", "altitude", "x", 1e-3),
+    FieldMap("GLOBAL_POSITION_INT", "alt", "altitude", "y", 1e-3),
+    FieldMap("GLOBAL_POSITION_INT", "vz", "altitude", "z", -1e-2),
+)
+MESSAGE_TYPES = tuple(sorted({f.msg for f in FIELDS}))
+
+
+@dataclass(frozen=True)
+class Reading:
+    time_s: float
+    msg: str
+    sensor: str
+    axis: str
+    value: float
+
+
+def readings(msg) -> Iterator[Reading]:
+    """SI readings of one pymavlink message (nothing for types we do not map or unset fields)."""
+    mtype = msg.get_type()
+    t = float(getattr(msg, "_timestamp", 0.0) or 0.0)
+    for f in FIELDS:
+        if f.msg != mtype:
+            continue
+        raw = getattr(msg, f.field, None)
+        if isinstance(raw, (list, tuple)):
+            raw = raw[0] if raw else None
+        if raw is None:
+            continue
+        if f.field in ("voltages", "voltage_battery") and raw in (0xFFFF, -1):
+            continue  # MAVLink's "unknown voltage"
+        if f.field.endswith("remaining") and raw == -1:
+            continue
+        yield Reading(t, mtype, f.sensor, f.axis, float(raw) * f.scale)
+
+
+def tlog_readings(path: str | Path, limit: int | None = None) -> Iterator[Reading]:
+    """Readings from a MAVLink telemetry log (.tlog), in file order. Unparseable frames are skipped
+    by pymavlink and counted in its ``mav_count``/bad-data statistics."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(str(path), robust_parsing=True)
+    n = 0
+    try:
+        while True:
+            msg = conn.recv_match(type=list(MESSAGE_TYPES), blocking=False)
+            if msg is None:
+                break
+            for r in readings(msg):
+                yield r
+                n += 1
+                if limit is not None and n >= limit:
+                    return
+    finally:
+        conn.close()

@@ -1,0 +1,3 @@
+from npulse.host.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,365 @@
+"""Reference decoder: per-LED edge times -> symbols -> copies -> voted messages (SPEC.md, Sect. 5).
+
+Every dark interval (falling -> next rising edge) is classified at the midpoints between the
+nominal classes t_off (inside a symbol), t_off + B (between symbols), t_off + G (between copies)
+and t_off + G_T (between transmissions), then checked against the jitter bound: every interval
+within ±2J of nominal, J = jitter_tolerance * min(t_on, t_off). A violation makes the copy
+``invalid`` (never a silently wrong ``ok``); a stream cut inside a message gives ``incomplete``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+
+from .codebook import Codebook
+from .messages import Content, interpret
+from .schemes import effective
+
+OK, INCOMPLETE, INVALID = "ok", "incomplete", "invalid"
+
+
+@dataclass(frozen=True)
+class DecodedCopy:
+    led: int
+    group: int  # transmission group on this LED (copies closer than the G_T threshold)
+    start_us: int
+    end_us: int
+    counts: tuple[int, ...]
+    symbols: tuple[str | None, ...]
+    status: str
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
+class DecodedMessage:
+    """One voted message: what the R copies (and, for mode 1, the LEDs) agree on."""
+
+    leds: tuple[int, ...]
+    start_us: int
+    end_us: int
+    symbols: tuple[str | None, ...]
+    content: Content
+    status: str
+    copies: int
+    agree: int
+    reason: str | None = None
+    vote: str = "sequence"  # sequence | positional | none
+
+    @property
+    def led(self) -> int | None:
+        return self.leds[0] if len(self.leds) == 1 else None
+
+
+@dataclass
+class DecodeResult:
+    copies: list[DecodedCopy] = field(default_factory=list)
+    messages: list[DecodedMessage] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class _Bands:
+    t_on: int
+    t_off: int
+    B: int
+    G: int
+    G_T: int
+    j2: int  # 2J: the allowed deviation of any interval
+
+    @classmethod
+    def of(cls, cb: Codebook) -> "_Bands":
+        L = cb.link
+        return cls(L.t_on, L.t_off, L.B, L.G, L.G_T, 2 * L.jitter_us)
+
+    @property
+    def nominal_dark(self) -> np.ndarray:
+        return np.array([self.t_off, self.t_off + self.B, self.t_off + self.G, self.t_off + self.G_T])
+
+    @property
+    def thresholds(self) -> np.ndarray:
+        n = self.nominal_dark
+        return (n[:-1] + n[1:]) / 2
+
+
+def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
+                 end_us: int | None = None) -> DecodeResult:
+    """Decode every LED's edges; ``end_us`` is where observation stopped (None: after the stream)."""
+    ecb, timing = effective(cb, scheme)
+    result = DecodeResult()
+    for led, e in enumerate(edges):
+        e = np.asarray(e, dtype=np.int64)
+        if timing == "dynamic":
+            copies = _dynamic_copies(ecb, led, e, end_us)
+        elif timing == "fixed":
+            copies = _framed_copies(ecb, led, e, end_us, ascii_mode=False)
+        else:
+            copies = _framed_copies(ecb, led, e, end_us, ascii_mode=True)
+        result.copies.extend(copies)
+        result.messages.extend(vote_copies(ecb, copies))
+    result.messages.sort(key=lambda m: (m.start_us, m.leds))
+    return result
+
+
+# -- dynamic N-pulse ---------------------------------------------------------------------------
+
+
+def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -> list[DecodedCopy]:
+    bands = _Bands.of(cb)
+    if e.size == 0:
+        return []
+    if np.any(np.diff(e) <= 0):
+        bad = int(np.flatnonzero(np.diff(e) <= 0)[0])
+        return [DecodedCopy(led, 0, int(e[0]), int(e[-1]), (), (), INVALID,
+                            f"edge times not increasing at edge {bad + 1} ({int(e[bad + 1])} µs)")]
+    rises, falls = e[0::2], e[1::2]
+    n = rises.size
+    open_end = falls.size < n  # the stream ends while the LED is ON
+    on = falls - rises[: falls.size]
+    dark = rises[1:] - falls[: n - 1]
+    cls = np.digitize(dark, bands.thresholds)
+    nominal = bands.nominal_dark[cls]
+    dark_bad = np.where(cls == 3, dark < nominal - bands.j2, np.abs(dark - nominal) > bands.j2)
+    on_bad = np.abs(on - bands.t_on) > bands.j2
+
+    cuts = np.flatnonzero(cls >= 2) + 1  # first pulse index of each new copy
+    starts = np.concatenate(([0], cuts))
+    stops = np.concatenate((cuts, [n]))
+    group = np.concatenate(([0], np.cumsum(cls[cuts - 1] == 3))) if cuts.size else np.zeros(1, dtype=int)
+    copies = []
+    for ci, (a, b) in enumerate(zip(starts.tolist(), stops.tolist())):
+        reasons = []
+        inner = cls[a:b - 1]
+        sym_cuts = np.flatnonzero(inner == 1) + 1
+        counts = np.diff(np.concatenate(([0], sym_cuts, [b - a]))).tolist()
+        bad_on = np.flatnonzero(on_bad[a:min(b, on.size)])
+        if bad_on.size:
+            k = a + int(bad_on[0])
+            reasons.append(f"ON interval {int(on[k])} µs at {int(rises[k])} µs outside {bands.t_on}±{bands.j2}")
+        bad_dark = np.flatnonzero(dark_bad[a:b - 1])
+        if bad_dark.size:
+            k = a + int(bad_dark[0])
+            reasons.append(f"dark interval {int(dark[k])} µs at {int(falls[k])} µs outside its class band")
+        for k in (a - 1, b - 1):  # the copy's leading and trailing boundary gaps
+            if 0 <= k < dark.size and dark_bad[k]:
+                reasons.append(f"gap {int(dark[k])} µs at {int(falls[k])} µs between copies outside its band")
+        symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in counts)
+        if None in symbols:
+            unknown = sorted({c for c, s in zip(counts, symbols) if s is None})
+            reasons.append(f"no symbol has {unknown} pulses")
+        last_fall = int(falls[b - 1]) if b - 1 < falls.size else None
+        end = (last_fall - bands.t_on + cb.link.t_p) if last_fall is not None else int(rises[b - 1]) + cb.link.t_p
+        status = INVALID if reasons else OK
+        if ci == len(starts) - 1:
+            if open_end:
+                status, reasons = INCOMPLETE, reasons + ["stream ends while the LED is ON"]
+            elif end_us is not None and end_us - last_fall < bands.t_off + bands.G - bands.j2:
+                status, reasons = INCOMPLETE, reasons + ["stream ends before the message gap"]
+        copies.append(DecodedCopy(led, int(group[ci]), int(rises[a]), end, tuple(counts), symbols, status,
+                                  "; ".join(reasons) or None))
+    return copies
+
+
+# -- fixed N-pulse and ASCII (frame-timed) ----------------------------------------------------------
+
+
+def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, ascii_mode: bool) -> list[DecodedCopy]:
+    """Frame-timed decoding from each copy's first rising edge (fixed: N t_p frames; ascii: 9 t_p)."""
+    bands = _Bands.of(cb)
+    L = cb.link
+    if e.size == 0:
+        return []
+    if np.any(np.diff(e) <= 0):
+        return [DecodedCopy(led, 0, int(e[0]), int(e[-1]), (), (), INVALID, "edge times not increasing")]
+    frame = 9 * L.t_p if ascii_mode else cb.frame_periods * L.t_p
+    rises = e[0::2]
+    stream_end = int(e[-1]) if end_us is None else int(end_us)
+    open_end = e.size % 2 == 1
+    copies: list[DecodedCopy] = []
+    group = 0
+    i = 0
+    carried: list[str] = []  # a bad gap before this copy makes it invalid too
+    while i < rises.size:
+        start = int(rises[i])
+        counts: list[int] = []
+        chars: list[str] = []
+        reasons: list[str] = carried
+        carried = []
+        k = 0
+        while True:
+            f = start + k * frame
+            # a frame owns the rising edges in [f - 2J, f + frame - 2J) and the falls that follow them
+            lo = int(np.searchsorted(rises, f - bands.j2, side="left"))
+            hi = int(np.searchsorted(rises, f + frame - bands.j2, side="left"))
+            if lo >= rises.size or abs(int(rises[lo]) - f) > bands.j2:
+                break  # no pulse at this frame's start: the copy has ended
+            fe = e[2 * lo:2 * hi]
+            if ascii_mode:
+                ch, why = _ascii_frame(fe, f, L.t_p, bands.j2)
+                chars.append(ch)
+            else:
+                ch, why = None, _fixed_frame(fe, f, L.t_p, L.t_on, bands.j2)
+                counts.append(int((fe.size + 1) // 2))
+            if why:
+                reasons.append(why)
+            k += 1
+            i = hi
+            if hi >= rises.size:
+                break
+        end = start + k * frame
+        incomplete = open_end and i >= rises.size
+        if end_us is not None and i >= rises.size and stream_end - end < bands.G - bands.j2:
+            incomplete = True
+        if ascii_mode:
+            text = "".join(chars)
+            symbols = _text_symbols(cb, text)
+            if symbols is None:
+                reasons.append(f"characters {text!r} are not symbols of the codebook")
+                symbols = ()
+            counts = [ord(c) for c in chars]
+        else:
+            symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in counts)
+            if None in symbols:
+                reasons.append(f"no symbol has {sorted({c for c, s in zip(counts, symbols) if s is None})} pulses")
+        if i < rises.size:  # classify the gap to the next copy
+            gap = int(rises[i]) - end
+            nominal_g, nominal_t = bands.G, bands.G_T
+            if gap >= (nominal_g + nominal_t) / 2:
+                next_group = group + 1
+                if gap < nominal_t - bands.j2:
+                    carried = [f"gap {gap} µs before the next transmission is too short"]
+            else:
+                next_group = group
+                if abs(gap - nominal_g) > bands.j2:
+                    carried = [f"gap {gap} µs between copies outside {nominal_g}±{bands.j2}"]
+            reasons += carried
+        else:
+            next_group = group
+        status = INCOMPLETE if incomplete else (INVALID if reasons else OK)
+        copies.append(DecodedCopy(led, group, start, end, tuple(counts), tuple(symbols), status,
+                                  "; ".join(reasons) or None))
+        group = next_group
+        if k == 0:  # defensive: never loop without progress
+            i += 1
+    return copies
+
+
+def _fixed_frame(fe: np.ndarray, f: int, t_p: int, t_on: int, j2: int) -> str | None:
+    rise = fe[0::2]
+    expect = f + t_p * np.arange(rise.size)
+    if np.any(np.abs(rise - expect) > j2):
+        return f"pulse off its slot in frame at {f} µs"
+    fall = fe[1::2]
+    if fall.size and np.any(np.abs(fall - rise[: fall.size] - t_on) > j2):
+        return f"ON interval off t_on in frame at {f} µs"
+    return None
+
+
+def _ascii_frame(fe: np.ndarray, f: int, t_p: int, j2: int) -> tuple[str, str | None]:
+    centres = f + (np.arange(9) + 0.5) * t_p
+    level = (np.searchsorted(fe, centres, side="right") % 2).astype(int)
+    why = None
+    rel = (fe - f) / t_p
+    if np.any(np.abs(rel - np.round(rel)) * t_p > j2):
+        why = f"edge off a bit boundary in character at {f} µs"
+    if level[0] != 1 or level[8] != 0:
+        why = f"bad start/stop bit in character at {f} µs"
+    code = int(sum(int(b) << i for i, b in enumerate(level[1:8])))
+    return chr(code) if code else "\0", why
+
+
+def _text_symbols(cb: Codebook, text: str) -> tuple[str, ...] | None:
+    pre = cb.message_by_text(text)
+    if pre is not None:
+        return (pre.name,)
+    if len(text) == 2 and text[0] == "#" and f"LED_{text[1]}" in cb.by_name:
+        return (f"LED_{text[1]}",)
+    out = []
+    for ch in text:
+        s = cb.by_name.get(ch)
+        if s is None or s.kind not in ("digit", "letter"):
+            return None
+        out.append(s.name)
+    return tuple(out)
+
+
+# -- voting ------------------------------------------------------------------------------------
+
+
+def vote_copies(cb: Codebook, copies: Sequence[DecodedCopy]) -> list[DecodedMessage]:
+    """One message per transmission group of one LED: majority over its copies (SPEC.md, Sect. 5)."""
+    out = []
+    groups: dict[tuple[int, int], list[DecodedCopy]] = {}
+    for c in copies:
+        groups.setdefault((c.led, c.group), []).append(c)
+    for (led, _), cs in groups.items():
+        out.append(_vote(cb, cs, (led,)))
+    return out
+
+
+def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[int, ...]) -> DecodedMessage:
+    start, end = min(c.start_us for c in cs), max(c.end_us for c in cs)
+    ok = [c for c in cs if c.status == OK and interpret(cb, c.symbols).kind not in (INCOMPLETE, INVALID)]
+    if ok:
+        tally = Counter(c.symbols for c in ok)
+        best = max(tally.values())
+        winner = next(c.symbols for c in ok if tally[c.symbols] == best)
+        agree = sum(1 for c in cs if c.symbols == winner)
+        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
+    positional = _positional(cs)
+    if positional is not None:
+        content = interpret(cb, positional)
+        if content.kind not in (INCOMPLETE, INVALID):
+            agree = sum(1 for c in cs if c.symbols == positional)
+            return DecodedMessage(leds, start, end, positional, content, OK, len(cs), agree, vote="positional")
+    first = cs[0]
+    content = interpret(cb, [s for s in first.symbols if s is not None])
+    if any(c.status == INCOMPLETE for c in cs):
+        status = INCOMPLETE
+    elif all(c.status == INVALID for c in cs):
+        status = INVALID
+    else:  # the copies are well-timed but their symbols do not form a message
+        status = INCOMPLETE if content.kind == INCOMPLETE else INVALID
+    reason = first.reason or content.reason
+    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none")
+
+
+def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] | None:
+    """Per-position majority over the copies of the most common length (needs >= 2 such copies)."""
+    lengths = Counter(len(c.symbols) for c in cs)
+    length, count = lengths.most_common(1)[0]
+    if count < 2 or length == 0:
+        return None
+    same = [c.symbols for c in cs if len(c.symbols) == length]
+    out = []
+    for pos in range(length):
+        tally = Counter(s[pos] for s in same if s[pos] is not None)
+        if not tally:
+            return None
+        (sym, n), *rest = tally.most_common()
+        if rest and rest[0][1] == n:
+            return None
+        out.append(sym)
+    return tuple(out)
+
+
+def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage]) -> list[DecodedMessage]:
+    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them."""
+    out: list[DecodedMessage] = []
+    pending = sorted(messages, key=lambda m: m.start_us)
+    cluster: list[DecodedMessage] = []
+    cluster_end = None
+    for m in pending + [None]:
+        if m is not None and cluster and m.start_us <= cluster_end:
+            cluster.append(m)
+            cluster_end = max(cluster_end, m.end_us)
+            continue
+        if cluster:
+            leds = tuple(sorted({l for c in cluster for l in c.leds}))
+            voted = _vote(cb, cluster, leds)
+            out.append(replace(voted, copies=sum(c.copies for c in cluster)))
+        if m is not None:
+            cluster, cluster_end = [m], m.end_us
+    return out

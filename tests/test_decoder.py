@@ -1,0 +1,151 @@
+"""Reference decoder properties: encode -> timeline -> decode == message, under the jitter bound;
+beyond the bound, and on cut streams, failure is reported (never a wrong 'ok')."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from npulse.protocol import messages
+from npulse.protocol.decoder import decode_edges, vote_across_leds
+from npulse.protocol.timeline import build_timeline
+
+from protocol_strategies import codebooks, transmissions
+
+SCHEMES = st.sampled_from(["dynamic", "fixed", "ascii"])
+
+
+def _expected(trs):
+    """[(transmission index, led, symbols)] for every LED that sends something."""
+    return [(ti, led, names) for ti, tr in enumerate(trs) for led, names in enumerate(tr.per_led) if names]
+
+
+def _check_exact(cb, trs, result):
+    want = _expected(trs)
+    got = sorted(result.messages, key=lambda m: (m.leds[0], m.start_us))
+    by_led = {}
+    for ti, led, names in want:
+        by_led.setdefault(led, []).append(names)
+    for led, seq in by_led.items():
+        mine = [m for m in got if m.leds == (led,)]
+        assert [m.symbols for m in mine] == seq
+        assert all(m.status == "ok" and m.agree == m.copies == cb.link.redundancy for m in mine)
+    assert len(got) == len(want)
+
+
+@st.composite
+def scenario(draw):
+    cb = draw(codebooks())
+    trs = draw(st.lists(transmissions(cb), min_size=1, max_size=4))
+    return cb, trs, draw(SCHEMES)
+
+
+@given(scenario())
+def test_round_trip_exact(sc):
+    cb, trs, scheme = sc
+    tl = build_timeline(cb, trs, scheme)
+    _check_exact(cb, trs, decode_edges(cb, tl.edges, scheme))
+
+
+@given(scenario(), st.integers(0, 2**32 - 1))
+def test_round_trip_under_jitter_bound(sc, seed):
+    cb, trs, scheme = sc
+    tl = build_timeline(cb, trs, scheme)
+    rng = np.random.default_rng(seed)
+    J = cb.link.jitter_us
+    noisy = [e + rng.integers(-J, J + 1, size=e.size) for e in tl.edges]
+    _check_exact(cb, trs, decode_edges(cb, noisy, scheme))
+
+
+@given(scenario(), st.data())
+def test_one_edge_beyond_bound_is_reported(sc, data):
+    cb, trs, scheme = sc
+    tl = build_timeline(cb, trs, scheme)
+    led = data.draw(st.sampled_from([i for i, e in enumerate(tl.edges) if e.size]))
+    e = tl.edges[led].copy()
+    k = data.draw(st.integers(0, e.size - 1))
+    J, L = cb.link.jitter_us, cb.link
+    limit = min(L.t_on, L.t_off) - 1
+    d = data.draw(st.integers(2 * J + 1, limit)) * data.draw(st.sampled_from([-1, 1]))
+    e[k] += d
+    edges = list(tl.edges)
+    edges[led] = e
+    result = decode_edges(cb, edges, scheme)
+    t = int(e[k])
+    hit = [c for c in result.copies if c.led == led and c.start_us - L.t_p <= t <= c.end_us + L.t_p]
+    assert hit and any(c.status != "ok" for c in hit), hit
+    truth = {names for _, l, names in _expected(trs) if l == led}
+    for m in result.messages:
+        if m.status == "ok" and m.leds == (led,):
+            assert m.symbols in truth
+
+
+@given(scenario(), st.floats(0.0, 1.0))
+def test_cut_stream_is_incomplete_not_wrong(sc, frac):
+    cb, trs, scheme = sc
+    tl = build_timeline(cb, trs, scheme)
+    last = max(int(e[-1]) for e in tl.edges if e.size)
+    cut = int(frac * last)
+    edges = [e[e <= cut] for e in tl.edges]
+    result = decode_edges(cb, edges, scheme, end_us=cut)
+    truth = {(led, names) for _, led, names in _expected(trs)}
+    for m in result.messages:
+        if m.status == "ok":
+            assert (m.leds[0], m.symbols) in truth
+    for c in result.copies:
+        if c.status == "ok":
+            assert (c.led, c.symbols) in truth
+
+
+def test_voting_outvotes_a_corrupted_copy(paper90):
+    tr = messages.mode1_value(paper90, "gyroscope", "x", 0.258)
+    tl = build_timeline(paper90, [tr])
+    e = tl.edges[0]
+    # drop one pulse (two edges) of the first symbol of copy 2: "1" (6 pulses) becomes "0" (5)
+    second = [c for c in tl.copies if c.led == 0][1]
+    i = int(np.searchsorted(e, second.start_us))
+    e = np.delete(e, [i, i + 1])
+    result = decode_edges(paper90, [e], "dynamic")
+    assert len(result.messages) == 1
+    m = result.messages[0]
+    assert m.status == "ok" and m.symbols == tr.per_led[0] and m.copies == 3 and m.agree == 2
+    bad = [c for c in result.copies if c.symbols != tr.per_led[0]]
+    assert len(bad) == 1  # reported, not dropped
+
+
+def test_positional_vote_recovers_when_every_copy_differs(paper90):
+    tr = messages.mode1_value(paper90, "gyroscope", "x", 0.258)
+    tl = build_timeline(paper90, [tr])
+    e = tl.edges[0]
+    copies = [c for c in tl.copies if c.led == 0]
+    drops = []
+    for c, sym in zip(copies, range(3)):  # a different symbol loses a pulse in each copy
+        s = c.start_us + sum(paper90.symbol(n).pulses * 2000 + 10000 for n in c.symbols[:sym])
+        i = int(np.searchsorted(e, s))
+        drops += [i, i + 1]
+    e = np.delete(e, drops)
+    result = decode_edges(paper90, [e], "dynamic")
+    m = result.messages[0]
+    assert m.status == "ok" and m.vote == "positional" and m.symbols == tr.per_led[0] and m.agree == 0
+
+
+def test_mode1_vote_across_leds(paper90):
+    tr = messages.mode1_value(paper90, "accelerometer", "z", -9.81)
+    tl = build_timeline(paper90, [tr])
+    edges = list(tl.edges)
+    edges[2] = np.zeros(0, dtype=np.int64)  # one LED occluded
+    result = decode_edges(paper90, edges, "dynamic")
+    voted = vote_across_leds(paper90, result.messages)
+    assert len(voted) == 1 and voted[0].leds == (0, 1, 3) and voted[0].content.value == -9.81
+
+
+def test_empty_and_unsorted_input(paper90):
+    assert decode_edges(paper90, [np.zeros(0, dtype=np.int64)] * 4).messages == []
+    result = decode_edges(paper90, [np.array([0, 1000, 500, 1500])])
+    assert result.messages[0].status == "invalid"
+
+
+def test_unknown_pulse_count_is_invalid(hello):
+    e = np.arange(2 * 20) * 1000  # 20 pulses: hello has 12 symbols
+    result = decode_edges(hello, [e])
+    assert result.copies[0].status == "invalid" and "no symbol has [20] pulses" in result.copies[0].reason
