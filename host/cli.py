@@ -18,6 +18,8 @@ COMMAND_MODULES = (
     "npulse.host.cmd_encode",
     "npulse.host.cmd_codegen",
     "npulse.host.cmd_figures",
+    "npulse.host.cmd_decode",
+    "npulse.host.events.cli",
     "npulse.host.demo",
 )
 

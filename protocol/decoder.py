@@ -308,7 +308,9 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
         winner = next(c.symbols for c in ok if tally[c.symbols] == best)
         agree = sum(1 for c in cs if c.symbols == winner)
         return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
-    positional = _positional(cs)
+    # Positional voting repairs copies that each lost a different symbol; more copies than R means a
+    # copy was split by a timing fault, and then the pieces must not be voted into a message.
+    positional = _positional(cs) if len(cs) <= cb.link.redundancy * len(leds) else None
     if positional is not None:
         content = interpret(cb, positional)
         if content.kind not in (INCOMPLETE, INVALID):

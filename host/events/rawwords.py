@@ -1,0 +1,164 @@
+"""Shared driver for word-stream RAW encodings (EVT 2.0, EVT 3.0): header, block reads, kernel calls.
+
+A format supplies a numba kernel with the signature::
+
+    kernel(words, pos, word_base, xs, ys, ts, ps, n, cap, state, counts) -> (pos, n)
+
+It decodes ``words[pos:]`` into the output columns from index ``n`` and stops early when fewer than
+``max_per_word`` output slots are left, so that the caller can hand out the chunk and call again
+with a fresh buffer. ``state`` (int64) carries the decoder state across calls, so a word stream cut
+anywhere decodes exactly as the whole stream. ``counts`` (int64) holds the per-format skipped and
+anomaly counters in the order of ``WordFormat.skipped + WordFormat.anomalies``, then one slot with
+the global index of the first anomalous word (-1 while none).
+
+A trailing partial word (file size minus header not a multiple of the word size) is not decoded;
+it is counted as the anomaly ``truncated_tail_bytes`` at its byte offset.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from . import rawheader
+from .dtype import EVENT_DTYPE
+from .errors import EventFileError
+from .meta import new_meta, note_anomaly
+from .stream import EventStream, check_chunk_events, finish_whole
+
+
+@dataclass(frozen=True)
+class WordFormat:
+    name: str  # "evt3"
+    format_name: str  # "Prophesee RAW EVT 3.0"
+    word_dtype: str  # "<u2"
+    kernel: Callable
+    max_per_word: int  # most events one word can produce
+    skipped: tuple[str, ...]
+    anomalies: tuple[str, ...]  # decoded by the kernel; "truncated_tail_bytes" is added here
+    make_state: Callable[[int], np.ndarray]  # time offset (µs) -> initial state
+
+    @property
+    def word_size(self) -> int:
+        return np.dtype(self.word_dtype).itemsize
+
+
+def _open(path, wf: WordFormat, header: rawheader.RawHeader | None = None):
+    path = os.fspath(path)
+    try:
+        f = open(path, "rb")
+    except OSError as e:
+        raise EventFileError(path, 0, f"cannot open: {e.strerror or e}") from None
+    try:
+        if header is None:
+            header = rawheader.read_header(f, path)
+        else:
+            f.seek(header.data_offset)
+        meta = new_meta(path, wf.name, wf.format_name, wf.skipped,
+                        wf.anomalies + ("truncated_tail_bytes",))
+        meta["header"] = dict(header.fields)
+        meta["data_offset"] = header.data_offset
+        geo, src = rawheader.geometry(header)
+        if geo is not None:
+            meta["geometry"] = list(geo)
+            meta["geometry_source"] = src
+        state = wf.make_state(rawheader.time_offset(header, path))
+        counts = np.zeros(len(wf.skipped) + len(wf.anomalies) + 1, dtype=np.int64)
+        counts[-1] = -1
+    except BaseException:
+        f.close()
+        raise
+    return f, header, meta, state, counts
+
+
+def _sync(meta: dict, wf: WordFormat, counts: np.ndarray) -> None:
+    k = 0
+    for name in wf.skipped:
+        meta["skipped"][name] = int(counts[k])
+        k += 1
+    for name in wf.anomalies:
+        meta["anomalies"][name] = int(counts[k])
+        k += 1
+    if counts[-1] >= 0:
+        off = meta["data_offset"] + wf.word_size * int(counts[-1])
+        if meta["first_anomaly_offset"] is None or off < meta["first_anomaly_offset"]:
+            meta["first_anomaly_offset"] = off
+
+
+def read_raw(path, wf: WordFormat, strict: bool = False, header=None) -> tuple[np.ndarray, dict]:
+    """Decode a whole RAW file of format ``wf`` in one pass."""
+    f, header, meta, state, counts = _open(path, wf, header)
+    with f:
+        size = os.fstat(f.fileno()).st_size
+        nbytes = max(0, size - header.data_offset)
+        nw = nbytes // wf.word_size
+        words = np.fromfile(f, dtype=wf.word_dtype, count=nw)
+    words.flags.writeable = False  # same numba signature as the read-only blocks of iter_raw
+    tail = nbytes - len(words) * wf.word_size
+    nw = len(words)
+    # Untouched pages of a large np.empty cost no memory, and resize() reallocs in place
+    # (mremap), so over-estimating and growing are both cheap.
+    cap = min(wf.max_per_word, 2) * nw + 64
+    out = np.empty(cap, dtype=EVENT_DTYPE)
+    n = 0
+    pos = 0
+    while pos < nw:
+        pos, n = wf.kernel(words, pos, 0, out["x"], out["y"], out["t"], out["p"], n, cap,
+                           state, counts)
+        if pos < nw:  # output full: grow by the event/word ratio seen so far
+            ratio = max(1.0, n / max(pos, 1))
+            cap = n + int((nw - pos) * ratio * 1.25) + 64 + wf.max_per_word
+            out.resize((cap,), refcheck=False)
+    _sync(meta, wf, counts)
+    if tail:
+        note_anomaly(meta, "truncated_tail_bytes", size - tail, tail)
+    if cap > n + n // 8 + 1024:
+        out.resize((n,), refcheck=False)  # shrink in place (realloc), no second copy
+    return finish_whole(meta, out[:n], strict)
+
+
+def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
+             header=None) -> EventStream:
+    """Stream a RAW file of format ``wf`` in chunks of at most ``chunk_events`` events."""
+    chunk_events = check_chunk_events(chunk_events)
+    f, header, meta, state, counts = _open(path, wf, header)
+    ws = wf.word_size
+    block_bytes = max(chunk_events, 4096) * ws
+
+    def gen():
+        cap = chunk_events
+        out = np.empty(cap, dtype=EVENT_DTYPE)
+        n = 0
+        base = 0
+        pending = b""
+        offset = header.data_offset
+        while True:
+            buf = f.read(block_bytes)
+            if not buf:
+                break
+            if pending:
+                buf = pending + buf
+            usable = len(buf) - len(buf) % ws
+            pending = buf[usable:]
+            words = np.frombuffer(buf, dtype=wf.word_dtype, count=usable // ws)
+            pos = 0
+            nw = len(words)
+            while pos < nw:
+                pos, n = wf.kernel(words, pos, base, out["x"], out["y"], out["t"], out["p"], n,
+                                   cap, state, counts)
+                _sync(meta, wf, counts)
+                if n + wf.max_per_word > cap:
+                    yield out[:n]
+                    out = np.empty(cap, dtype=EVENT_DTYPE)
+                    n = 0
+            base += nw
+            offset += usable
+        if pending:
+            note_anomaly(meta, "truncated_tail_bytes", offset, len(pending))
+        if n:
+            yield out[:n]
+
+    return EventStream(meta, gen(), strict=strict, on_close=f.close)

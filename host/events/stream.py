@@ -1,0 +1,139 @@
+"""``EventStream``: an iterator over the event chunks of one file, carrying the file's ``meta``.
+
+Chunks are arrays of ``EVENT_DTYPE`` with at most ``chunk_events`` events each (the last may be
+shorter; none is empty). Memory is bounded by the chunk size plus one input block, whatever the
+file size. ``meta`` (see meta.py) holds what the header says from the start; counts and
+``n_events`` grow as chunks are read, and are final once the iterator is exhausted.
+
+With ``strict=True`` the first anomaly (see README.md, "Bad input") raises an EventFileError at its
+byte offset instead of being skipped and counted.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterator
+
+import numpy as np
+
+from .dtype import EVENT_DTYPE
+from .errors import CorruptFileError
+
+DEFAULT_CHUNK_EVENTS = 1 << 20
+MIN_CHUNK_EVENTS = 16
+
+
+def check_chunk_events(chunk_events: int) -> int:
+    chunk_events = int(chunk_events)
+    if chunk_events < MIN_CHUNK_EVENTS:
+        raise ValueError(f"chunk_events must be at least {MIN_CHUNK_EVENTS}, not {chunk_events}")
+    return chunk_events
+
+
+class EventStream:
+    """Iterate chunks of events from one file; ``meta`` describes the file (see meta.py)."""
+
+    def __init__(self, meta: dict, chunks: Iterator[np.ndarray], strict: bool = False,
+                 on_close: Callable[[], None] | None = None):
+        self.meta = meta
+        self._chunks = chunks
+        self._strict = strict
+        self._on_close = on_close
+        self._infer = meta["geometry"] is None
+        self._max_x = -1
+        self._max_y = -1
+        self._done = False
+
+    def __iter__(self) -> "EventStream":
+        return self
+
+    def __next__(self) -> np.ndarray:
+        if self._done:
+            raise StopIteration
+        try:
+            while True:
+                chunk = next(self._chunks)
+                self._check_strict()
+                if len(chunk):
+                    break
+        except StopIteration:
+            self._check_strict()
+            self._finish()
+            raise
+        except BaseException:
+            self.close()
+            raise
+        assert chunk.dtype == EVENT_DTYPE
+        self.meta["n_events"] += len(chunk)
+        if self._infer:
+            self._max_x = max(self._max_x, int(chunk["x"].max()))
+            self._max_y = max(self._max_y, int(chunk["y"].max()))
+        return chunk
+
+    def _check_strict(self) -> None:
+        if self._strict and self.meta["first_anomaly_offset"] is not None:
+            names = [f"{k}={v}" for k, v in self.meta["anomalies"].items() if v]
+            raise CorruptFileError(self.meta["path"], self.meta["first_anomaly_offset"],
+                                   "anomaly in strict mode: " + ", ".join(names))
+
+    def _finish(self) -> None:
+        self._done = True
+        self.meta["complete"] = True
+        if self._infer and self._max_x >= 0:
+            self.meta["geometry"] = [self._max_x + 1, self._max_y + 1]
+            self.meta["geometry_source"] = "inferred"
+        self.close()
+
+    def close(self) -> None:
+        self._done = True
+        close = getattr(self._chunks, "close", None)
+        if close is not None:
+            close()
+        if self._on_close is not None:
+            self._on_close()
+            self._on_close = None
+
+    def __enter__(self) -> "EventStream":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def read_all(self) -> np.ndarray:
+        """Concatenate all remaining chunks (empty array of EVENT_DTYPE when none)."""
+        parts = list(self)
+        if not parts:
+            return np.empty(0, dtype=EVENT_DTYPE)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def finish_whole(meta: dict, events: np.ndarray, strict: bool) -> tuple[np.ndarray, dict]:
+    """Shared tail of whole-file readers: strict check, n_events, inferred geometry."""
+    if strict and meta["first_anomaly_offset"] is not None:
+        names = [f"{k}={v}" for k, v in meta["anomalies"].items() if v]
+        raise CorruptFileError(meta["path"], meta["first_anomaly_offset"],
+                               "anomaly in strict mode: " + ", ".join(names))
+    meta["n_events"] = int(len(events))
+    meta["complete"] = True
+    if meta["geometry"] is None and len(events):
+        meta["geometry"] = [int(events["x"].max()) + 1, int(events["y"].max()) + 1]
+        meta["geometry_source"] = "inferred"
+    return events, meta
+
+
+def rechunk(parts, chunk_events: int):
+    """Regroup an iterator of event arrays into chunks of exactly ``chunk_events`` (last shorter)."""
+    buf = np.empty(chunk_events, dtype=EVENT_DTYPE)
+    n = 0
+    for a in parts:
+        s = 0
+        while s < len(a):
+            k = min(chunk_events - n, len(a) - s)
+            buf[n:n + k] = a[s:s + k]
+            n += k
+            s += k
+            if n == chunk_events:
+                yield buf
+                buf = np.empty(chunk_events, dtype=EVENT_DTYPE)
+                n = 0
+    if n:
+        yield buf[:n]

@@ -1,0 +1,47 @@
+"""Receiver parameters. Times in µs, distances in pixels."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass(frozen=True)
+class ReceiverConfig:
+    width: int = 1280
+    height: int = 720
+    # time grid: every stage runs once per step; detection uses the last detect_window_us
+    step_us: int = 5_000
+    detect_window_us: int = 20_000
+    # filters (Sect. II-B)
+    refractory_us: int = 0  # drop an event closer than this to the previous one of its pixel (0 = off)
+    highpass_us: int = 1_500  # detection: keep an event if its pixel fired the other polarity this recently
+    neighbour_us: int = 2_000  # detection: keep an event only if a 3x3 neighbour fired this recently
+    hot_pixel_period_us: int = 1_000_000  # hot-pixel census period
+    hot_pixel_ratio: float = 20.0  # hot: count > ratio * the largest count of its 8 neighbours
+    hot_pixel_min: int = 200  # ... and at least this many events in the period
+    beta: float = 1.0  # detection keeps each event with probability 1 / beta (random downsampling)
+    seed: int = 0
+    # detection
+    detector: str = "grid"  # grid | dbscan
+    bin_px: int = 2  # histogram cell size for the grid detector
+    tau: int = 4  # histogram threshold (events per cell in the detection window)
+    min_cluster_events: int = 12
+    dbscan_eps_px: float = 3.0
+    dbscan_min_samples: int = 3
+    max_clusters: int = 12
+    leds: int = 4  # P: more clusters than this is reported as a warning
+    # tracking
+    gate_px: float = 25.0
+    track_timeout_us: int = 10_000_000
+    velocity_gain: float = 0.3
+    position_gain: float = 0.6
+    # pulse extraction
+    radius_px: float = 5.0
+    burst_us: int = 400  # events of one polarity within this window form an edge
+    burst_min: int = 2
+    # decoding: edge jitter bound used by the decoder (None: the codebook's)
+    jitter_tolerance: float | None = 0.45
+    scheme: str = "dynamic"
+
+    def to_dict(self) -> dict:
+        return asdict(self)

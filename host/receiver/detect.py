@@ -1,0 +1,144 @@
+"""LED detection on an event histogram (Sect. II-B): H(x, y) over the last window, threshold tau,
+then clustering — a grid / connected-components path, or DBSCAN as in the paper."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class Cluster:
+    x: float  # weighted centre, px
+    y: float
+    weight: int  # events in the cluster
+    radius: float  # weighted RMS radius, px
+
+
+def histogram(x: np.ndarray, y: np.ndarray, width: int, height: int, bin_px: int = 1) -> np.ndarray:
+    """H(x, y): event count per cell of ``bin_px`` x ``bin_px`` pixels (polarity ignored)."""
+    w, h = -(-width // bin_px), -(-height // bin_px)
+    k = (y.astype(np.int64) // bin_px) * w + (x.astype(np.int64) // bin_px)
+    return np.bincount(k, minlength=w * h)[: w * h].reshape(h, w)
+
+
+def _clusters_from_cells(ys, xs, counts, labels, n, bin_px, min_events) -> list[Cluster]:
+    """Weighted centre and spread per label (cell coordinates -> pixel centres)."""
+    cx = (xs + 0.5) * bin_px - 0.5
+    cy = (ys + 0.5) * bin_px - 0.5
+    out = []
+    w = np.bincount(labels, weights=counts, minlength=n + 1)
+    sx = np.bincount(labels, weights=counts * cx, minlength=n + 1)
+    sy = np.bincount(labels, weights=counts * cy, minlength=n + 1)
+    sxx = np.bincount(labels, weights=counts * cx * cx, minlength=n + 1)
+    syy = np.bincount(labels, weights=counts * cy * cy, minlength=n + 1)
+    for lab in range(1, n + 1):
+        if w[lab] < min_events:
+            continue
+        mx, my = sx[lab] / w[lab], sy[lab] / w[lab]
+        var = max(sxx[lab] / w[lab] - mx * mx + syy[lab] / w[lab] - my * my, 0.0)
+        out.append(Cluster(float(mx), float(my), int(w[lab]), float(np.sqrt(var))))
+    return out
+
+
+def detect_grid(H: np.ndarray, bin_px: int, tau: int, min_events: int, cells: np.ndarray | None = None) -> list[Cluster]:
+    """Cells with H >= tau, 8-connected components, weighted centres.
+
+    ``cells`` (optional): linear indices of the only cells that can be non-zero, so a sparse
+    histogram is scanned in O(len(cells)) instead of O(size of H)."""
+    h, w = H.shape
+    flat = H.ravel()
+    if cells is None:
+        cells = np.flatnonzero(flat >= tau)
+    else:
+        cells = cells[flat[cells] >= tau]
+    if cells.size == 0:
+        return []
+    cells = np.sort(cells)
+    labels = _components(cells, w)
+    n = int(labels.max())
+    ys, xs = np.divmod(cells, w)
+    return _clusters_from_cells(ys, xs, flat[cells].astype(float), labels, n, bin_px, min_events)
+
+
+@njit(cache=True)
+def _find(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def _components(cells, w):
+    """8-connected component labels (1..n) of sorted linear cell indices, by union-find."""
+    m = cells.size
+    parent = np.arange(m)
+    for i in range(m):
+        c = cells[i]
+        x = c % w
+        for d in (-w - 1, -w, -w + 1, -1):
+            nb = c + d
+            dx = (nb % w) - x
+            if nb < 0 or dx > 1 or dx < -1:
+                continue
+            j = np.searchsorted(cells, nb)
+            if j < m and cells[j] == nb:
+                a, b = _find(parent, i), _find(parent, j)
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+    labels = np.zeros(m, dtype=np.int64)
+    n = 0
+    for i in range(m):
+        r = _find(parent, i)
+        if r == i:
+            n += 1
+            labels[i] = n
+        else:
+            labels[i] = labels[r]
+    return labels
+
+
+def dbscan(points: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
+    """DBSCAN labels (-1 = noise, 0.. = cluster) for points of shape (n, 2)."""
+    n = len(points)
+    labels = np.full(n, -1, dtype=np.int64)
+    if n == 0:
+        return labels
+    tree = cKDTree(points)
+    neigh = tree.query_ball_point(points, eps)
+    core = np.array([len(nb) >= min_samples for nb in neigh])
+    cluster = 0
+    for i in range(n):
+        if labels[i] != -1 or not core[i]:
+            continue
+        labels[i] = cluster
+        stack = [i]
+        while stack:
+            j = stack.pop()
+            if not core[j]:
+                continue
+            for k in neigh[j]:
+                if labels[k] == -1:
+                    labels[k] = cluster
+                    stack.append(k)
+        cluster += 1
+    return labels
+
+
+def detect_dbscan(H: np.ndarray, bin_px: int, tau: int, min_events: int, eps_px: float,
+                  min_samples: int, cells: np.ndarray | None = None) -> list[Cluster]:
+    """Cells with H >= tau clustered by DBSCAN on their pixel coordinates."""
+    flat = H.ravel()
+    cells = np.flatnonzero(flat >= tau) if cells is None else np.sort(cells[flat[cells] >= tau])
+    if cells.size == 0:
+        return []
+    ys, xs = np.divmod(cells, H.shape[1])
+    pts = np.column_stack(((xs + 0.5) * bin_px, (ys + 0.5) * bin_px))
+    lab = dbscan(pts, eps_px, min_samples)
+    keep = lab >= 0
+    return _clusters_from_cells(ys[keep], xs[keep], H[ys[keep], xs[keep]].astype(float), lab[keep] + 1,
+                                int(lab.max()) + 1 if keep.any() else 0, bin_px, min_events)

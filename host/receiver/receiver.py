@@ -1,0 +1,335 @@
+"""The streaming receiver: filter -> detect -> track -> extract edges -> decode -> messages.
+
+Every stage runs once per step of ``config.step_us`` of event time: step k holds the events with
+k * step <= t < (k + 1) * step and is processed as soon as an event at or after its end arrives
+(or at ``flush``). So feeding all events at once or in any chunks gives the same messages.
+Events older than the step being processed are late: counted (``stats['late_events']``), reported
+as a warning, and dropped. Buffered events out of time order are sorted (counted, warned).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from npulse.host.events.dtype import EVENT_DTYPE
+from npulse.protocol.codebook import Codebook
+from npulse.protocol.decoder import DecodedCopy, DecodedMessage, vote_across_leds
+from npulse.protocol.errors import NpulseError
+from npulse.protocol.messages import Content
+
+from .config import ReceiverConfig
+from .detect import Cluster, detect_dbscan, detect_grid
+from .filters import HotPixelCensus, PixelState, filter_events
+from .pulses import extract_edges, new_state
+from .stream_decode import StreamDecoder
+from .track import Track, Tracker
+
+
+class ReceiverError(NpulseError):
+    pass
+
+
+@dataclass
+class Message:
+    """One decoded message of one track (``kind='led'``), or a mode-1 vote across tracks (``'voted'``)."""
+
+    t_us: int  # stream time at which the receiver emitted it
+    start_us: int
+    end_us: int
+    track: int | None
+    tracks: tuple[int, ...]
+    led_id: int | None
+    symbols: tuple[str | None, ...]
+    content: Content
+    status: str
+    copies: int
+    agree: int
+    copy_symbols: tuple[tuple[str | None, ...], ...] = ()
+    copy_starts: tuple[int, ...] = ()
+    position: tuple[float, float] | None = None
+    kind: str = "led"
+    reason: str | None = None
+
+    def to_dict(self) -> dict:
+        c = self.content
+        d = {"t_us": self.t_us, "start_us": self.start_us, "end_us": self.end_us, "kind": self.kind,
+             "track": self.track, "tracks": list(self.tracks), "led_id": self.led_id, "status": self.status,
+             "symbols": list(self.symbols), "copies": self.copies, "agree": self.agree,
+             "content": {k: v for k, v in vars(c).items() if v is not None}, "text": c.describe()}
+        if self.position is not None:
+            d["position"] = [round(self.position[0], 2), round(self.position[1], 2)]
+        if self.reason:
+            d["reason"] = self.reason
+        return d
+
+
+class Receiver:
+    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
+        cfg = config or ReceiverConfig()
+        if cfg.detector not in ("grid", "dbscan"):
+            raise ReceiverError(f"unknown detector {cfg.detector!r} (grid, dbscan)")
+        if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
+            raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
+        self.cfg = cfg
+        link = codebook.link
+        if cfg.jitter_tolerance is not None:
+            link = replace(link, jitter_tolerance=cfg.jitter_tolerance)
+        self.cb = replace(codebook, link=link)
+        self.pixels = PixelState(cfg.width, cfg.height)
+        self.hot = HotPixelCensus(cfg.width, cfg.height, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio,
+                                  cfg.hot_pixel_min)
+        self.tracker = Tracker(cfg.gate_px, cfg.track_timeout_us, cfg.position_gain, cfg.velocity_gain)
+        self.hist_steps: deque[np.ndarray] = deque()
+        self.hist_sum = None
+        self.n_hist = max(1, cfg.detect_window_us // cfg.step_us)
+        self.pulse_state = new_state(64)
+        self.track_row: dict[int, int] = {}
+        self.decoders: dict[int, StreamDecoder] = {}
+        self.label = np.full(cfg.width * cfg.height, -1, dtype=np.int32)
+        self.pending = np.zeros(0, dtype=EVENT_DTYPE)
+        self.step = None  # index of the next step to process
+        self.voting: list[Message] = []
+        self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
+                      "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0, "messages": 0}
+        self.warnings: list[str] = []
+        self._warned: set[str] = set()
+
+    # -- public API ------------------------------------------------------------------------
+    def feed(self, events: np.ndarray) -> list[Message]:
+        """Add events (EVENT_DTYPE); returns the messages completed by them."""
+        if events.dtype != EVENT_DTYPE:
+            raise ReceiverError(f"events must have npulse's event dtype, got {events.dtype}")
+        if events.size == 0:
+            return []
+        self.stats["events"] += int(events.size)
+        t = events["t"]
+        if events.size > 1 and np.any(t[1:] < t[:-1]):
+            self.stats["unsorted_chunks"] += 1
+            self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
+            events = events[np.argsort(t, kind="stable")]
+            t = events["t"]
+        if self.step is None:
+            self.step = int(t[0]) // self.cfg.step_us
+        start = self.step * self.cfg.step_us
+        if t[0] < start:
+            n_late = int(np.searchsorted(t, start, side="left"))
+            self.stats["late_events"] += n_late
+            self._warn("late", "events older than the step being processed were dropped (late events)")
+            events = events[n_late:]
+            if events.size == 0:
+                return []
+        if self.pending.size and events["t"][0] < self.pending["t"][-1]:
+            merged = np.concatenate((self.pending, events))
+            self.pending = merged[np.argsort(merged["t"], kind="stable")]
+            self.stats["unsorted_chunks"] += 1
+            self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
+        else:
+            self.pending = np.concatenate((self.pending, events)) if self.pending.size else events
+        last = int(self.pending["t"][-1])
+        out: list[Message] = []
+        while (self.step + 1) * self.cfg.step_us <= last:
+            out += self._run_step(final=False)
+        return out
+
+    def flush(self) -> list[Message]:
+        """Process what is buffered and decode everything still open."""
+        out: list[Message] = []
+        if self.step is None:
+            return out
+        while self.pending.size:
+            out += self._run_step(final=False)
+        now = (self.step) * self.cfg.step_us
+        for tid, dec in self.decoders.items():
+            out += self._emit(tid, dec.poll(now, final=True), now)
+        out += self._vote(now, final=True)
+        return out
+
+    # -- one step ----------------------------------------------------------------------------
+    def _take_step_events(self) -> np.ndarray:
+        end = (self.step + 1) * self.cfg.step_us
+        i = int(np.searchsorted(self.pending["t"], end, side="left"))
+        ev, self.pending = self.pending[:i], self.pending[i:]
+        return ev
+
+    def _run_step(self, final: bool) -> list[Message]:
+        cfg = self.cfg
+        ev = self._take_step_events()
+        end = (self.step + 1) * cfg.step_us
+        k = self.step
+        self.step += 1
+        self.stats["steps"] += 1
+        out_of_view = (ev["x"] >= cfg.width) | (ev["y"] >= cfg.height)
+        if out_of_view.any():
+            self.stats["out_of_view"] += int(out_of_view.sum())
+            self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
+            ev = ev[~out_of_view]
+        self.hot.tick(end - cfg.step_us)
+        self.stats["hot_pixels"] = self.hot.masked_total
+        keep_raw, keep_det = filter_events(ev, self.pixels, cfg, self.hot)
+        det = ev[keep_det]
+        if cfg.beta > 1.0 and det.size:
+            rng = np.random.default_rng([cfg.seed, k])
+            det = det[rng.random(det.size) < 1.0 / cfg.beta]
+        raw = ev[keep_raw]
+        self.stats["kept_raw"] += int(raw.size)
+        self.stats["kept_detect"] += int(det.size)
+        clusters = self._detect(det)
+        tracks = self.tracker.update(clusters, end - cfg.step_us // 2)
+        out = self._extract(raw, tracks, end)
+        out += self._vote(end, final=False)
+        return out
+
+    def _detect(self, det: np.ndarray) -> list[Cluster]:
+        """Sparse sliding histogram over the last ``detect_window_us``: per step only the touched
+        cells are added (and subtracted when the step leaves the window)."""
+        cfg = self.cfg
+        if self.hist_sum is None:
+            w, h = -(-cfg.width // cfg.bin_px), -(-cfg.height // cfg.bin_px)
+            self.hist_sum = np.zeros((h, w), dtype=np.int32)
+        flat = self.hist_sum.reshape(-1)
+        w = self.hist_sum.shape[1]
+        k = (det["y"].astype(np.int64) // cfg.bin_px) * w + det["x"].astype(np.int64) // cfg.bin_px
+        cells, counts = np.unique(k, return_counts=True)
+        flat[cells] += counts.astype(np.int32)
+        self.hist_steps.append((cells, counts))
+        if len(self.hist_steps) > self.n_hist:
+            old_cells, old_counts = self.hist_steps.popleft()
+            flat[old_cells] -= old_counts.astype(np.int32)
+        live = np.unique(np.concatenate([c for c, _ in self.hist_steps]))
+        if live.size == 0:
+            return []
+        if cfg.detector == "grid":
+            clusters = detect_grid(self.hist_sum, cfg.bin_px, cfg.tau, cfg.min_cluster_events, cells=live)
+        else:
+            clusters = detect_dbscan(self.hist_sum, cfg.bin_px, cfg.tau, cfg.min_cluster_events,
+                                     cfg.dbscan_eps_px, cfg.dbscan_min_samples, cells=live)
+        if len(clusters) > cfg.leds:
+            self.stats["clusters_over_P"] += 1
+            self._warn("clusters", f"more LED candidates than P = {cfg.leds}; all are tracked, noise decodes "
+                                   "as invalid")
+        clusters.sort(key=lambda c: -c.weight)
+        return clusters[: cfg.max_clusters]
+
+    def _row(self, tid: int) -> int:
+        row = self.track_row.get(tid)
+        if row is None:
+            row = len(self.track_row)
+            if row >= self.pulse_state.shape[0]:
+                self._compact()
+                row = len(self.track_row)
+                if row >= self.pulse_state.shape[0]:
+                    self.pulse_state = np.vstack([self.pulse_state, new_state(self.pulse_state.shape[0])])
+            self.track_row[tid] = row
+            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme)
+        return row
+
+    def _compact(self) -> None:
+        """Forget state of tracks that no longer exist (bounded memory on long streams)."""
+        live = {tr.id for tr in self.tracker.tracks}
+        keep = [(tid, row) for tid, row in self.track_row.items() if tid in live or self.decoders[tid].times]
+        state = new_state(max(64, 2 * len(keep)))
+        for new_row, (tid, row) in enumerate(keep):
+            state[new_row] = self.pulse_state[row]
+        self.pulse_state = state
+        self.track_row = {tid: i for i, (tid, _) in enumerate(keep)}
+        self.decoders = {tid: self.decoders[tid] for tid, _ in keep}
+
+    def _extract(self, raw: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
+        cfg = self.cfg
+        painted = []
+        mid = end - cfg.step_us // 2
+        pos = [tr.predict(mid) for tr in tracks]
+        for i, tr in enumerate(tracks):
+            r = max(cfg.radius_px, 2.0 * tr.radius + 1.0)
+            for j, other in enumerate(pos):
+                if j != i:
+                    r = min(r, 0.45 * float(np.hypot(other[0] - pos[i][0], other[1] - pos[i][1])))
+            row = self._row(tr.id)
+            cx, cy = pos[i]
+            ri = int(np.ceil(r))
+            ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
+            inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < cfg.width) & (
+                ys < cfg.height)
+            idx = (ys[inside] * cfg.width + xs[inside]).astype(np.int64)
+            self.label[idx] = row
+            painted.append(idx)
+        if raw.size and painted:
+            rows = self.label[raw["y"].astype(np.int64) * cfg.width + raw["x"]]
+            tr_idx, t_edge, level = extract_edges(rows, raw["t"], raw["p"], self.pulse_state, cfg.burst_us,
+                                                  cfg.burst_min, self.cb.link.t_on)
+        else:
+            tr_idx = np.zeros(0, dtype=np.int64)
+            t_edge = tr_idx
+        for idx in painted:
+            self.label[idx] = -1
+        row_to_tid = {row: tid for tid, row in self.track_row.items()}
+        if tr_idx.size:
+            order = np.argsort(tr_idx, kind="stable")
+            tr_sorted, t_sorted = tr_idx[order], t_edge[order]
+            bounds = np.flatnonzero(np.diff(tr_sorted)) + 1
+            for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [tr_sorted.size]))):
+                self.decoders[row_to_tid[int(tr_sorted[a])]].add(t_sorted[a:b])
+        out: list[Message] = []
+        for tid, dec in list(self.decoders.items()):
+            out += self._emit(tid, dec.poll(end), end)
+        return out
+
+    # -- output ------------------------------------------------------------------------------
+    def _emit(self, tid: int, decoded: list[tuple[DecodedMessage, list[DecodedCopy]]], now: int) -> list[Message]:
+        out = []
+        track = next((t for t in self.tracker.tracks if t.id == tid), None)
+        for m, copies in decoded:
+            if m.status == "ok" and m.content.kind == "led_id" and track is not None:
+                track.led_id = m.content.led_id
+            msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
+                          m.content, m.status, m.copies, m.agree, tuple(c.symbols for c in copies),
+                          tuple(c.start_us for c in copies), (track.x, track.y) if track else None, "led",
+                          m.reason)
+            out.append(msg)
+            if m.content.kind in ("value1", "predefined", "text") and m.status == "ok":
+                self.voting.append(msg)
+        self.stats["messages"] += len(out)
+        return out
+
+    def _vote(self, now: int, final: bool) -> list[Message]:
+        """Mode 1: messages of different tracks that overlap in time are voted into one record, once
+        no track can still add to the group (two steps after its last member ended)."""
+        if not self.voting:
+            return []
+        hold = 2 * self.cfg.step_us
+        ready_before = now - hold if not final else None
+        self.voting.sort(key=lambda m: m.start_us)
+        groups: list[list[Message]] = []
+        for m in self.voting:
+            if groups and m.start_us <= max(g.end_us for g in groups[-1]):
+                groups[-1].append(m)
+            else:
+                groups.append([m])
+        out, keep = [], []
+        for g in groups:
+            done = final or max(m.t_us for m in g) <= ready_before
+            if not done:
+                keep += g
+                continue
+            tracks = tuple(sorted({m.track for m in g}))
+            if len(tracks) < 2:
+                continue
+            kinds = {m.content.kind for m in g}
+            if kinds != {"value1"} and len({m.symbols for m in g}) != 1:
+                continue  # different offline messages per LED: mode 2, not a mode-1 broadcast
+            decoded = [DecodedMessage((m.track,), m.start_us, m.end_us, m.symbols, m.content, m.status, m.copies,
+                                      m.agree) for m in g]
+            v = vote_across_leds(self.cb, decoded)[0]
+            out.append(Message(now, v.start_us, v.end_us, None, tracks, None, v.symbols, v.content, v.status,
+                               v.copies, v.agree, (), (), None, "voted", v.reason))
+        self.voting = keep
+        self.stats["messages"] += len(out)
+        return out
+
+    def _warn(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warnings.append(text)

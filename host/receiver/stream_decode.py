@@ -1,0 +1,54 @@
+"""Incremental decoding of one track's edges with the protocol's reference decoder.
+
+A copy is known to be over once the LED has been dark for the message-gap threshold
+(t_off + (B + G) / 2, 21 ms for paper-90); the transmission is over once R copies are in, or the
+dark reaches the transmission-gap threshold (t_off + (G + G_T) / 2). Then the group's edges are
+decoded and voted, and the edges dropped, so memory stays bounded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from npulse.protocol.codebook import Codebook
+from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
+
+
+class StreamDecoder:
+    def __init__(self, cb: Codebook, scheme: str):
+        self.cb, self.scheme = cb, scheme
+        L = cb.link
+        self.thr_msg = L.t_off + (L.B + L.G) / 2
+        self.thr_tx = L.t_off + (L.G + L.G_T) / 2
+        if scheme == "fixed":  # frames can hold long darks: a copy ends when a frame start is empty
+            self.thr_msg = L.t_off + cb.frame_periods * L.t_p + L.G / 2
+            self.thr_tx = self.thr_msg + (L.G_T - L.G)
+        self.times: list[int] = []
+        self.copies_seen = 0
+
+    def add(self, times: np.ndarray) -> None:
+        self.times.extend(times.tolist())
+
+    def poll(self, now_us: int, final: bool = False) -> list[tuple[DecodedMessage, list[DecodedCopy]]]:
+        """Decode what is complete at stream time ``now_us`` (``final``: the stream has ended)."""
+        if not self.times:
+            return []
+        n = len(self.times)
+        ends_on = n % 2 == 1
+        dark = now_us - self.times[-1]
+        if not final and (ends_on or dark < self.thr_msg):
+            return []
+        edges = np.asarray(self.times, dtype=np.int64)
+        result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None)
+        R = self.cb.link.redundancy
+        groups = sorted({c.group for c in result.copies})
+        last = groups[-1] if groups else 0
+        in_last = [c for c in result.copies if c.group == last]
+        if not (final or dark >= self.thr_tx or len(in_last) >= R):
+            return []
+        self.times = []
+        out = []
+        for m in result.messages:
+            copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]
+            out.append((m, copies))
+        return out
