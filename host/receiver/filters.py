@@ -19,63 +19,67 @@ NEVER = np.int64(-(2**62))
 
 
 class PixelState:
-    """Last event time per pixel: any polarity, and per polarity (OFF = 0, ON = 1)."""
+    """Per pixel, one row of 4 times (µs): last event, last OFF, last ON, last event kept for decoding.
+    One row per pixel keeps a pixel's state in one cache line."""
 
     def __init__(self, width: int, height: int):
         self.width, self.height = width, height
-        self.last_any = np.full(width * height, NEVER, dtype=np.int64)
-        self.last_pol = np.full((2, width * height), NEVER, dtype=np.int64)
-        self.last_kept = np.full(width * height, NEVER, dtype=np.int64)
+        self.times = np.full((width * height, 4), NEVER, dtype=np.int64)
 
 
 @njit(cache=True)
-def _filter_kernel(x, y, t, p, width, height, refractory, highpass, neighbour, hot,
-                   last_any, last_pol, last_kept, counts, keep_raw, keep_det):
+def _filter_kernel(x, y, t, p, width, height, refractory, highpass, neighbour, hot, times, counts,
+                   keep_raw, keep_det):
+    outside = 0
     for i in range(t.size):
         xi = np.int64(x[i])
         yi = np.int64(y[i])
         if xi >= width or yi >= height:
             keep_raw[i] = False
             keep_det[i] = False
+            outside += 1
             continue
         k = yi * width + xi
         counts[k] += 1
         ti = t[i]
         pi = 1 if p[i] > 0 else 0
-        if hot[k] or (refractory > 0 and ti - last_any[k] < refractory):
-            last_any[k] = ti
+        if hot[k] or (refractory > 0 and ti - times[k, 0] < refractory):
+            times[k, 0] = ti
             keep_raw[i] = False
             keep_det[i] = False
             continue
-        last_any[k] = ti
+        times[k, 0] = ti
         keep_raw[i] = True
-        fast = ti - last_pol[1 - pi, k] <= highpass
-        last_pol[pi, k] = ti
+        fast = ti - times[k, 2 - pi] <= highpass  # column 1 = last OFF, 2 = last ON: the other polarity
+        times[k, 1 + pi] = ti
         near = False
-        for dy in range(-1, 2):
-            yy = yi + dy
-            if yy < 0 or yy >= height:
-                continue
-            for dx in range(-1, 2):
-                xx = xi + dx
-                if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
+        if fast:
+            for dy in range(-1, 2):
+                yy = yi + dy
+                if yy < 0 or yy >= height:
                     continue
-                if ti - last_kept[yy * width + xx] <= neighbour:
-                    near = True
-        last_kept[k] = ti
-        keep_det[i] = fast and near
+                for dx in range(-1, 2):
+                    xx = xi + dx
+                    if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
+                        continue
+                    if ti - times[yy * width + xx, 3] <= neighbour:
+                        near = True
+        times[k, 3] = ti
+        keep_det[i] = near
+    return outside
 
 
-def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus") -> tuple[np.ndarray, np.ndarray]:
-    """(keep for decoding, keep for detection) boolean masks; updates ``state`` and the census."""
+def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus") -> tuple[np.ndarray, np.ndarray, int]:
+    """(keep for decoding, keep for detection, events outside the sensor); updates ``state`` and
+    the census. Events outside the sensor are never kept."""
     n = ev.size
     keep_raw = np.empty(n, dtype=np.bool_)
     keep_det = np.empty(n, dtype=np.bool_)
+    outside = 0
     if n:
-        _filter_kernel(ev["x"], ev["y"], ev["t"], ev["p"], state.width, state.height, cfg.refractory_us,
-                       cfg.highpass_us, cfg.neighbour_us, hot.mask, state.last_any, state.last_pol,
-                       state.last_kept, hot.counts, keep_raw, keep_det)
-    return keep_raw, keep_det
+        outside = _filter_kernel(ev["x"], ev["y"], ev["t"], ev["p"], state.width, state.height, cfg.refractory_us,
+                       cfg.highpass_us, cfg.neighbour_us, hot.mask, state.times, hot.counts, keep_raw, keep_det)
+    return keep_raw, keep_det, int(outside)
 
 
 class HotPixelCensus:

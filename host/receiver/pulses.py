@@ -1,11 +1,13 @@
 """Edge extraction per track: raw polarity events near a LED -> its ON/OFF edge times (µs).
 
-A rising edge is a burst of ON events (at least ``burst_min`` within ``burst_us``) while the LED is
-believed OFF; a falling edge is a burst of OFF events while it is ON. The edge time is the first
-event of the burst; events of the current level within ``t_on`` of its edge are that burst's tail.
-A burst of the polarity the LED already has (later than that) means an edge was missed: the
-missing edge is inserted ``t_on`` after (or before) the last one, so one lost burst does not merge
-two pulses. State is carried across calls, so chunking does not change the result.
+A rising edge is a burst of ON events while the LED is believed OFF; a falling edge a burst of OFF
+events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us``;
+``need`` adapts to the LED: a quarter of the running mean burst size of the track (at least
+``burst_min``, at most 8), so a bright LED is not fooled by noise events that fall in its disc. The
+edge time is the first event of the burst; events of the current level within ``t_on`` of its edge
+are that burst's tail. A burst of the polarity the LED already has (later than that) means an edge
+was missed: the missing edge is inserted ``t_on`` after (or before) the last one, so one lost burst
+does not merge two pulses. All state is carried across calls, so chunking does not change the result.
 """
 
 from __future__ import annotations
@@ -14,8 +16,8 @@ import numpy as np
 from numba import njit
 
 # state columns per track
-S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE = range(5)
-NSTATE = 5
+S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16 = range(7)
+NSTATE = 7
 
 
 def new_state(n_tracks: int) -> np.ndarray:
@@ -27,25 +29,32 @@ def new_state(n_tracks: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _extract(track, t, p, state, burst_us, burst_min, t_on, out_track, out_t, out_level):
+def _extract(x, y, t, p, keep, label, width, state, burst_us, burst_min, t_on, out_track, out_t, out_level):
     n_out = 0
     for i in range(t.size):
-        k = track[i]
+        if not keep[i]:
+            continue
+        k = label[np.int64(y[i]) * width + np.int64(x[i])]
         if k < 0:
             continue
         ti = t[i]
         pol = 1 if p[i] > 0 else 0
         if pol == state[k, 0] and ti - state[k, 4] < t_on:
-            continue  # the tail of the burst that made the current edge
-        cand_t = state[k, 1]
-        cand_pol = state[k, 2]
-        if cand_pol != pol or ti - cand_t > burst_us:
+            if ti - state[k, 4] <= burst_us:
+                state[k, 5] += 1  # size of the burst that made the current edge
+            continue
+        if state[k, 2] != pol or ti - state[k, 1] > burst_us:
             state[k, 1] = ti
             state[k, 2] = pol
             state[k, 3] = 1
         else:
             state[k, 3] += 1
-        if state[k, 3] == burst_min:
+        need = state[k, 6] // 64  # a quarter of the mean burst size (mean kept x16)
+        if need < burst_min:
+            need = burst_min
+        if need > 8:
+            need = 8
+        if state[k, 3] == need:
             edge_t = state[k, 1]
             level = state[k, 0]
             if pol == level:
@@ -63,17 +72,21 @@ def _extract(track, t, p, state, burst_us, burst_min, t_on, out_track, out_t, ou
             out_t[n_out] = edge_t
             out_level[n_out] = pol
             n_out += 1
+            if state[k, 5] > 0:  # fold the finished burst into the running mean (x16, weight 1/8)
+                state[k, 6] += (16 * state[k, 5] - state[k, 6]) // 8
+            state[k, 5] = state[k, 3]
             state[k, 0] = pol
             state[k, 4] = edge_t
     return n_out
 
 
-def extract_edges(track: np.ndarray, t: np.ndarray, p: np.ndarray, state: np.ndarray, burst_us: int,
-                  burst_min: int, t_on: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(track index, edge time, level) of every edge found in these events (time-ordered)."""
-    cap = 2 * t.size + 2
+def extract_edges(ev: np.ndarray, keep: np.ndarray, label: np.ndarray, width: int, state: np.ndarray,
+                  burst_us: int, burst_min: int, t_on: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(track row, edge time, level) of every edge found in the kept events on labelled pixels."""
+    cap = 2 * int(keep.sum()) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
-    n = _extract(track.astype(np.int64), t, p, state, burst_us, burst_min, t_on, out_track, out_t, out_level)
+    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, label, width, state, burst_us, burst_min, t_on,
+                 out_track, out_t, out_level)
     return out_track[:n], out_t[:n], out_level[:n]

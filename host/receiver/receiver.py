@@ -90,6 +90,7 @@ class Receiver:
         self.decoders: dict[int, StreamDecoder] = {}
         self.label = np.full(cfg.width * cfg.height, -1, dtype=np.int32)
         self.pending = np.zeros(0, dtype=EVENT_DTYPE)
+        self.pending_t = np.zeros(0, dtype=np.int64)
         self.step = None  # index of the next step to process
         self.voting: list[Message] = []
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
@@ -121,14 +122,15 @@ class Receiver:
             events = events[n_late:]
             if events.size == 0:
                 return []
-        if self.pending.size and events["t"][0] < self.pending["t"][-1]:
+        if self.pending.size and events["t"][0] < self.pending_t[-1]:
             merged = np.concatenate((self.pending, events))
             self.pending = merged[np.argsort(merged["t"], kind="stable")]
             self.stats["unsorted_chunks"] += 1
             self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
         else:
             self.pending = np.concatenate((self.pending, events)) if self.pending.size else events
-        last = int(self.pending["t"][-1])
+        self.pending_t = np.ascontiguousarray(self.pending["t"])
+        last = int(self.pending_t[-1])
         out: list[Message] = []
         while (self.step + 1) * self.cfg.step_us <= last:
             out += self._run_step(final=False)
@@ -150,8 +152,8 @@ class Receiver:
     # -- one step ----------------------------------------------------------------------------
     def _take_step_events(self) -> np.ndarray:
         end = (self.step + 1) * self.cfg.step_us
-        i = int(np.searchsorted(self.pending["t"], end, side="left"))
-        ev, self.pending = self.pending[:i], self.pending[i:]
+        i = int(np.searchsorted(self.pending_t, end, side="left"))
+        ev, self.pending, self.pending_t = self.pending[:i], self.pending[i:], self.pending_t[i:]
         return ev
 
     def _run_step(self, final: bool) -> list[Message]:
@@ -161,24 +163,21 @@ class Receiver:
         k = self.step
         self.step += 1
         self.stats["steps"] += 1
-        out_of_view = (ev["x"] >= cfg.width) | (ev["y"] >= cfg.height)
-        if out_of_view.any():
-            self.stats["out_of_view"] += int(out_of_view.sum())
-            self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
-            ev = ev[~out_of_view]
         self.hot.tick(end - cfg.step_us)
         self.stats["hot_pixels"] = self.hot.masked_total
-        keep_raw, keep_det = filter_events(ev, self.pixels, cfg, self.hot)
+        keep_raw, keep_det, outside = filter_events(ev, self.pixels, cfg, self.hot)
+        if outside:
+            self.stats["out_of_view"] += outside
+            self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
         det = ev[keep_det]
         if cfg.beta > 1.0 and det.size:
             rng = np.random.default_rng([cfg.seed, k])
             det = det[rng.random(det.size) < 1.0 / cfg.beta]
-        raw = ev[keep_raw]
-        self.stats["kept_raw"] += int(raw.size)
+        self.stats["kept_raw"] += int(keep_raw.sum())
         self.stats["kept_detect"] += int(det.size)
         clusters = self._detect(det)
         tracks = self.tracker.update(clusters, end - cfg.step_us // 2)
-        out = self._extract(raw, tracks, end)
+        out = self._extract(ev, keep_raw, tracks, end)
         out += self._vote(end, final=False)
         return out
 
@@ -237,7 +236,7 @@ class Receiver:
         self.track_row = {tid: i for i, (tid, _) in enumerate(keep)}
         self.decoders = {tid: self.decoders[tid] for tid, _ in keep}
 
-    def _extract(self, raw: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
+    def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
         cfg = self.cfg
         painted = []
         mid = end - cfg.step_us // 2
@@ -256,9 +255,8 @@ class Receiver:
             idx = (ys[inside] * cfg.width + xs[inside]).astype(np.int64)
             self.label[idx] = row
             painted.append(idx)
-        if raw.size and painted:
-            rows = self.label[raw["y"].astype(np.int64) * cfg.width + raw["x"]]
-            tr_idx, t_edge, level = extract_edges(rows, raw["t"], raw["p"], self.pulse_state, cfg.burst_us,
+        if ev.size and painted:
+            tr_idx, t_edge, level = extract_edges(ev, keep, self.label, cfg.width, self.pulse_state, cfg.burst_us,
                                                   cfg.burst_min, self.cb.link.t_on)
         else:
             tr_idx = np.zeros(0, dtype=np.int64)
