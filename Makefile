@@ -32,9 +32,10 @@ demo: $(STAMP)
 test-python: $(STAMP)
 	$(PY) -m pytest
 
-test: check-generated test-python
+# the firmware tests need the AVR toolchain and simavr: firmware-toolchain installs them when missing
+test: firmware-toolchain check-generated test-python
 
 clean:
 	rm -rf build out .pytest_cache .hypothesis
 
--include firmware/firmware.mk
+include firmware/firmware.mk

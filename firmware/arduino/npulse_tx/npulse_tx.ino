@@ -1,0 +1,15 @@
+// npulse transmitter (Arduino Mega 2560). Thin shell: the logic is in src/ (plain C++, see
+// firmware/README.md). LEDs on pins 22..25 (PORTA 0..3), driven by the Timer1 compare interrupt.
+#include "src/board.h"
+
+void setup() {
+  Serial.begin(115200);  // host link (USB)
+  Serial1.begin(57600);  // MAVLink 2 from the flight controller
+  npulse::board_setup();
+}
+
+void loop() {
+  while (Serial.available() > 0) npulse::board_host_byte((uint8_t)Serial.read());
+  while (Serial1.available() > 0) npulse::board_mavlink_byte((uint8_t)Serial1.read());
+  npulse::board_loop(millis());
+}

@@ -1,0 +1,194 @@
+#include "app.h"
+
+#include "modes.h"
+
+#ifndef NPULSE_DEFAULT_FLAGS
+#define NPULSE_DEFAULT_FLAGS 0
+#endif
+#ifndef NPULSE_DEFAULT_RECORDS
+// LED IDs (mode 3), then the online scheme: mode 2, one reading every 3000 ms (0x00000BB8), from
+// the local IMU and the flight controller
+#define NPULSE_DEFAULT_RECORDS \
+  npulse::REC_MODE3, npulse::REC_ONLINE, 2, 0xB8, 0x0B, 0x00, 0x00, npulse::kDefaultSources
+#endif
+
+namespace npulse {
+
+namespace {
+constexpr uint8_t kRecords[] = {NPULSE_DEFAULT_RECORDS};
+}
+
+const uint8_t kDefaultScript[] NPULSE_PROGMEM = {'N', 'P', 1, NPULSE_DEFAULT_FLAGS, sizeof(kRecords),
+                                                 NPULSE_DEFAULT_RECORDS, 0, 0};
+const uint16_t kDefaultScriptLen = sizeof(kDefaultScript);
+
+uint8_t read_default_script(uint16_t addr, const void*) {
+  return addr < sizeof(kDefaultScript) ? NPULSE_READ_U8(&kDefaultScript[addr]) : 0;
+}
+
+void App::init(Scheduler* sched, ByteReader user_rd, const void* user_ctx, uint16_t user_max_len,
+               Icm20948* imu) {
+  sched_ = sched;
+  imu_ = imu;
+  link = default_link_params();
+  user_script_ = user_rd && script_.open(user_rd, user_ctx, user_max_len, true);
+  if (!user_script_) script_.open(read_default_script, nullptr, kDefaultScriptLen, false);
+  telemetry_.init();
+  phase_ = PHASE_SCRIPT;
+  anchored_ = false;
+  online_mode_ = 2;
+  online_sources_ = kDefaultSources;
+  slot_ = chan_ = 0;
+  online_period_ms_ = kDefaultOnlinePeriodMs;
+  next_due_ms_ = 0;
+  online_link_ = link;
+  host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = 0;
+}
+
+void App::on_host_byte(uint8_t) { ++host_bytes_; }
+void App::on_mavlink_byte(uint8_t b) {
+  ++mavlink_bytes_;
+  telemetry_.on_byte(b);
+}
+
+namespace {
+enum Slot : uint8_t {
+  S_ACCEL, S_GYRO, S_MAG,          // local IMU
+  S_ATT, S_BAT, S_ALT,             // flight controller
+  S_FC_ACCEL, S_FC_GYRO, S_FC_MAG, // flight controller IMU
+  S_COUNT
+};
+const uint8_t kSlotSensor[S_COUNT] = {
+    cb::SENSOR_ACCELEROMETER, cb::SENSOR_GYROSCOPE, cb::SENSOR_MAGNETOMETER,
+    cb::SENSOR_ATTITUDE,      cb::SENSOR_BATTERY,   cb::SENSOR_ALTITUDE,
+    cb::SENSOR_ACCELEROMETER, cb::SENSOR_GYROSCOPE, cb::SENSOR_MAGNETOMETER};
+uint8_t slot_source(uint8_t s) { return s <= S_MAG ? SRC_IMU : (s <= S_ALT ? SRC_FC : SRC_FC_IMU); }
+}  // namespace
+
+void App::next_slot() {
+  chan_ = 0;
+  slot_ = (uint8_t)((slot_ + 1) % S_COUNT);
+}
+
+bool App::build_online(Transmission& tx, uint32_t now_ms) {
+  ImuReading r;
+  bool imu_read = false;
+  for (uint8_t tries = 0; tries < 2 * S_COUNT; ++tries) {
+    const uint8_t s = slot_;
+    const uint8_t src = slot_source(s);
+    if (!(online_sources_ & src)) {
+      next_slot();
+      continue;
+    }
+    const float* v = nullptr;
+    if (src == SRC_IMU) {
+      if (!imu_read) {
+        imu_read = true;
+        if (!imu_ || !imu_->read(r)) {  // one "IMU fault" for the whole local group
+          uint8_t sym = cb::SYM_MSG_IMU_FAULT;
+          build_predefined(tx, online_link_, 1, &sym, 1);
+          ++imu_faults_;
+          slot_ = S_ATT;
+          chan_ = 0;
+          return true;
+        }
+      }
+      if (s == S_MAG && !r.mag_ok) {
+        next_slot();
+        continue;
+      }
+      v = s == S_ACCEL ? r.accel : (s == S_GYRO ? r.gyro : r.mag);
+    } else {
+      const LinkState ls = telemetry_.link(now_ms);
+      if (ls == LINK_UNKNOWN) {  // not yet known: skip all flight controller slots
+        slot_ = 0;
+        chan_ = 0;
+        continue;
+      }
+      if (ls == LINK_LOST) {  // one "Telemetry link lost" for all flight controller slots
+        uint8_t sym = cb::SYM_MSG_TELEMETRY_LINK_LOST;
+        build_predefined(tx, online_link_, 1, &sym, 1);
+        ++link_lost_;
+        slot_ = 0;
+        chan_ = 0;
+        return true;
+      }
+      const FcValues& fc = telemetry_.values();
+      bool have = s == S_ATT ? fc.attitude_ok : s == S_BAT ? fc.battery_ok : s == S_ALT ? fc.altitude_ok : fc.imu_ok;
+      if (!have) {
+        next_slot();
+        continue;
+      }
+      v = s == S_ATT ? fc.attitude : s == S_BAT ? fc.battery : s == S_ALT ? fc.altitude
+                     : s == S_FC_ACCEL ? fc.accel : s == S_FC_GYRO ? fc.gyro : fc.mag;
+    }
+    ++readings_;
+    if (online_mode_ == 2) {
+      build_mode2_value(tx, online_link_, kSlotSensor[s], v);
+      next_slot();
+    } else {
+      if (build_mode1_value(tx, online_link_, kSlotSensor[s], (uint8_t)(chan_ + 1), v[chan_]) ==
+          FLOAT5_INVALID) {
+        uint8_t sym = s <= S_MAG ? (uint8_t)cb::SYM_MSG_IMU_FAULT : (uint8_t)cb::SYM_MSG_TELEMETRY_LINK_LOST;
+        build_predefined(tx, online_link_, 1, &sym, 1);
+      }
+      if (++chan_ >= 3) next_slot();
+    }
+    return true;
+  }
+  return false;
+}
+
+void App::poll(uint32_t now_ms) {
+  telemetry_.poll(now_ms);
+  if (imu_) imu_->poll(now_ms);
+  if (phase_ == PHASE_DONE) return;
+  Transmission* tx = sched_->submit_buffer();
+  if (!tx) return;
+  if (phase_ == PHASE_SCRIPT) {
+    ScriptStep st = script_.step(*tx, link);
+    if (st == STEP_TX) {
+      sched_->submit();
+      return;
+    }
+    if (st == STEP_END) {
+      phase_ = PHASE_DONE;
+      return;
+    }
+    phase_ = PHASE_ONLINE;  // STEP_ONLINE
+    online_mode_ = script_.online_mode();
+    online_period_ms_ = script_.online_period_ms();
+    online_sources_ = script_.online_sources();
+    online_link_ = script_.link(link);
+    anchored_ = false;
+    next_due_ms_ = now_ms;
+    slot_ = chan_ = 0;
+  }
+  // online: the next reading kOnlineAheadMs before it is due. Anchored (the previous reading was
+  // sent on the grid): due one period after the previous due, and chained by the scheduler
+  // (min_period). Not anchored (the first reading, or after a period with nothing to send or a
+  // stall): at once, without a period constraint, and the grid restarts from it.
+  if (anchored_) {
+    int32_t early = (int32_t)(now_ms - (next_due_ms_ - kOnlineAheadMs));
+    if (early < 0) return;
+    if ((uint32_t)early > online_period_ms_) anchored_ = false;  // fell behind
+  } else if ((int32_t)(now_ms - next_due_ms_) < 0) {
+    return;  // after a period with nothing to send: wait for the retry time
+  }
+  if (!build_online(*tx, now_ms)) {  // nothing to send: try again in a period
+    anchored_ = false;
+    next_due_ms_ = now_ms + online_period_ms_;
+    return;
+  }
+  if (anchored_) {
+    tx->min_period_us = online_period_ms_ * 1000UL;
+    next_due_ms_ += online_period_ms_;
+  } else {
+    tx->min_period_us = 0;
+    next_due_ms_ = now_ms + kOnlineAnchorMs + online_period_ms_;
+    anchored_ = true;
+  }
+  sched_->submit();
+}
+
+}  // namespace npulse

@@ -1,0 +1,136 @@
+// AVR glue: LED port, Timer1 compare interrupt, EEPROM script, the I2C bus (Wire) and the IMU.
+// Registers only, no Arduino.h.
+// LEDs: PORTA bits 0..3 = Mega pins 22..25 (LED 1..4). The whole of PORTA is written by the timer
+// interrupt: pins 26..29 (PA4..PA7) are driven low and must not be used for anything else.
+#if defined(__AVR__)
+#include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/io.h>
+
+#include "app.h"
+#include "board.h"
+#include "i2c_wire.h"
+#include "icm20948.h"
+#include "scheduler.h"
+
+#if F_CPU != 16000000UL
+#error "npulse timing assumes F_CPU = 16 MHz (Timer1 at F_CPU/8 = 2 ticks per microsecond)"
+#endif
+
+namespace npulse {
+Scheduler g_sched;
+App g_app;
+WireBus g_i2c;
+Icm20948 g_imu;
+}  // namespace npulse
+
+// The value the next compare interrupt writes to PORTA (read by the naked trampoline below).
+extern "C" {
+volatile uint8_t npulse_port_next = 0;
+}
+
+// Compare match A (kEarlyTicks before the edge): the naked trampoline waits for the exact tick (low
+// byte of TCNT1 reaching npulse_spin_lo; 5-cycle loop, the timer ticks every 8), writes PORTA from the
+// precomputed value, then jumps to the C++ body, which arms the next compare (short, constant time)
+// and, with interrupts enabled again, refills the event queue (the edge generators). A compare that
+// interrupts a refill only does the short part. Reading TCNT1L alone uses Timer1's TEMP register:
+// nothing else may access Timer1's 16-bit registers outside this interrupt.
+extern "C" void __vector_npulse_timer1_body(void) __attribute__((signal, used, externally_visible));
+
+extern "C" {
+volatile uint8_t npulse_spin_lo = 0;
+}
+
+ISR(TIMER1_COMPA_vect, ISR_NAKED) {
+  __asm__ __volatile__(
+      "push r24\n\t"
+      "in r24, __SREG__\n\t"
+      "push r24\n\t"
+      "push r25\n\t"
+      "lds r25, npulse_spin_lo\n\t"
+      "1: lds r24, %[tcntl]\n\t"
+      "sub r24, r25\n\t"
+      "brmi 1b\n\t"  // until (int8_t)(TCNT1L - spin_lo) >= 0
+      "lds r24, npulse_port_next\n\t"
+      "out %[port], r24\n\t"
+      "pop r25\n\t"
+      "pop r24\n\t"
+      "out __SREG__, r24\n\t"
+      "pop r24\n\t"
+      "jmp __vector_npulse_timer1_body\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)),
+      [tcntl] "i"(_SFR_MEM_ADDR(TCNT1L)));
+}
+
+static volatile uint8_t g_refilling = 0;
+
+void __vector_npulse_timer1_body(void) {
+#if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the short part, PB6 (12) refill
+  PORTB |= (1 << PB7);
+#endif
+  uint32_t now;
+  uint16_t ocr = npulse::g_sched.on_compare(&now);
+  OCR1A = ocr;
+  npulse_port_next = npulse::g_sched.port_next();
+  npulse_spin_lo = npulse::g_sched.spin_lo();
+#if defined(NPULSE_ISR_PROBE)
+  PORTB &= (uint8_t)~(1 << PB7);
+#endif
+  if (g_refilling) return;
+  g_refilling = 1;
+  sei();
+#if defined(NPULSE_ISR_PROBE)
+  PORTB |= (1 << PB6);
+#endif
+  npulse::g_sched.refill(now);
+#if defined(NPULSE_ISR_PROBE)
+  PORTB &= (uint8_t)~(1 << PB6);
+#endif
+  cli();
+  g_refilling = 0;
+}
+
+static uint8_t read_eeprom(uint16_t addr, const void*) {
+  return eeprom_read_byte((const uint8_t*)(uintptr_t)addr);
+}
+
+namespace npulse {
+
+void board_setup() {
+  PORTA = 0;
+  DDRA = 0xFF;  // PA0..PA3 LEDs; PA4..PA7 driven low (the ISR writes the whole port)
+#if defined(NPULSE_ISR_PROBE)
+  DDRB |= (1 << PB7) | (1 << PB6);
+#endif
+  g_sched.init();
+  g_i2c.begin(400000);
+  g_imu.init(&g_i2c);
+  g_app.init(&g_sched, read_eeprom, nullptr, (uint16_t)(E2END + 1), &g_imu);
+  g_app.poll(0);  // first transmission pending before the timer starts
+
+  uint8_t sreg = SREG;
+  cli();
+  TCCR1A = 0;  // normal mode (the Arduino core set up 8-bit PWM)
+  TCCR1B = 0;
+  TCCR1C = 0;
+  TCNT1 = 0;
+  TIFR1 = 0xFF;  // clear pending flags
+  OCR1A = g_sched.start(TCNT1);
+  npulse_port_next = g_sched.port_next();
+  npulse_spin_lo = g_sched.spin_lo();
+  TIMSK1 = (1 << OCIE1A);
+  TCCR1B = (1 << CS11);  // F_CPU / 8 = 2 MHz
+  SREG = sreg;
+}
+
+void board_loop(uint32_t now_ms) {
+  g_app.poll(now_ms);
+#if defined(NPULSE_I2C_STRESS)  // test build: keep the I2C bus busy all the time
+  ImuReading r;
+  g_imu.read(r);
+#endif
+}
+void board_host_byte(uint8_t b) { g_app.on_host_byte(b); }
+void board_mavlink_byte(uint8_t b) { g_app.on_mavlink_byte(b); }
+
+}  // namespace npulse
+#endif  // __AVR__

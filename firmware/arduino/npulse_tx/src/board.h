@@ -1,0 +1,10 @@
+// npulse transmitter: AVR glue (Arduino Mega 2560), called by the sketch (npulse_tx.ino).
+#pragma once
+#include <stdint.h>
+
+namespace npulse {
+void board_setup();
+void board_loop(uint32_t now_ms);  // now_ms: millis()
+void board_host_byte(uint8_t b);     // a byte received on Serial (UART0, host link)
+void board_mavlink_byte(uint8_t b);  // a byte received on Serial1 (UART1, MAVLink)
+}  // namespace npulse

@@ -1,0 +1,130 @@
+#include "scheduler.h"
+
+namespace npulse {
+
+static inline bool tick_before(uint32_t a, uint32_t b) { return (int32_t)(a - b) < 0; }
+
+void Scheduler::init() {
+  armed_ = write_ = 0;
+  event_armed_ = false;
+  port_ = port_next_ = 0;
+  events_ = late_ = 0;
+  q_head_ = q_tail_ = 0;
+  active_ = 0;
+  pending_ = 0;
+  running_ = false;
+  have_prev_ = false;
+  base_ = prev_start_ = earliest_next_ = 0;
+  tx_started_ = 0;
+}
+
+uint16_t Scheduler::start(uint32_t tcnt) {
+  armed_ = write_ = tcnt + kMaxStepTicks;  // the first compare: an idle wake
+  port_next_ = port_;
+  event_armed_ = false;
+  return (uint16_t)armed_;
+}
+
+Transmission* Scheduler::submit_buffer() {
+  if (pending_) return nullptr;
+  return &buf_[active_ ^ 1];
+}
+
+void Scheduler::submit() {
+  NPULSE_BARRIER();  // the buffer's contents before the flag
+  pending_ = 1;
+}
+
+uint16_t Scheduler::on_compare(uint32_t* now_out) {
+  const uint32_t now = write_;  // the port was just written at this tick
+  if (now_out) *now_out = now;
+  uint8_t head = q_head_;
+  if (event_armed_) {  // the queue head was just written to the port
+    port_ = port_next_;
+    ++events_;
+    q_head_ = ++head;
+  }
+  uint32_t next;
+  if (head != q_tail_) {
+    PortEvent& e = q_[head & (kQueueLen - 1)];
+    uint32_t delta = e.tick - now;
+    if ((int32_t)delta < (int32_t)(kEarlyTicks + kMinLeadTicks)) {  // missed (refill too slow)
+      ++late_;
+      e.tick = now + kEarlyTicks + kMinLeadTicks;  // as soon as possible
+      delta = kEarlyTicks + kMinLeadTicks;
+    }
+    if (delta > kMaxStepTicks) {
+      next = write_ = now + kStepTicks;
+      port_next_ = port_;
+      event_armed_ = false;
+    } else {
+      write_ = e.tick;
+      next = e.tick - kEarlyTicks;
+      port_next_ = e.port;
+      event_armed_ = true;
+    }
+  } else {
+    next = write_ = now + kIdleStepTicks;
+    port_next_ = port_;
+    event_armed_ = false;
+  }
+  armed_ = next;
+  return (uint16_t)next;
+}
+
+bool Scheduler::try_start(uint32_t now) {
+  if (!pending_) return false;
+  const uint8_t a = active_ ^ 1;
+  const Transmission& tx = buf_[a];
+  // From idle (queue empty) the armed compare is a wake-up at most kMaxStepTicks away: start after
+  // it. Otherwise queued events precede the start, and G_T separates it from the last of them.
+  uint32_t start = q_head_ == q_tail_ ? now + kStartLeadTicks : now;
+  if (have_prev_) {
+    // after a long idle time the previous transmission no longer constrains (its ticks would soon
+    // look like the future once the 32-bit difference wraps)
+    if ((now - prev_start_) > 0x40000000UL && !tick_before(now, earliest_next_)) {
+      have_prev_ = false;
+    } else {
+      if (tick_before(start, earliest_next_)) start = earliest_next_;
+      if (tx.min_period_us) {
+        uint32_t period = tx.min_period_us > kMaxPeriodUs ? kMaxPeriodUs : tx.min_period_us;
+        uint32_t req = prev_start_ + kTicksPerUs * period;
+        if (tick_before(start, req)) start = req;
+      }
+    }
+  }
+  active_ = a;
+  NPULSE_BARRIER();
+  pending_ = 0;
+  base_ = start;
+  prev_start_ = start;
+  have_prev_ = true;
+  ++tx_started_;
+  gen_.begin(&buf_[a].link, &buf_[a]);
+  if (gen_.done()) {  // nothing to show: it still occupies its slot (start .. start + G_T)
+    earliest_next_ = start + kTicksPerUs * buf_[a].link.g_t;
+    return false;
+  }
+  running_ = true;
+  return true;
+}
+
+void Scheduler::refill(uint32_t now) {
+  for (;;) {
+    const uint8_t tail = q_tail_;
+    if ((uint8_t)(tail - q_head_) >= kQueueLen) return;  // full
+    if (!running_ && !try_start(now)) return;
+    PortEvent& e = q_[tail & (kQueueLen - 1)];
+    e.tick = base_ + kTicksPerUs * gen_.next_time();
+    e.port = gen_.next_port();
+    gen_.advance();
+    if (gen_.done()) {
+      earliest_next_ = base_ + kTicksPerUs * (gen_.end_time() + buf_[active_].link.g_t);
+      running_ = false;
+    }
+    NPULSE_BARRIER();  // the event before the index
+    q_tail_ = (uint8_t)(tail + 1);
+  }
+}
+
+}  // namespace npulse

@@ -1,0 +1,173 @@
+#include "timeline.h"
+
+namespace npulse {
+
+LinkParams default_link_params() {
+  LinkParams p;
+  p.t_on = cb::kPulseOnUs;
+  p.t_off = cb::kPulseOffUs;
+  p.b = cb::kSymbolOffUs;
+  p.g = cb::kMessageGapUs;
+  p.g_t = cb::kTransmissionGapUs;
+  p.r = cb::kRedundancy;
+  p.scheme = SCHEME_DYNAMIC;
+  p.n_frame = (uint8_t)(cb::kFixedFrameUs / cb::kPulsePeriodUs);  // frame = largest pulse count
+  return p;
+}
+
+bool link_params_valid(const LinkParams& p) {
+  const uint32_t q = kTimeQuantumUs;
+  if (p.t_on < q || p.t_off < q || p.b < q) return false;
+  if (p.t_on % q || p.t_off % q || p.b % q || p.g % q || p.g_t % q) return false;
+  if (p.g <= p.b || p.g_t <= p.g) return false;
+  if (p.r < 1) return false;
+  if (p.scheme != SCHEME_DYNAMIC && p.scheme != SCHEME_FIXED) return false;
+  if (p.scheme == SCHEME_FIXED && p.n_frame < 1) return false;
+  // keep every local time far from 32-bit overflow: a transmission stays well under an hour
+  if (p.t_on > 1000000UL || p.t_off > 1000000UL || p.b > 10000000UL || p.g > 10000000UL ||
+      p.g_t > 100000000UL)
+    return false;
+  return true;
+}
+
+uint8_t symbol_pulses(uint8_t sym) {
+  if (sym >= cb::kSymbolCount) return 0;
+  return NPULSE_READ_U8(&cb::kPulses[sym]);
+}
+
+void tx_clear(Transmission& tx, const LinkParams& link) {
+  tx.link = link;
+  for (uint8_t l = 0; l < kLeds; ++l) tx.n[l] = 0;
+  tx.min_period_us = 0;
+}
+
+void tx_set_led(Transmission& tx, uint8_t led, const uint8_t* syms, uint8_t n) {
+  if (led >= kLeds) return;
+  if (n > kMaxSymbols) n = kMaxSymbols;
+  for (uint8_t i = 0; i < n; ++i) tx.sym[led][i] = syms[i];
+  tx.n[led] = n;
+}
+
+void tx_set_all(Transmission& tx, const uint8_t* syms, uint8_t n) {
+  for (uint8_t l = 0; l < kLeds; ++l) tx_set_led(tx, l, syms, n);
+}
+
+// ---------------------------------------------------------------------------------------------
+// LedEdgeGen: incremental (no multiplications per edge; it runs in the timer interrupt's refill).
+// State: copy_ (0..R-1), idx_ (symbol in the copy), pulses_left_ (of this symbol, current included),
+// level_next_ (1: the next edge is the current pulse's rising edge at pulse_start_, 0: its falling).
+
+void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
+  p_ = p;
+  syms_ = syms;
+  n_ = n;
+  copy_ = 0;
+  idx_ = 0;
+  end_ = 0;
+  done_ = false;
+  tp_ = p->t_on + p->t_off;
+  frame_ = (uint32_t)p->n_frame * tp_;
+  sym_start_ = 0;
+  load_symbol();
+}
+
+// Enter the first symbol with pulses at or after idx_, starting at sym_start_. A message without
+// any (only unknown indices, or empty) gives no edges and end 0.
+void LedEdgeGen::load_symbol() {
+  uint8_t pulses = 0;
+  while (idx_ < n_ && (pulses = symbol_pulses(syms_[idx_])) == 0) ++idx_;
+  if (idx_ >= n_) {
+    done_ = true;
+    return;
+  }
+  pulses_left_ = pulses;
+  pulse_start_ = sym_start_;
+  t_next_ = sym_start_;
+  level_next_ = 1;
+}
+
+// After the last falling edge of a symbol; pulse_start_ is already the end of its last pulse period.
+void LedEdgeGen::finish_symbol() {
+  // end of this symbol's pulse periods (dynamic) or of its frame (fixed)
+  const uint32_t slot_end = p_->scheme == SCHEME_FIXED ? sym_start_ + frame_ : pulse_start_;
+  uint8_t j = (uint8_t)(idx_ + 1);
+  while (j < n_ && symbol_pulses(syms_[j]) == 0) ++j;
+  if (j < n_) {  // next symbol of this copy
+    idx_ = j;
+    sym_start_ = p_->scheme == SCHEME_FIXED ? slot_end : slot_end + p_->b;
+    load_symbol();
+    return;
+  }
+  // copy end e = slot_end (SPEC Sect. 4 rule 1); next copy at e + G (rule 2)
+  end_ = slot_end;
+  if (++copy_ >= p_->r) {
+    done_ = true;
+    return;
+  }
+  idx_ = 0;
+  sym_start_ = slot_end + p_->g;
+  load_symbol();
+}
+
+void LedEdgeGen::advance() {
+  if (done_) return;
+  if (level_next_) {
+    level_next_ = 0;
+    t_next_ = pulse_start_ + p_->t_on;
+    return;
+  }
+  pulse_start_ += tp_;
+  if (--pulses_left_) {
+    level_next_ = 1;
+    t_next_ = pulse_start_;
+    return;
+  }
+  finish_symbol();
+}
+
+// ---------------------------------------------------------------------------------------------
+
+void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
+  port_ = 0;
+  for (uint8_t l = 0; l < kLeds; ++l) led_[l].begin(p, tx->sym[l], tx->n[l]);
+  compute_next();
+}
+
+void TxEdgeGen::compute_next() {
+  bool any = false;
+  uint32_t t = 0;
+  for (uint8_t l = 0; l < kLeds; ++l) {
+    if (led_[l].done()) continue;
+    uint32_t tl = led_[l].next_time();
+    if (!any || tl < t) t = tl;
+    any = true;
+  }
+  if (!any) {
+    done_ = true;
+    end_ = 0;
+    for (uint8_t l = 0; l < kLeds; ++l)
+      if (led_[l].end_time() > end_) end_ = led_[l].end_time();
+    return;
+  }
+  done_ = false;
+  t_next_ = t;
+  uint8_t v = port_;
+  for (uint8_t l = 0; l < kLeds; ++l) {
+    if (led_[l].done() || led_[l].next_time() != t) continue;
+    if (led_[l].next_level())
+      v |= (uint8_t)(1u << l);
+    else
+      v &= (uint8_t)~(1u << l);
+  }
+  port_next_ = v;
+}
+
+void TxEdgeGen::advance() {
+  if (done_) return;
+  for (uint8_t l = 0; l < kLeds; ++l)
+    if (!led_[l].done() && led_[l].next_time() == t_next_) led_[l].advance();
+  port_ = port_next_;
+  compute_next();
+}
+
+}  // namespace npulse

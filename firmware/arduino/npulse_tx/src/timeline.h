@@ -1,0 +1,102 @@
+// npulse transmitter: the protocol timeline (protocol/SPEC.md Sect. 2 and 4) as lazy edge generators.
+// Pure C++ (no Arduino.h): compiles for AVR and natively (tests/firmware/native).
+//
+// All times are integer microseconds LOCAL to one transmission (0 = the transmission's start), so they
+// never wrap; the scheduler maps them onto timer ticks.
+#pragma once
+#include <stdint.h>
+#include "generated/npulse_codebook.h"
+
+namespace npulse {
+
+constexpr uint8_t kLeds = cb::kLeds;
+constexpr uint8_t kMaxSymbols = 32;   // per LED per message (text messages are truncated to this)
+constexpr uint8_t kLedMask = (uint8_t)((1u << kLeds) - 1u);
+
+enum Scheme : uint8_t { SCHEME_DYNAMIC = 0, SCHEME_FIXED = 1 };
+
+// Link parameters (SPEC Sect. 1 "link"), runtime-settable (host link), defaults from the codebook.
+struct LinkParams {
+  uint32_t t_on;    // pulse ON half
+  uint32_t t_off;   // pulse OFF half (t_p = t_on + t_off)
+  uint32_t b;       // B: dark after every symbol (dynamic)
+  uint32_t g;       // G: dark between copies
+  uint32_t g_t;     // G_T: minimum dark between transmissions
+  uint8_t r;        // R: copies per message
+  uint8_t scheme;   // Scheme
+  uint8_t n_frame;  // N: pulse periods per fixed frame (number of codebook symbols)
+};
+
+LinkParams default_link_params();
+// True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, and every interval a
+// positive multiple of kTimeQuantumUs, so that any two distinct edge times of a transmission (sums of
+// these intervals, on any LED) are at least one quantum apart, which the compare interrupt needs
+// (scheduler.h kMinLeadTicks). paper-90 uses multiples of 1000 µs.
+bool link_params_valid(const LinkParams& p);
+constexpr uint32_t kTimeQuantumUs = 100;
+
+// Pulse count of a codebook symbol index (0 for an unknown index).
+uint8_t symbol_pulses(uint8_t sym);
+
+// One transmission (SPEC Sect. 4): one message per LED, sent R times. n[led] == 0: the LED stays dark.
+struct Transmission {
+  LinkParams link;  // timing of this transmission (host changes apply from the next transmission on)
+  uint8_t n[kLeds];
+  uint8_t sym[kLeds][kMaxSymbols];
+  // Online scheme: start no earlier than this long after the previous transmission's start
+  // (0 = no constraint; SPEC Sect. 4 rule 3 "requested start", relative to the previous start).
+  uint32_t min_period_us;
+};
+
+// Empty transmission with the given timing.
+void tx_clear(Transmission& tx, const LinkParams& link);
+// Mode 1 / same message on every LED.
+void tx_set_all(Transmission& tx, const uint8_t* syms, uint8_t n);
+void tx_set_led(Transmission& tx, uint8_t led, const uint8_t* syms, uint8_t n);
+
+// Edges of one LED for one transmission, in order (rising first, alternating).
+class LedEdgeGen {
+ public:
+  void begin(const LinkParams* p, const uint8_t* syms, uint8_t n);
+  bool done() const { return done_; }
+  uint32_t next_time() const { return t_next_; }  // valid when !done()
+  uint8_t next_level() const { return level_next_; }  // 1 = rising
+  void advance();
+  // End e of the last copy (SPEC Sect. 4 rule 1); valid once done(). 0 for an empty message.
+  uint32_t end_time() const { return end_; }
+
+ private:
+  void load_symbol();
+  void finish_symbol();
+  const LinkParams* p_;
+  const uint8_t* syms_;
+  uint8_t n_, copy_, idx_, pulses_left_, level_next_;
+  bool done_;
+  uint32_t tp_, frame_;      // t_p, fixed frame length
+  uint32_t sym_start_;       // start of the current symbol (slot)
+  uint32_t pulse_start_;     // rising edge of the current pulse
+  uint32_t t_next_, end_;
+};
+
+// All LEDs of one transmission merged into one stream of port writes: coincident edges of different
+// LEDs give one event (SPEC Sect. 4 rule 4: LEDs run independently from the common start).
+class TxEdgeGen {
+ public:
+  void begin(const LinkParams* p, const Transmission* tx);
+  bool done() const { return done_; }
+  // Next event: time (µs from the transmission start) and the full LED bit pattern after it.
+  uint32_t next_time() const { return t_next_; }
+  uint8_t next_port() const { return port_next_; }
+  void advance();
+  // max over LEDs of e_last (valid once done()).
+  uint32_t end_time() const { return end_; }
+
+ private:
+  void compute_next();
+  LedEdgeGen led_[kLeds];
+  uint8_t port_, port_next_;
+  bool done_;
+  uint32_t t_next_, end_;
+};
+
+}  // namespace npulse

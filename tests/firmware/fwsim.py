@@ -1,0 +1,144 @@
+"""Helpers for the firmware tests: build with make, the EEPROM message script, the simavr harness.
+
+The EEPROM script format is the firmware's own (firmware/arduino/npulse_tx/src/script.h).
+"""
+
+from __future__ import annotations
+
+import binascii
+import csv
+import shutil
+import struct
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+ELF = ROOT / "build" / "firmware" / "npulse_tx.elf"
+HARNESS = ROOT / "build" / "sim" / "npulse_harness"
+F_CPU = 16_000_000
+
+REC_SCHEME, REC_ALL, REC_PER_LED, REC_MODE3, REC_VALUE1, REC_VALUE2, REC_PERIOD, REC_REDUNDANCY = range(1, 9)
+
+
+def toolchain_missing() -> str | None:
+    """Why the AVR/simavr tests cannot run here, or None."""
+    for tool in ("make", "avr-gcc", "avr-g++", "avr-size", "cc", "pkg-config"):
+        if shutil.which(tool) is None:
+            return f"{tool} not found (run tools/install_avr_toolchain.sh)"
+    if subprocess.run(["pkg-config", "--exists", "simavr"]).returncode != 0:
+        return "libsimavr-dev not installed (run tools/install_avr_toolchain.sh)"
+    if not Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino").is_dir():
+        return "arduino-core-avr not installed (run tools/install_avr_toolchain.sh)"
+    return None
+
+
+def make(*targets: str) -> subprocess.CompletedProcess:
+    r = subprocess.run(["make", "-s", "-j8", *targets], cwd=ROOT, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise AssertionError(f"make {' '.join(targets)} failed:\n{r.stdout}\n{r.stderr}")
+    return r
+
+
+def script_bytes(records: bytes, repeat: bool = False) -> bytes:
+    head = b"NP\x01" + bytes([1 if repeat else 0, len(records)])
+    if len(records) > 255:
+        raise ValueError("script records longer than 255 bytes")
+    body = head + records
+    return body + struct.pack("<H", binascii.crc_hqx(body, 0xFFFF))
+
+
+def rec_per_led(per_led_indices: list[list[int]]) -> bytes:
+    out = bytes([REC_PER_LED])
+    for syms in per_led_indices:
+        out += bytes([len(syms), *syms])
+    return out
+
+
+def rec_all(indices: list[int]) -> bytes:
+    return bytes([REC_ALL, len(indices), *indices])
+
+
+def rec_scheme(scheme: str) -> bytes:
+    return bytes([REC_SCHEME, 1 if scheme == "fixed" else 0])
+
+
+@dataclass
+class SimEdges:
+    per_led: list[np.ndarray]  # edge times in µs (float, from exact cycles)
+    csv_path: Path
+    stderr: str
+
+
+def run_harness(tmp: Path, time_us: int, eeprom: bytes | None = None, leds: int = 4,
+                extra: list[str] | None = None, elf: Path = ELF) -> SimEdges:
+    args = [str(HARNESS), str(elf), "--time-us", str(time_us), "--csv", str(tmp / "edges.csv"), "--cycles"]
+    if eeprom is not None:
+        (tmp / "eeprom.bin").write_bytes(eeprom)
+        args += ["--eeprom", str(tmp / "eeprom.bin")]
+    args += extra or []
+    r = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    if r.returncode != 0:
+        raise AssertionError(f"harness failed ({r.returncode}):\n{r.stderr}")
+    per: list[list[float]] = [[] for _ in range(leds)]
+    last_level = [0] * leds
+    with open(tmp / "edges.csv", newline="") as fh:
+        rd = csv.DictReader(fh)
+        assert rd.fieldnames == ["led", "t_us", "level", "cycle"]
+        for row in rd:
+            led, level = int(row["led"]), int(row["level"])
+            assert level != last_level[led], f"LED {led} edges do not alternate at cycle {row['cycle']}"
+            last_level[led] = level
+            per[led].append(int(row["cycle"]) / (F_CPU / 1e6))
+    return SimEdges([np.array(p) for p in per], tmp / "edges.csv", r.stderr)
+
+
+def compare_edges(sim: list[np.ndarray], want: list[np.ndarray], tol_us: float = 10.0) -> float:
+    """Align on the first edge (the firmware's time 0 is its boot time) and require every edge of every
+    LED within tol_us of the Python timeline. Returns the largest deviation."""
+    firsts = [(w[0], s[0]) for w, s in zip(want, sim) if len(w) and len(s)]
+    assert firsts, "no edges at all"
+    w0 = min(f[0] for f in firsts)
+    s0 = min(f[1] for f in firsts)
+    worst = 0.0
+    for led, (s, w) in enumerate(zip(sim, want)):
+        assert len(s) == len(w), f"LED {led}: {len(s)} edges from the firmware, {len(w)} in the timeline"
+        if not len(w):
+            continue
+        dev = np.abs((s - s0) - (w - w0))
+        i = int(np.argmax(dev))
+        assert dev[i] <= tol_us, (
+            f"LED {led} edge {i}: firmware {s[i] - s0:.2f} µs, timeline {w[i] - w0} µs "
+            f"(deviation {dev[i]:.2f} µs > {tol_us} µs)")
+        worst = max(worst, float(dev[i]))
+    return worst
+
+
+def decode(cb, sim: SimEdges):
+    """The protocol's reference decoder on the emulated LED edges (rounded to integer µs)."""
+    from npulse.protocol.decoder import decode_edges
+
+    return decode_edges(cb, [np.rint(e).astype(np.int64) for e in sim.per_led])
+
+
+def group_messages(messages):
+    """Decoded messages grouped by transmission (same start within 1 ms), in time order."""
+    groups: list[list] = []
+    for m in sorted(messages, key=lambda m: (m.start_us, m.leds)):
+        if groups and abs(m.start_us - groups[-1][0].start_us) < 1000:
+            groups[-1].append(m)
+        else:
+            groups.append([m])
+    return groups
+
+
+def timed_chunks(chunks: list[tuple[int, bytes]]) -> bytes:
+    """The harness's --uartN-timed format: (t_us, bytes) chunks released at their times."""
+    return b"".join(struct.pack("<QI", t, len(b)) + b for t, b in chunks)
+
+
+def rec_online(mode: int, period_ms: int, sources: int) -> bytes:
+    """Online scheme record; sources: 1 local IMU, 2 flight controller, 4 flight controller IMU."""
+    return bytes([9, mode]) + struct.pack("<I", period_ms) + bytes([sources])
