@@ -20,6 +20,8 @@ COMMAND_MODULES = (
     "npulse.host.cmd_figures",
     "npulse.host.cmd_decode",
     "npulse.host.events.cli",
+    "npulse.host.bridge.cli",
+    "npulse.host.ground.cli",
     "npulse.host.demo",
 )
 

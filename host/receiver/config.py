@@ -39,6 +39,7 @@ class ReceiverConfig:
     radius_px: float = 5.0
     burst_us: int = 400  # events of one polarity within this window form an edge
     burst_min: int = 2
+    guard_us: int | None = None  # ignore other-polarity events this soon after an edge (None: 0.3 t_on)
     # decoding: edge jitter bound used by the decoder (None: the codebook's)
     jitter_tolerance: float | None = 0.45
     scheme: str = "dynamic"

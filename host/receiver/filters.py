@@ -1,7 +1,7 @@
 """Event filters with per-pixel state carried across calls (Sect. II-B).
 
-All kernels walk events in time order and keep, per pixel, the time of its last event (and of
-its last event of each polarity), so results do not depend on how the stream is chunked.
+The kernel walks events in time order and keeps, per pixel, the time of its last event of each
+polarity, so results do not depend on how the stream is chunked.
 - refractory: drop an event less than ``refractory_us`` after the previous event of its pixel;
 - high-pass (detection only): keep an event whose pixel fired the *other* polarity within
   ``highpass_us`` — the fast ON/OFF alternation of a blinking LED, not slow lamp flicker or drift;
@@ -15,20 +15,38 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-NEVER = np.int64(-(2**62))
+NEVER = np.int32(-(2**31) + 1)
+REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int32 never overflows
 
 
 class PixelState:
-    """Per pixel, one row of 4 times (µs): last event, last OFF, last ON, last event kept for decoding.
-    One row per pixel keeps a pixel's state in one cache line."""
+    """Per pixel one row of 4 int32: last OFF, last ON, last event kept for decoding (µs, relative
+    to ``base``), and the event count of the current hot-pixel period. 16 bytes per pixel keep a
+    pixel's state in one cache line and the whole sensor's in ~15 MB."""
 
     def __init__(self, width: int, height: int):
         self.width, self.height = width, height
-        self.times = np.full((width * height, 4), NEVER, dtype=np.int64)
+        self.rows = np.zeros((width * height, 4), dtype=np.int32)
+        self.rows[:, :3] = NEVER
+        self.base: int | None = None
+
+    def rebase(self, t_first: int) -> None:
+        """Keep event times minus ``base`` within int32 (called before each batch of events)."""
+        if self.base is None:
+            self.base = int(t_first)
+        shift = int(t_first) - self.base
+        if shift > REBASE_AFTER:
+            times = self.rows[:, :3].astype(np.int64) - shift
+            self.rows[:, :3] = np.maximum(times, NEVER).astype(np.int32)
+            self.base += shift
+
+    @property
+    def counts(self) -> np.ndarray:
+        return self.rows[:, 3]
 
 
 @njit(cache=True)
-def _filter_kernel(x, y, t, p, width, height, refractory, highpass, neighbour, hot, times, counts,
+def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, neighbour, hot, rows,
                    keep_raw, keep_det):
     outside = 0
     for i in range(t.size):
@@ -40,18 +58,18 @@ def _filter_kernel(x, y, t, p, width, height, refractory, highpass, neighbour, h
             outside += 1
             continue
         k = yi * width + xi
-        counts[k] += 1
-        ti = t[i]
+        rows[k, 3] += 1
+        ti = np.int32(t[i] - base)
         pi = 1 if p[i] > 0 else 0
-        if hot[k] or (refractory > 0 and ti - times[k, 0] < refractory):
-            times[k, 0] = ti
+        last = max(rows[k, 0], rows[k, 1])
+        if hot[k] or (refractory > 0 and ti - last < refractory):
+            rows[k, pi] = ti
             keep_raw[i] = False
             keep_det[i] = False
             continue
-        times[k, 0] = ti
         keep_raw[i] = True
-        fast = ti - times[k, 2 - pi] <= highpass  # column 1 = last OFF, 2 = last ON: the other polarity
-        times[k, 1 + pi] = ti
+        fast = ti - rows[k, 1 - pi] <= highpass  # the other polarity fired this recently
+        rows[k, pi] = ti
         near = False
         if fast:
             for dy in range(-1, 2):
@@ -62,41 +80,43 @@ def _filter_kernel(x, y, t, p, width, height, refractory, highpass, neighbour, h
                     xx = xi + dx
                     if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
                         continue
-                    if ti - times[yy * width + xx, 3] <= neighbour:
+                    if ti - rows[yy * width + xx, 2] <= neighbour:
                         near = True
-        times[k, 3] = ti
+        rows[k, 2] = ti
         keep_det[i] = near
     return outside
 
 
 def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus") -> tuple[np.ndarray, np.ndarray, int]:
     """(keep for decoding, keep for detection, events outside the sensor); updates ``state`` and
-    the census. Events outside the sensor are never kept."""
+    the census counts. Events outside the sensor are never kept."""
     n = ev.size
     keep_raw = np.empty(n, dtype=np.bool_)
     keep_det = np.empty(n, dtype=np.bool_)
     outside = 0
     if n:
-        outside = _filter_kernel(ev["x"], ev["y"], ev["t"], ev["p"], state.width, state.height, cfg.refractory_us,
-                       cfg.highpass_us, cfg.neighbour_us, hot.mask, state.times, hot.counts, keep_raw, keep_det)
+        state.rebase(int(ev["t"][0]))
+        outside = _filter_kernel(ev["x"], ev["y"], ev["t"], ev["p"], state.base, state.width, state.height,
+                                 cfg.refractory_us, cfg.highpass_us, cfg.neighbour_us, hot.mask, state.rows,
+                                 keep_raw, keep_det)
     return keep_raw, keep_det, int(outside)
 
 
 class HotPixelCensus:
-    """Counts events per pixel over fixed periods of event time; after each period, a pixel whose
-    count exceeds ``ratio`` x the largest of its 8 neighbours (and ``min_count``) is masked."""
+    """After each period of event time, a pixel whose count (kept by the filter kernel in
+    ``PixelState``) exceeds ``ratio`` x the largest of its 8 neighbours, and ``min_count``, is masked."""
 
-    def __init__(self, width: int, height: int, period_us: int, ratio: float, min_count: int):
-        self.width, self.height = width, height
+    def __init__(self, state: PixelState, period_us: int, ratio: float, min_count: int):
+        self.state = state
+        self.width, self.height = state.width, state.height
         self.period, self.ratio, self.min_count = period_us, ratio, min_count
-        self.counts = np.zeros(width * height, dtype=np.int64)
-        self.mask = np.zeros(width * height, dtype=np.bool_)
+        self.mask = np.zeros(self.width * self.height, dtype=np.bool_)
         self.period_index: int | None = None
         self.masked_total = 0
 
     def tick(self, t_start: int) -> None:
-        """Called before the events of a step that starts at ``t_start`` are counted (by the filter
-        kernel); runs the census when a new period begins. Steps never straddle a period."""
+        """Called before the events of a step that starts at ``t_start`` are counted; runs the
+        census when a new period begins. Steps never straddle a period."""
         idx = t_start // self.period if self.period > 0 else 0
         if self.period_index is None:
             self.period_index = idx
@@ -105,7 +125,7 @@ class HotPixelCensus:
             self.period_index = idx
 
     def _census(self) -> None:
-        c = self.counts.reshape(self.height, self.width)
+        c = self.state.counts.reshape(self.height, self.width)
         pad = np.pad(c, 1)
         neigh = np.zeros_like(c)
         for dy in (-1, 0, 1):
@@ -115,4 +135,4 @@ class HotPixelCensus:
         hot = (c >= self.min_count) & (c > self.ratio * neigh)
         self.mask |= hot.ravel()
         self.masked_total = int(self.mask.sum())
-        self.counts[:] = 0
+        self.state.rows[:, 3] = 0

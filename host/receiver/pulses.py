@@ -3,9 +3,11 @@
 A rising edge is a burst of ON events while the LED is believed OFF; a falling edge a burst of OFF
 events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us``;
 ``need`` adapts to the LED: a quarter of the running mean burst size of the track (at least
-``burst_min``, at most 8), so a bright LED is not fooled by noise events that fall in its disc. The
-edge time is the first event of the burst; events of the current level within ``t_on`` of its edge
-are that burst's tail. A burst of the polarity the LED already has (later than that) means an edge
+``burst_min``, at most 16), so a bright LED is not fooled by noise events that fall in its disc. The
+edge time is the first event of the burst; events of the current level within ``t_p - guard_us`` of
+its edge are that burst's tail (a new burst of that level cannot come sooner), and events of the other polarity within ``guard_us`` of it are the late tail
+of the transition before (a LED's events keep coming for up to a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at least a
+quarter of the mean burst, uncapped: the slow decay after a transition is no burst) means an edge
 was missed: the missing edge is inserted ``t_on`` after (or before) the last one, so one lost burst
 does not merge two pulses. All state is carried across calls, so chunking does not change the result.
 """
@@ -29,31 +31,40 @@ def new_state(n_tracks: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _extract(x, y, t, p, keep, label, width, state, burst_us, burst_min, t_on, out_track, out_t, out_level):
+def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, burst_min, t_on, t_p, guard_us, out_track,
+             out_t, out_level):
     n_out = 0
     for i in range(t.size):
         if not keep[i]:
             continue
-        k = label[np.int64(y[i]) * width + np.int64(x[i])]
+        xi = np.int64(x[i])
+        yi = np.int64(y[i])
+        if not coarse[(yi >> 3) * coarse_w + (xi >> 3)]:
+            continue  # no track disc in this 8 x 8 block (a small table that stays in cache)
+        k = label[yi * width + xi]
         if k < 0:
             continue
         ti = t[i]
         pol = 1 if p[i] > 0 else 0
-        if pol == state[k, 0] and ti - state[k, 4] < t_on:
-            if ti - state[k, 4] <= burst_us:
+        since = ti - state[k, 4]
+        if pol == state[k, 0] and since < t_p - guard_us:
+            if since <= burst_us:
                 state[k, 5] += 1  # size of the burst that made the current edge
             continue
+        if pol != state[k, 0] and since < guard_us:
+            continue  # late events of the previous transition, still arriving after this edge
         if state[k, 2] != pol or ti - state[k, 1] > burst_us:
             state[k, 1] = ti
             state[k, 2] = pol
             state[k, 3] = 1
         else:
             state[k, 3] += 1
-        need = state[k, 6] // 64  # a quarter of the mean burst size (mean kept x16)
-        if need < burst_min:
-            need = burst_min
-        if need > 8:
-            need = 8
+        quarter = state[k, 6] // 64  # a quarter of the mean burst size (mean kept x16)
+        need = min(max(quarter, burst_min), 16)
+        if pol == state[k, 0]:
+            # a second burst of the current level means a missed edge only if it is a real burst,
+            # not the slow decay that follows a transition
+            need = max(quarter, burst_min)
         if state[k, 3] == need:
             edge_t = state[k, 1]
             level = state[k, 0]
@@ -80,13 +91,16 @@ def _extract(x, y, t, p, keep, label, width, state, burst_us, burst_min, t_on, o
     return n_out
 
 
-def extract_edges(ev: np.ndarray, keep: np.ndarray, label: np.ndarray, width: int, state: np.ndarray,
-                  burst_us: int, burst_min: int, t_on: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(track row, edge time, level) of every edge found in the kept events on labelled pixels."""
+def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, coarse_w: int, label: np.ndarray,
+                  width: int, state: np.ndarray,
+                  burst_us: int, burst_min: int, t_on: int, t_p: int, guard_us: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(track row, edge time, level) of every edge found in the kept events on labelled pixels;
+    ``coarse`` marks the 8 x 8 pixel blocks (``coarse_w`` per row) that hold any labelled pixel."""
     cap = 2 * int(keep.sum()) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
-    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, label, width, state, burst_us, burst_min, t_on,
-                 out_track, out_t, out_level)
+    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, coarse, coarse_w, label, width, state, burst_us, burst_min, t_on, t_p,
+                 guard_us, out_track, out_t, out_level)
     return out_track[:n], out_t[:n], out_level[:n]

@@ -78,9 +78,9 @@ class Receiver:
         if cfg.jitter_tolerance is not None:
             link = replace(link, jitter_tolerance=cfg.jitter_tolerance)
         self.cb = replace(codebook, link=link)
+        self.guard_us = cfg.guard_us if cfg.guard_us is not None else int(0.3 * min(link.t_on, link.t_off))
         self.pixels = PixelState(cfg.width, cfg.height)
-        self.hot = HotPixelCensus(cfg.width, cfg.height, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio,
-                                  cfg.hot_pixel_min)
+        self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
         self.tracker = Tracker(cfg.gate_px, cfg.track_timeout_us, cfg.position_gain, cfg.velocity_gain)
         self.hist_steps: deque[np.ndarray] = deque()
         self.hist_sum = None
@@ -89,8 +89,9 @@ class Receiver:
         self.track_row: dict[int, int] = {}
         self.decoders: dict[int, StreamDecoder] = {}
         self.label = np.full(cfg.width * cfg.height, -1, dtype=np.int32)
-        self.pending = np.zeros(0, dtype=EVENT_DTYPE)
-        self.pending_t = np.zeros(0, dtype=np.int64)
+        self.coarse_w = -(-cfg.width // 8)
+        self.coarse = np.zeros(self.coarse_w * -(-cfg.height // 8), dtype=np.bool_)
+        self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
         self.step = None  # index of the next step to process
         self.voting: list[Message] = []
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
@@ -106,12 +107,12 @@ class Receiver:
         if events.size == 0:
             return []
         self.stats["events"] += int(events.size)
-        t = events["t"]
+        t = np.ascontiguousarray(events["t"])
         if events.size > 1 and np.any(t[1:] < t[:-1]):
             self.stats["unsorted_chunks"] += 1
             self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
-            events = events[np.argsort(t, kind="stable")]
-            t = events["t"]
+            order = np.argsort(t, kind="stable")
+            events, t = events[order], t[order]
         if self.step is None:
             self.step = int(t[0]) // self.cfg.step_us
         start = self.step * self.cfg.step_us
@@ -119,18 +120,19 @@ class Receiver:
             n_late = int(np.searchsorted(t, start, side="left"))
             self.stats["late_events"] += n_late
             self._warn("late", "events older than the step being processed were dropped (late events)")
-            events = events[n_late:]
+            events, t = events[n_late:], t[n_late:]
             if events.size == 0:
                 return []
-        if self.pending.size and events["t"][0] < self.pending_t[-1]:
-            merged = np.concatenate((self.pending, events))
-            self.pending = merged[np.argsort(merged["t"], kind="stable")]
+        if self.chunks and t[0] < self.chunks[-1][1][-1]:
+            merged = np.concatenate([c for c, _ in self.chunks] + [events])
+            order = np.argsort(merged["t"], kind="stable")
+            merged = merged[order]
+            self.chunks = deque([(merged, np.ascontiguousarray(merged["t"]))])
             self.stats["unsorted_chunks"] += 1
             self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
         else:
-            self.pending = np.concatenate((self.pending, events)) if self.pending.size else events
-        self.pending_t = np.ascontiguousarray(self.pending["t"])
-        last = int(self.pending_t[-1])
+            self.chunks.append((events, t))
+        last = int(self.chunks[-1][1][-1])
         out: list[Message] = []
         while (self.step + 1) * self.cfg.step_us <= last:
             out += self._run_step(final=False)
@@ -141,7 +143,7 @@ class Receiver:
         out: list[Message] = []
         if self.step is None:
             return out
-        while self.pending.size:
+        while self.chunks:
             out += self._run_step(final=False)
         now = (self.step) * self.cfg.step_us
         for tid, dec in self.decoders.items():
@@ -151,10 +153,22 @@ class Receiver:
 
     # -- one step ----------------------------------------------------------------------------
     def _take_step_events(self) -> np.ndarray:
+        """The buffered events of the current step (views where they lie in one chunk)."""
         end = (self.step + 1) * self.cfg.step_us
-        i = int(np.searchsorted(self.pending_t, end, side="left"))
-        ev, self.pending, self.pending_t = self.pending[:i], self.pending[i:], self.pending_t[i:]
-        return ev
+        parts = []
+        while self.chunks:
+            ev, t = self.chunks[0]
+            i = int(np.searchsorted(t, end, side="left"))
+            if i == t.size:
+                parts.append(ev)
+                self.chunks.popleft()
+                continue
+            parts.append(ev[:i])
+            self.chunks[0] = (ev[i:], t[i:])
+            break
+        if not parts:
+            return np.zeros(0, dtype=EVENT_DTYPE)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def _run_step(self, final: bool) -> list[Message]:
         cfg = self.cfg
@@ -254,15 +268,20 @@ class Receiver:
                 ys < cfg.height)
             idx = (ys[inside] * cfg.width + xs[inside]).astype(np.int64)
             self.label[idx] = row
-            painted.append(idx)
+            blocks = (ys[inside] >> 3) * self.coarse_w + (xs[inside] >> 3)
+            self.coarse[blocks] = True
+            painted.append((idx, blocks))
         if ev.size and painted:
-            tr_idx, t_edge, level = extract_edges(ev, keep, self.label, cfg.width, self.pulse_state, cfg.burst_us,
-                                                  cfg.burst_min, self.cb.link.t_on)
+            tr_idx, t_edge, level = extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width,
+                                                  self.pulse_state, cfg.burst_us,
+                                                  cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p,
+                                                  self.guard_us)
         else:
             tr_idx = np.zeros(0, dtype=np.int64)
             t_edge = tr_idx
-        for idx in painted:
+        for idx, blocks in painted:
             self.label[idx] = -1
+            self.coarse[blocks] = False
         row_to_tid = {row: tid for tid, row in self.track_row.items()}
         if tr_idx.size:
             order = np.argsort(tr_idx, kind="stable")
