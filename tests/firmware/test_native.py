@@ -1,4 +1,4 @@
-"""The firmware's pure C++ logic (scheduler, timeline edges, Float5, script) under g++ with
+"""The firmware's pure C++ logic (scheduler, timeline edges, Float5, script, telemetry, IMU, host link) under g++ with
 AddressSanitizer and UBSan: `make firmware-test-native`."""
 
 import re

@@ -12,4 +12,10 @@ void loop() {
   while (Serial.available() > 0) npulse::board_host_byte((uint8_t)Serial.read());
   while (Serial1.available() > 0) npulse::board_mavlink_byte((uint8_t)Serial1.read());
   npulse::board_loop(millis());
+  // host-link replies (ACK, STATUS): only what fits in Serial's TX buffer, never waiting
+  for (int room = Serial.availableForWrite(); room > 0; --room) {
+    int c = npulse::board_host_tx();
+    if (c < 0) break;
+    Serial.write((uint8_t)c);
+  }
 }

@@ -2,6 +2,11 @@
 
 #include "modes.h"
 
+#if defined(__AVR__)
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#endif
+
 #ifndef NPULSE_DEFAULT_FLAGS
 #define NPULSE_DEFAULT_FLAGS 0
 #endif
@@ -42,10 +47,59 @@ void App::init(Scheduler* sched, ByteReader user_rd, const void* user_ctx, uint1
   online_period_ms_ = kDefaultOnlinePeriodMs;
   next_due_ms_ = 0;
   online_link_ = link;
-  host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = 0;
+  host_.init();
+  host_set_ = 0;
+  now_ms_ = 0;
+  host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = host_tx_ = 0;
 }
 
-void App::on_host_byte(uint8_t) { ++host_bytes_; }
+void App::on_host_byte(uint8_t b) {
+  ++host_bytes_;
+  host_.on_byte(b, *this);
+}
+
+void App::host_set_mode(uint8_t mode, uint8_t scheme) {
+  host_set_ |= HOST_MODE;
+  link.scheme = scheme;
+  online_link_.scheme = scheme;
+  if (mode != online_mode_) chan_ = 0;
+  online_mode_ = mode;
+}
+
+void App::host_set_timing(const LinkParams& lp, uint32_t online_period_ms) {
+  host_set_ |= HOST_TIMING;
+  link = lp;
+  const uint8_t scheme = online_link_.scheme;
+  online_link_ = lp;
+  online_link_.scheme = scheme;
+  if (online_period_ms != online_period_ms_) {
+    online_period_ms_ = online_period_ms;
+    if (phase_ == PHASE_ONLINE) {  // the reading grid restarts with the new period
+      anchored_ = false;
+      next_due_ms_ = now_ms_;
+    }
+  }
+}
+
+void App::host_status(HostStatus& s) const {
+  s.mode = online_mode_;
+  s.scheme = link.scheme;
+  s.fingerprint = cb::kFingerprint;
+  s.mavlink_ok = (uint16_t)telemetry_.frames();
+  s.mavlink_bad = (uint16_t)(telemetry_.bad_crc() + telemetry_.garbage());
+  s.imu_ok = imu_ && imu_->ok() ? 1 : 0;
+  s.uptime_ms = now_ms_;
+#if defined(__AVR__)
+  const uint8_t sreg = SREG;  // the scheduler's counter changes in the timer interrupt
+  cli();
+#endif
+  s.transmissions = (uint16_t)sched_->tx_started();
+#if defined(__AVR__)
+  SREG = sreg;
+#endif
+  s.frames_ok = s.frames_rejected = 0;  // HostLink's
+  s.queue = 0;
+}
 void App::on_mavlink_byte(uint8_t b) {
   ++mavlink_bytes_;
   telemetry_.on_byte(b);
@@ -140,11 +194,20 @@ bool App::build_online(Transmission& tx, uint32_t now_ms) {
 }
 
 void App::poll(uint32_t now_ms) {
+  now_ms_ = now_ms;
   telemetry_.poll(now_ms);
   if (imu_) imu_->poll(now_ms);
-  if (phase_ == PHASE_DONE) return;
   Transmission* tx = sched_->submit_buffer();
   if (!tx) return;
+  if (host_.queued()) {  // host transmissions go first; the reading grid restarts after them
+    host_tx_build(host_.front(), *tx);
+    host_.pop();
+    ++host_tx_;
+    anchored_ = false;
+    sched_->submit();
+    return;
+  }
+  if (phase_ == PHASE_DONE) return;
   if (phase_ == PHASE_SCRIPT) {
     ScriptStep st = script_.step(*tx, link);
     if (st == STEP_TX) {
@@ -155,11 +218,13 @@ void App::poll(uint32_t now_ms) {
       phase_ = PHASE_DONE;
       return;
     }
-    phase_ = PHASE_ONLINE;  // STEP_ONLINE
-    online_mode_ = script_.online_mode();
-    online_period_ms_ = script_.online_period_ms();
+    phase_ = PHASE_ONLINE;  // STEP_ONLINE (what the host has set wins over the script)
+    if (!(host_set_ & HOST_MODE)) online_mode_ = script_.online_mode();
+    if (!(host_set_ & HOST_TIMING)) online_period_ms_ = script_.online_period_ms();
     online_sources_ = script_.online_sources();
     online_link_ = script_.link(link);
+    if (host_set_ & HOST_MODE) online_link_.scheme = link.scheme;
+    if (host_set_ & HOST_TIMING) online_link_.r = link.r;
     anchored_ = false;
     next_due_ms_ = now_ms;
     slot_ = chan_ = 0;

@@ -1,9 +1,11 @@
 // npulse transmitter: application logic. Offline scheme: a message script (EEPROM or the
 // compiled-in default); online scheme: a sensor reading every period (default 3 s) in mode 1 or 2,
-// "IMU fault" while the IMU does not answer. Keeps the scheduler fed. Pure C++ (no Arduino.h);
+// "IMU fault" while the IMU does not answer; host-link commands (src/hostlink.h), whose
+// transmissions go ahead of the script's and the readings. Keeps the scheduler fed. Pure C++ (no Arduino.h);
 // src/board.cpp wires it to the hardware, time comes in as a parameter (ms).
 #pragma once
 #include <stdint.h>
+#include "hostlink.h"
 #include "icm20948.h"
 #include "scheduler.h"
 #include "script.h"
@@ -48,20 +50,34 @@ class App {
   void poll(uint32_t now_ms);
   bool user_script() const { return user_script_; }
   bool online() const { return phase_ == PHASE_ONLINE; }
-  // Bytes from the host link (UART0) and the flight controller (UART1, MAVLink). The frame parsers
-  // come later (issue 3); for now they are counted and dropped.
+  // Bytes from the host link (UART0, src/hostlink.h: frames executed at once, replies in
+  // host().tx_*) and the flight controller (UART1, MAVLink). Main-loop context.
   void on_host_byte(uint8_t b);
   void on_mavlink_byte(uint8_t b);
+  HostLink& host() { return host_; }
+  const HostLink& host() const { return host_; }
+  // ---- host commands (called by HostLink after validation) ----
+  // SET_MODE 1 / 2: the online scheme's mode and the scheme (dynamic / fixed) of what follows.
+  void host_set_mode(uint8_t mode, uint8_t scheme);
+  // SET_TIMING: the link of what follows (script, online readings, host sends) and the online period.
+  void host_set_timing(const LinkParams& lp, uint32_t online_period_ms);
+  // STATUS fields the app knows (mode, scheme, fingerprint, MAVLink counters, IMU, uptime,
+  // transmissions); HostLink fills in its own counters and queue.
+  void host_status(HostStatus& s) const;
+  uint8_t mode() const { return online_mode_; }
+  uint32_t online_period_ms() const { return online_period_ms_; }
+  uint32_t host_transmissions() const { return host_tx_; }  // handed to the scheduler
   uint32_t host_bytes() const { return host_bytes_; }
   uint32_t mavlink_bytes() const { return mavlink_bytes_; }
   const Telemetry& telemetry() const { return telemetry_; }
   uint32_t readings() const { return readings_; }
   uint32_t imu_faults_sent() const { return imu_faults_; }
   uint32_t link_lost_sent() const { return link_lost_; }
-  LinkParams link;  // current timing (host-settable later)
+  LinkParams link;  // current timing (base of everything that follows; SET_TIMING / SET_MODE)
 
  private:
   enum Phase : uint8_t { PHASE_SCRIPT, PHASE_ONLINE, PHASE_DONE };
+  enum HostSet : uint8_t { HOST_MODE = 1, HOST_TIMING = 2 };  // what the host has set (wins over the script)
   // Fill tx with the next reading of the cycle; false when no source has anything to send.
   bool build_online(Transmission& tx, uint32_t now_ms);
   void next_slot();
@@ -75,7 +91,10 @@ class App {
   uint8_t online_mode_, online_sources_, slot_, chan_;
   uint32_t online_period_ms_, next_due_ms_;
   LinkParams online_link_;
-  uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_;
+  HostLink host_;
+  uint8_t host_set_;
+  uint32_t now_ms_;  // of the latest poll (host commands and STATUS uptime)
+  uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_, host_tx_;
 };
 
 }  // namespace npulse
