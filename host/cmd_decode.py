@@ -16,7 +16,7 @@ from npulse.protocol.codebook import load_codebook
 from .output import emit_json, ms
 from .receiver import Receiver, ReceiverConfig
 
-DETECTORS = ("grid", "dbscan")
+DETECTORS = ("grid", "dbscan", "pointnet")
 
 
 def add_receiver_args(p) -> None:

@@ -16,11 +16,11 @@ from npulse.protocol.errors import NpulseError
 from npulse.protocol.generated import HelloCodec
 from npulse.protocol.timeline import build_timeline
 
-FIGURES = ("fig3", "fig4")
+FIGURES = ("fig3", "fig4", "fig7")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("figures", help="draw the paper's figures (fig3, fig4)")
+    p = sub.add_parser("figures", help="draw the paper's figures (fig3, fig4, fig7)")
     p.add_argument("figure", choices=FIGURES)
     p.add_argument("-o", "--output", required=True, metavar="FILE.png")
     p.add_argument("--csv", metavar="FILE.csv", help="also write the numbers behind the figure")
@@ -30,6 +30,8 @@ def register(sub) -> None:
     p.add_argument("--b-periods", type=int, default=5, help="fig4: B in pulse periods (default 5)")
     p.add_argument("--f", type=float, default=0.2, help="fig4: fraction of frequent symbols (default 0.2)")
     p.add_argument("--q", type=float, default=0.8, help="fig4: their share of occurrences (default 0.8)")
+    p.add_argument("--seeds", type=int, default=2, help="fig7: seeds per distance (default 2)")
+    p.add_argument("--duration", type=float, default=7.0, help="fig7: simulated seconds per run (default 7)")
     p.set_defaults(func=run)
 
 
@@ -70,6 +72,27 @@ def run(args) -> int:
         fig.suptitle(f"Fig. 4: t_p = {args.t_p_us / 1000:g} ms, B = {args.b_periods} t_p, optimized f = {args.f}, q = {args.q}")
         rows = zip(*(table[k] for k in ("N", "fixed_ms", "dynamic_ms", "optimized_ms")))
         header = ("N", "fixed_ms", "dynamic_ms", "optimized_ms")
+    elif args.figure == "fig7":
+        from npulse.host import evaluate as E
+
+        dists = [2.0 + 0.5 * i for i in range(27)]
+        sar, mar, sar_sd, mar_sd = [], [], [], []
+        for d in dists:
+            runs = [E.run_scenario(f"outdoor-d{d:g}", seed, args.duration) for seed in range(args.seeds)]
+            (a, sa), (b, sb) = E.mean_std([r.score.sar for r in runs]), E.mean_std([r.score.mar for r in runs])
+            sar.append(a), sar_sd.append(sa), mar.append(b), mar_sd.append(sb)
+            print(f"  d = {d:g} m: SAR {a:.2f} ± {sa:.2f} %, MAR {b:.2f} ± {sb:.2f} %")
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.errorbar(dists, mar, yerr=mar_sd, color="purple", marker="o", ms=3, capsize=2, label="MAR")
+        ax.errorbar(dists, sar, yerr=sar_sd, color="green", marker="s", ms=3, capsize=2, label="SAR")
+        ax.set_xlabel("distance d (m)")
+        ax.set_ylabel("accuracy (%)")
+        ax.set_ylim(min(80.0, min(sar) - 5), 101)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        ax.set_title(f"Fig. 7: outdoor-d* scenarios, seeds 0..{args.seeds - 1}, {args.duration:g} s each (simulated)")
+        rows = zip(dists, sar, sar_sd, mar, mar_sd)
+        header = ("distance_m", "SAR", "SAR_std", "MAR", "MAR_std")
     else:
         cb = load_codebook(args.codebook) if args.codebook else HelloCodec.codebook()
         tr = messages.offline(cb, [args.message])

@@ -22,7 +22,8 @@ class ReceiverConfig:
     beta: float = 1.0  # detection keeps each event with probability 1 / beta (random downsampling)
     seed: int = 0
     # detection
-    detector: str = "grid"  # grid | dbscan
+    detector: str = "grid"  # grid | dbscan | pointnet
+    detector_weights: str | None = None  # pointnet: weights file (None: the committed model)
     bin_px: int = 2  # histogram cell size for the grid detector
     tau: int = 4  # histogram threshold (events per cell in the detection window)
     min_cluster_events: int = 12
@@ -36,7 +37,8 @@ class ReceiverConfig:
     velocity_gain: float = 0.3
     position_gain: float = 0.6
     # pulse extraction
-    radius_px: float = 5.0
+    radius_px: float = 5.0  # pixels around a track whose events are its LED's (at least ...)
+    radius_max_px: float = 8.0  # ... and at most: a LED is a few pixels; more only gathers clutter
     burst_us: int = 400  # events of one polarity within this window form an edge
     burst_min: int = 2
     guard_us: int | None = None  # ignore other-polarity events this soon after an edge (None: 0.3 t_on)

@@ -18,8 +18,8 @@ import numpy as np
 from numba import njit
 
 # state columns per track
-S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16 = range(7)
-NSTATE = 7
+S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN = range(10)
+NSTATE = 10  # S_SX, S_SY, S_SN: sums of x, y and count of the events in bursts (the LED's own pixels)
 
 
 def new_state(n_tracks: int) -> np.ndarray:
@@ -50,6 +50,9 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, 
         if pol == state[k, 0] and since < t_p - guard_us:
             if since <= burst_us:
                 state[k, 5] += 1  # size of the burst that made the current edge
+                state[k, 7] += xi
+                state[k, 8] += yi
+                state[k, 9] += 1
             continue
         if pol != state[k, 0] and since < guard_us:
             continue  # late events of the previous transition, still arriving after this edge
@@ -59,6 +62,10 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, 
             state[k, 3] = 1
         else:
             state[k, 3] += 1
+            if state[k, 3] >= 2:  # events that form a burst are the LED's own
+                state[k, 7] += xi
+                state[k, 8] += yi
+                state[k, 9] += 1
         quarter = state[k, 6] // 64  # a quarter of the mean burst size (mean kept x16)
         need = min(max(quarter, burst_min), 16)
         if pol == state[k, 0]:

@@ -23,9 +23,12 @@ from npulse.protocol.messages import Content
 from .config import ReceiverConfig
 from .detect import Cluster, detect_dbscan, detect_grid
 from .filters import HotPixelCensus, PixelState, filter_events
-from .pulses import extract_edges, new_state
+from .pulses import S_SN, S_SX, S_SY, extract_edges, new_state
 from .stream_decode import StreamDecoder
 from .track import Track, Tracker
+
+
+DETECTORS = ("grid", "dbscan", "pointnet")
 
 
 class ReceiverError(NpulseError):
@@ -69,8 +72,16 @@ class Message:
 class Receiver:
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
         cfg = config or ReceiverConfig()
-        if cfg.detector not in ("grid", "dbscan"):
-            raise ReceiverError(f"unknown detector {cfg.detector!r} (grid, dbscan)")
+        if cfg.detector not in DETECTORS:
+            raise ReceiverError(f"unknown detector {cfg.detector!r} ({', '.join(DETECTORS)})")
+        self.learned = None
+        if cfg.detector == "pointnet":
+            try:
+                from npulse.host.learn.detector import PointNetDetector
+            except ImportError as exc:
+                raise ReceiverError(f"the pointnet detector is not available: {exc}") from None
+            self.learned = PointNetDetector.load(cfg.detector_weights)
+        self.det_window: deque[np.ndarray] = deque()
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
         self.cfg = cfg
@@ -214,7 +225,13 @@ class Receiver:
         live = np.unique(np.concatenate([c for c, _ in self.hist_steps]))
         if live.size == 0:
             return []
-        if cfg.detector == "grid":
+        if self.learned is not None:
+            self.det_window.append(det)
+            if len(self.det_window) > self.n_hist:
+                self.det_window.popleft()
+            win = np.concatenate(self.det_window)
+            clusters = self.learned.detect(win["x"], win["y"], win["t"], cfg.width, cfg.height)
+        elif cfg.detector == "grid":
             clusters = detect_grid(self.hist_sum, cfg.bin_px, cfg.tau, cfg.min_cluster_events, cells=live)
         else:
             clusters = detect_dbscan(self.hist_sum, cfg.bin_px, cfg.tau, cfg.min_cluster_events,
@@ -256,7 +273,7 @@ class Receiver:
         mid = end - cfg.step_us // 2
         pos = [tr.predict(mid) for tr in tracks]
         for i, tr in enumerate(tracks):
-            r = max(cfg.radius_px, 2.0 * tr.radius + 1.0)
+            r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
             for j, other in enumerate(pos):
                 if j != i:
                     r = min(r, 0.45 * float(np.hypot(other[0] - pos[i][0], other[1] - pos[i][1])))
@@ -282,6 +299,11 @@ class Receiver:
         for idx, blocks in painted:
             self.label[idx] = -1
             self.coarse[blocks] = False
+        for tr in tracks:
+            st = self.pulse_state[self.track_row[tr.id]]
+            if st[S_SN] >= 3:
+                self.tracker.follow(tr, st[S_SX] / st[S_SN], st[S_SY] / st[S_SN], end)
+                st[S_SX] = st[S_SY] = st[S_SN] = 0
         row_to_tid = {row: tid for tid, row in self.track_row.items()}
         if tr_idx.size:
             order = np.argsort(tr_idx, kind="stable")

@@ -5,8 +5,9 @@ SAR = correctly received symbols / transmitted symbols, over every transmitted c
 MAR = correctly received messages / transmitted messages, where a message is what one transmission
 sends on one LED (modes 2, 3) or on all LEDs (mode 1: received if decoded correctly from at least
 one LED, or by the vote across LEDs), after voting over its R copies.
-A decoded copy is matched to a transmitted one by LED (nearest truth LED image position to the
-track, within ``gate_px``) and start time (within ``t_tol_us``).
+A decoded copy is matched to a transmitted one by LED (the nearest truth LED image position to the
+track, within ``gate_px`` and within 0.45 x the smallest LED spacing, so the match is unambiguous)
+and start time (within ``t_tol_us``).
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ def _symbols_correct(sent: Sequence[str], got: Sequence[str | None]) -> int:
 
 
 def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_positions: Callable[[int], np.ndarray],
-          gate_px: float = 12.0, t_tol_us: int = 3000) -> Score:
+          gate_px: float = 20.0, t_tol_us: int = 3000) -> Score:
     """Score receiver ``messages`` (host.receiver.Message) against the transmitted copies."""
     s = Score()
     led_msgs: dict[int, list] = {}
@@ -65,7 +66,9 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
         pos = led_positions((m.start_us + m.end_us) // 2)
         d = np.hypot(pos[:, 0] - m.position[0], pos[:, 1] - m.position[1])
         led = int(np.argmin(d))
-        if d[led] <= gate_px:
+        pair = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+        spacing = float(np.min(pair[np.triu_indices(len(pos), 1)])) if len(pos) > 1 else np.inf
+        if d[led] <= min(gate_px, 0.45 * spacing):
             led_msgs.setdefault(led, []).append(m)
     voted = [m for m in messages if m.kind == "voted"]
     # SAR over copies

@@ -24,6 +24,7 @@ class Track:
     weight: int = 0
     radius: float = 1.0
     led_id: int | None = None  # set once the track decodes a mode-3 LED ID
+    last_edge_us: int | None = None  # last time its pixels produced an edge: then it is "locked"
     history: list[tuple[int, float, float]] = field(default_factory=list)
 
     def predict(self, t_us: int) -> tuple[float, float]:
@@ -33,7 +34,8 @@ class Track:
 
 class Tracker:
     def __init__(self, gate_px: float, timeout_us: int, position_gain: float, velocity_gain: float,
-                 history_every_us: int = 10_000):
+                 history_every_us: int = 10_000, lock_us: int = 4_000_000):
+        self.lock_us = lock_us
         self.gate = gate_px
         self.timeout = timeout_us
         self.a, self.b = position_gain, velocity_gain
@@ -41,9 +43,31 @@ class Tracker:
         self.next_id = 0
         self.history_every = history_every_us
 
+    def locked(self, tr: Track, t_us: int) -> bool:
+        return tr.last_edge_us is not None and t_us - tr.last_edge_us <= self.lock_us
+
     def update(self, clusters: list[Cluster], t_us: int) -> list[Track]:
-        """Associate this step's clusters (detected at ``t_us``); returns the live tracks."""
-        tracks = self.tracks
+        """Associate this step's clusters (detected at ``t_us``); returns the live tracks.
+
+        A locked track (one whose pixels produced edges within ``lock_us``) is not moved by
+        clusters — while its LED is dark, the clusters near it are other things (propellers) —
+        but absorbs the clusters within ``absorb`` of it (2.5 x its radius, at least 3 px); it is
+        moved by the centroid of its own burst events instead (``follow``)."""
+        free = []
+        for c in clusters:
+            absorbed = False
+            for tr in self.tracks:
+                if self.locked(tr, t_us):
+                    px, py = tr.predict(t_us)
+                    if np.hypot(c.x - px, c.y - py) <= min(self.gate, max(3.0, 2.5 * tr.radius)):
+                        absorbed = True
+                        tr.last_seen_us = t_us
+                        break
+            if not absorbed:
+                free.append(c)
+        clusters = free
+        live = [tr for tr in self.tracks if not self.locked(tr, t_us)]
+        tracks = live
         if tracks and clusters:
             pred = np.array([tr.predict(t_us) for tr in tracks])
             det = np.array([(c.x, c.y) for c in clusters])
@@ -59,12 +83,23 @@ class Tracker:
             new = [c for i, c in enumerate(clusters) if i not in matched_c]
         else:
             new = list(clusters)
+        tracks = self.tracks
         for c in new:
             self.tracks.append(Track(self.next_id, c.x, c.y, last_seen_us=t_us, born_us=t_us, weight=c.weight,
                                      radius=c.radius, history=[(t_us, c.x, c.y)]))
             self.next_id += 1
         self.tracks = [tr for tr in self.tracks if t_us - tr.last_seen_us <= self.timeout]
         return self.tracks
+
+    def follow(self, tr: Track, x: float, y: float, t_us: int) -> None:
+        """Move a track to the centroid of the events that made its edges in this step."""
+        tr.x += self.a * (x - tr.x)
+        tr.y += self.a * (y - tr.y)
+        tr.vx = tr.vy = 0.0
+        tr.last_edge_us = t_us
+        tr.last_seen_us = t_us
+        if not tr.history or t_us - tr.history[-1][0] >= self.history_every:
+            tr.history.append((t_us, tr.x, tr.y))
 
     def _correct(self, tr: Track, c: Cluster, t_us: int, pred) -> None:
         dt = max(t_us - tr.last_seen_us, 1)

@@ -1,0 +1,118 @@
+"""``npulse bench``: receiver throughput and latency, measured (never asserted in tests).
+
+1. EVT 3.0 decoding alone (synthetic events, ``npulse.host.events.bench``).
+2. End to end: a simulated scenario (default ``bench-dense``, >= 10 million events/s) is written
+   to an EVT 3.0 file (not timed), then read in chunks and decoded by the receiver on one core:
+   million events per second of wall time.
+3. Latency: for every ok message, stream time of its emission minus the end of its last pulse
+   period (the bound is G + 2 ms); plus the wall time of the receiver's steps (p50, p99, max), which
+   adds to it when running live.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from npulse.host.events.open import iter_events
+from npulse.protocol.errors import NpulseError
+from npulse.protocol.generated import Paper90Codec
+
+from .output import emit_json
+from .receiver import Receiver, ReceiverConfig
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="measure receiver throughput (Mev/s) and latency")
+    p.add_argument("--scenario", default="bench-dense")
+    p.add_argument("--duration", type=float, default=2.0, help="simulated seconds (default 2)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
+    p.add_argument("--keep", metavar="FILE.raw", help="keep the simulated EVT 3.0 file here")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+class _TimedReceiver(Receiver):
+    """The receiver, with the wall time of each step recorded."""
+
+    def _run_step(self, final):
+        a = time.perf_counter()
+        out = super()._run_step(final)
+        self.step_times.append(time.perf_counter() - a)
+        return out
+
+
+def run(args) -> int:
+    from npulse.host.events.bench import bench_evt3
+    from npulse.host.sim import write_simulation
+
+    cb = Paper90Codec.codebook()
+    evt3 = bench_evt3(n_events=5_000_000, repeat=3)
+    tmpdir = None
+    if args.keep:
+        path = Path(args.keep)
+    else:
+        tmpdir = tempfile.TemporaryDirectory()
+        path = Path(tmpdir.name) / "bench.raw"
+    truth = write_simulation(args.scenario, args.seed, args.duration, path)
+    n_file = int(truth["events_file"]["count"])
+    size = os.path.getsize(path)
+    # warm the numba kernels on a short prefix so compile time is not measured
+    with iter_events(path, chunk_events=50_000) as st:
+        warm = next(iter(st))
+    Receiver(cb, ReceiverConfig(detector=args.detector)).feed(warm)
+    rx = _TimedReceiver(cb, ReceiverConfig(detector=args.detector, scheme=truth["scheme"]))
+    rx.step_times = []
+    msgs = []
+    t0 = time.perf_counter()
+    n = 0
+    with iter_events(path) as st:
+        for chunk in st:
+            n += chunk.size
+            msgs += rx.feed(chunk)
+    msgs += rx.flush()
+    wall = time.perf_counter() - t0
+    ok = [m for m in msgs if m.status == "ok" and m.kind == "led"]
+    lat = np.array([m.t_us - m.end_us for m in ok], dtype=float)
+    steps = np.array(rx.step_times) * 1e6
+    report = {
+        "scenario": args.scenario, "seed": args.seed, "duration_s": args.duration, "detector": args.detector,
+        "events": n, "event_rate_mev_s": n / args.duration / 1e6, "file_bytes": size,
+        "evt3_decode_mev_s": evt3,
+        "end_to_end_mev_s": n / wall / 1e6, "wall_s": wall, "realtime_factor": args.duration / wall,
+        "messages_ok": len(ok), "messages": len(msgs),
+        "latency_stream_us": {"max": float(lat.max()) if lat.size else None,
+                              "median": float(np.median(lat)) if lat.size else None},
+        "latency_bound_us": cb.link.G + 2000,
+        "step_wall_us": {"p50": float(np.percentile(steps, 50)), "p99": float(np.percentile(steps, 99)),
+                         "max": float(steps.max())},
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+    if tmpdir is not None:
+        tmpdir.cleanup()
+    if n != n_file:
+        raise NpulseError(f"read {n} events back from {path}, wrote {n_file}")
+    if args.json:
+        emit_json(report)
+        return 0
+    print(f"scenario {args.scenario} (seed {args.seed}), {args.duration:g} s: {n:,} events "
+          f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}")
+    print(f"EVT 3.0 decode alone (5 M synthetic events): kernel {evt3['kernel_mev_s']:.0f} Mev/s, "
+          f"read_evt3 {evt3['read_mev_s']:.0f} Mev/s")
+    print(f"end to end, EVT 3.0 file -> messages, one core: {report['end_to_end_mev_s']:.1f} Mev/s "
+          f"({report['realtime_factor']:.2f}x real time)")
+    l = report["latency_stream_us"]
+    if lat.size:
+        print(f"latency (end of last pulse -> emission, stream time): median {l['median'] / 1000:.1f} ms, "
+              f"max {l['max'] / 1000:.1f} ms (bound G + 2 ms = {report['latency_bound_us'] / 1000:.0f} ms); "
+              f"{len(ok)} ok messages")
+    s = report["step_wall_us"]
+    print(f"receiver step ({rx.cfg.step_us / 1000:g} ms of stream) wall time: p50 {s['p50'] / 1000:.2f} ms, "
+          f"p99 {s['p99'] / 1000:.2f} ms, max {s['max'] / 1000:.2f} ms; peak RSS {report['peak_rss_mb']:.0f} MB")
+    return 0

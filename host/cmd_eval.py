@@ -1,0 +1,86 @@
+"""``npulse eval SCENARIO... [--seeds N] [--json]`` and ``npulse eval --table1 [--markdown FILE]``.
+
+SAR and MAR as the paper defines them, mean ± std over seeds 0..N-1 (and, in a Table I row with
+several scenarios, over all of them). The command line that produced a result is part of it.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from npulse.protocol.errors import NpulseError
+
+from . import evaluate as E
+from .output import emit_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("eval", help="simulate, decode and score scenarios (SAR / MAR); --table1 for Table I")
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario (default 3)")
+    p.add_argument("--duration", type=float, default=None, help="seconds per run (default: the scenario's)")
+    p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
+    p.add_argument("--table1", action="store_true", help="every row of the paper's Table I")
+    p.add_argument("--markdown", metavar="FILE", help="with --table1: also write the table as markdown")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def _runs(names, seeds, duration, detector, progress):
+    out = []
+    for name in names:
+        for seed in range(seeds):
+            r = E.run_scenario(name, seed, duration, detector=detector)
+            progress(r)
+            out.append(r)
+    return out
+
+
+def run(args) -> int:
+    if args.seeds < 1:
+        raise NpulseError("--seeds must be >= 1")
+    if not args.table1 and not args.scenarios:
+        raise NpulseError("name at least one scenario (npulse simulate --list), or use --table1")
+    cmd = "npulse " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("npulse") else None
+
+    def progress(r):
+        print(f"  {r.scenario} seed {r.seed}: SAR {r.score.sar:6.2f} %  MAR {r.score.mar:6.2f} %  "
+              f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s)", file=sys.stderr)
+
+    if not args.table1:
+        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress)
+        for name in args.scenarios:
+            rs = [r for r in results if r.scenario == name]
+            sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
+            if args.json:
+                emit_json({"scenario": name, "seeds": list(range(args.seeds)), "SAR": sar, "MAR": mar,
+                           "detector": args.detector, "runs": [r.to_dict() for r in rs]})
+            else:
+                print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   seeds 0..{args.seeds - 1}")
+        return 0
+    rows = []
+    for row in E.TABLE1:
+        rs = _runs(row.scenarios, args.seeds, args.duration, args.detector, progress)
+        sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
+        rows.append({"row": row.label, "scenarios": list(row.scenarios), "SAR": sar, "MAR": mar,
+                     "paper_SAR": row.paper_sar, "paper_MAR": row.paper_mar,
+                     "meets_paper": bool(sar[0] >= row.paper_sar[0] and (row.paper_mar is None or mar[0] >= row.paper_mar[0])),
+                     "runs": [r.to_dict() for r in rs]})
+        if args.json:
+            emit_json(rows[-1])
+        else:
+            print(f"{row.label:<32} SAR {E.fmt_pm(sar):>16} (paper {E.fmt_pm(row.paper_sar)})   "
+                  f"MAR {E.fmt_pm(mar):>16} (paper {E.fmt_pm(row.paper_mar)})")
+    if args.markdown:
+        lines = [f"Seeds 0..{args.seeds - 1} per scenario, detector {args.detector}, duration "
+                 f"{args.duration or 'per scenario'} s. Produced by `{cmd or 'npulse eval --table1'}`.", "",
+                 "| row | scenarios | SAR % (ours) | SAR % (paper) | MAR % (ours) | MAR % (paper) |",
+                 "|---|---|---|---|---|---|"]
+        for r in rows:
+            sc = r["scenarios"][0] if len(r["scenarios"]) == 1 else f"{r['scenarios'][0]} .. {r['scenarios'][-1]}"
+            lines.append(f"| {r['row']} | {sc} | {E.fmt_pm(r['SAR'])} | {E.fmt_pm(r['paper_SAR'])} | "
+                         f"{E.fmt_pm(r['MAR'])} | {E.fmt_pm(r['paper_MAR'])} |")
+        with open(args.markdown, "w", encoding="utf-8") as fh:
+            fh.write("\n".join(lines) + "\n")
+        print(f"wrote {args.markdown}", file=sys.stderr)
+    return 0

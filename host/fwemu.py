@@ -1,0 +1,79 @@
+"""The transmitter firmware in the emulator (simavr), for the demo: build it, give it a message
+script in EEPROM, run it, and read back its LED edges.
+
+The script layout is the firmware's own (firmware/README.md, "Schemes"): ``'N' 'P' 0x01 flags len
+records crc16``; records used here: 07 min-period (µs, u32), 05 sensor axis f32 (a mode-1 value),
+02 n symbols (the same symbols on all LEDs). Emulated time 0 is the firmware's boot.
+"""
+
+from __future__ import annotations
+
+import binascii
+import csv
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from npulse.protocol.codebook import Codebook
+from npulse.protocol.errors import NpulseError
+
+ROOT = Path(__file__).resolve().parent.parent
+ELF = ROOT / "build" / "firmware" / "npulse_tx.elf"
+HARNESS = ROOT / "build" / "sim" / "npulse_harness"
+F_CPU = 16_000_000
+REC_ALL, REC_VALUE1, REC_PERIOD = 2, 5, 7
+
+
+class FirmwareEmulatorError(NpulseError):
+    pass
+
+
+def unavailable() -> str | None:
+    """Why the emulated firmware cannot run here (None: it can)."""
+    for tool in ("make", "avr-gcc", "pkg-config", "cc"):
+        if shutil.which(tool) is None:
+            return f"{tool} not found (tools/install_avr_toolchain.sh installs the AVR toolchain)"
+    if subprocess.run(["pkg-config", "--exists", "simavr"], capture_output=True).returncode != 0:
+        return "libsimavr-dev not installed (tools/install_avr_toolchain.sh)"
+    return None
+
+
+def build() -> None:
+    r = subprocess.run(["make", "-s", "firmware", "simavr-harness"], cwd=ROOT, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise FirmwareEmulatorError(f"make firmware simavr-harness failed:\n{r.stderr[-2000:]}")
+
+
+def script(cb: Codebook, transmissions: list[dict], period_us: int) -> bytes:
+    """EEPROM bytes: one record per bridge transmission (sent.json), one per period."""
+    rec = bytes([REC_PERIOD]) + struct.pack("<I", period_us)
+    for tr in transmissions:
+        if tr["kind"] == "value1":
+            v = tr["values"][0]
+            rec += bytes([REC_VALUE1, cb.sensor(v["sensor"]).code, cb.axis_code(v["axis"])]) + struct.pack("<f", v["sent"])
+        else:
+            syms = [cb.index_of[n] for n in tr["per_led"][0]]
+            rec += bytes([REC_ALL, len(syms), *syms])
+    if len(rec) > 255:
+        raise FirmwareEmulatorError("the demo's script is longer than the firmware's 255-byte limit")
+    body = b"NP\x01" + bytes([0, len(rec)]) + rec
+    return body + struct.pack("<H", binascii.crc_hqx(body, 0xFFFF))
+
+
+def run(eeprom: bytes, time_us: int, workdir: Path, leds: int = 4) -> list[np.ndarray]:
+    """LED edge times (integer µs since boot) recorded from the emulated ATmega2560."""
+    (workdir / "eeprom.bin").write_bytes(eeprom)
+    out = workdir / "firmware_edges.csv"
+    args = [str(HARNESS), str(ELF), "--time-us", str(time_us), "--csv", str(out), "--cycles",
+            "--eeprom", str(workdir / "eeprom.bin")]
+    r = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    if r.returncode != 0:
+        raise FirmwareEmulatorError(f"simavr harness failed ({r.returncode}): {r.stderr[-2000:]}")
+    per: list[list[int]] = [[] for _ in range(leds)]
+    with open(out, newline="") as fh:
+        for row in csv.DictReader(fh):
+            per[int(row["led"])].append(int(round(int(row["cycle"]) / (F_CPU / 1e6))))
+    return [np.array(p, dtype=np.int64) for p in per]
