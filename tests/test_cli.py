@@ -106,9 +106,13 @@ def test_codegen_check_passes_on_the_tree():
     assert "up to date" in out
 
 
-def test_demo_runs():
-    out = npulse("demo", "--seed", "3").stdout
-    assert "20/20 LED messages decoded ok" in out and "seed 3" in out
+def test_demo_runs(tmp_path):
+    proc = npulse("demo", "--seed", "3", "--log-seconds", "3", "--transmitter", "model", "-o", tmp_path,
+                  "--mavlink-out", "udpout:127.0.0.1:14661")
+    out = proc.stdout
+    assert "seed 3" in out and "timeline model" in out
+    assert "MAR 100.00 %" in out and "1 heard back on loopback" in out
+    assert (tmp_path / "report.md").is_file() and (tmp_path / "values.png").is_file()
 
 
 def test_usage_errors_exit_2():

@@ -82,6 +82,7 @@ class Receiver:
                 raise ReceiverError(f"the pointnet detector is not available: {exc}") from None
             self.learned = PointNetDetector.load(cfg.detector_weights)
         self.det_window: deque[np.ndarray] = deque()
+        self.prev: tuple[np.ndarray, np.ndarray] | None = None  # the previous step's (events, keep)
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
         self.cfg = cfg
@@ -267,18 +268,20 @@ class Receiver:
         self.track_row = {tid: i for i, (tid, _) in enumerate(keep)}
         self.decoders = {tid: self.decoders[tid] for tid, _ in keep}
 
-    def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
+    def _paint(self, tracks: list[Track], others: list[Track], t_us: int) -> list:
+        """Label the pixels of each track's disc (radius from its blob, capped, and at most 0.45 x
+        the distance to any other track) with its state row; returns what to unpaint."""
         cfg = self.cfg
         painted = []
-        mid = end - cfg.step_us // 2
-        pos = [tr.predict(mid) for tr in tracks]
-        for i, tr in enumerate(tracks):
+        pos = {tr.id: tr.predict(t_us) for tr in others}
+        for tr in tracks:
+            cx, cy = pos[tr.id]
             r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
-            for j, other in enumerate(pos):
-                if j != i:
-                    r = min(r, 0.45 * float(np.hypot(other[0] - pos[i][0], other[1] - pos[i][1])))
+            for other in others:
+                if other.id != tr.id:
+                    ox, oy = pos[other.id]
+                    r = min(r, 0.45 * float(np.hypot(ox - cx, oy - cy)))
             row = self._row(tr.id)
-            cx, cy = pos[i]
             ri = int(np.ceil(r))
             ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
             inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < cfg.width) & (
@@ -288,17 +291,40 @@ class Receiver:
             blocks = (ys[inside] >> 3) * self.coarse_w + (xs[inside] >> 3)
             self.coarse[blocks] = True
             painted.append((idx, blocks))
-        if ev.size and painted:
-            tr_idx, t_edge, level = extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width,
-                                                  self.pulse_state, cfg.burst_us,
-                                                  cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p,
-                                                  self.guard_us)
-        else:
-            tr_idx = np.zeros(0, dtype=np.int64)
-            t_edge = tr_idx
+        return painted
+
+    def _unpaint(self, painted: list) -> None:
         for idx, blocks in painted:
             self.label[idx] = -1
             self.coarse[blocks] = False
+
+    def _edges(self, ev: np.ndarray, keep: np.ndarray):
+        cfg = self.cfg
+        return extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width, self.pulse_state,
+                             cfg.burst_us, cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p, self.guard_us)
+
+    def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
+        """Edges of every track from this step's events. A track born in this step first reads the
+        previous step's events too: its LED's first burst may precede the step that detected it."""
+        cfg = self.cfg
+        mid = end - cfg.step_us // 2
+        parts = []
+        born = [tr for tr in tracks if tr.born_us == mid]
+        if born and self.prev is not None and self.prev[0].size:
+            painted = self._paint(born, tracks, mid)
+            parts.append(self._edges(*self.prev))
+            self._unpaint(painted)
+        painted = self._paint(tracks, tracks, mid)
+        if ev.size and painted:
+            parts.append(self._edges(ev, keep))
+        self._unpaint(painted)
+        self.prev = (ev, keep)
+        if parts:
+            tr_idx = np.concatenate([p[0] for p in parts])
+            t_edge = np.concatenate([p[1] for p in parts])
+        else:
+            tr_idx = np.zeros(0, dtype=np.int64)
+            t_edge = tr_idx
         for tr in tracks:
             st = self.pulse_state[self.track_row[tr.id]]
             if st[S_SN] >= 3:

@@ -28,8 +28,15 @@ were fitted (Nelder-Mead on the RMS log ratio over 71 rows with >= 8 measured ev
   above ~10 kHz. This one is a sensor property and is used by every scenario.
 
 Everything else (threshold 0.25 +- 0.04, k = 2e-3 cd s/m^2, refractory 10 µs, noise rates) is
-fixed a priori. The report puts simulated and measured values side by side with their ratio and,
-for every row off by more than 2x, the reason.
+fixed a priori. Each row is simulated after a 50 ms warm-up (the real LED blinked continuously, so
+the pixels are in their periodic steady state). The report puts simulated and measured values side
+by side with their ratio and, for every row off by more than 2x, the reason (``explain``).
+
+Result with these constants: 276 of 312 rows within 2x (246 within 1.5x), 206 of the 208 rows below
+5 kHz. The rest: 30 rows of the high-frequency floor (the measured counts flatten at 2-50 events per
+period above 5 kHz and stop falling with distance; the model's response has collapsed), 4 rows of
+the bandwidth limit at 1-1.6 m (the real collapse is steeper than one pole), 2 rows at 10 Hz and
+45 degrees, 1.0-1.2 m (measured 2.5x the 0-degree count; diffraction spikes).
 """
 
 from __future__ import annotations
