@@ -23,15 +23,44 @@
  *     --mcu NAME         default atmega2560;  --freq HZ  default 16000000
  *     --stack            sample the stack pointer every 32 cycles and report the deepest stack
  *     --quiet            no summary on stderr
+ *     --uart0-pty PATH   a pseudo-terminal for UART0 (host link), its slave device symlinked at PATH:
+ *                        what a program writes to PATH goes into UART0 (same flow-controlled pacing),
+ *                        what the firmware sends comes out of PATH (likewise --uart1-pty). With a pty
+ *                        the run is paced to the wall clock (see below).
  * simavr itself prints a few lines on stdout while loading: use --csv FILE rather than '-' for parsing.
- * Exit status: 0 ok, 1 usage or load error, 2 the simulated CPU crashed or stopped early.
+ * Exit status: 0 ok (also when stopped by SIGTERM/SIGINT), 1 usage or load error, 2 the simulated
+ * CPU crashed or stopped early.
+ *
+ * Live serial link (--uart0-pty): the firmware's host link on a pseudo-terminal, for a real host
+ * program (npulse bridge --serial PATH, pyserial, picocom) instead of prepared input files:
+ *
+ *   build/sim/npulse_harness build/firmware/npulse_tx.elf --time-us 600000000 \
+ *       --uart0-pty /tmp/npulse-tx --csv edges.csv &
+ *   npulse bridge --mavlink tests/data/mavlink/ardusub_rov_real.tlog --fast --duration 20 \
+ *       --serial /tmp/npulse-tx --settle 0
+ *   kill -TERM %1        # ends the run: edges.csv is written, the symlink removed
+ *
+ * The pty is raw (no echo, no line editing; the baud rate set on it is ignored: the emulated UART
+ * runs at the firmware's own 115200). Emulated time is held to the wall clock (never more than
+ * 0.5 ms ahead; if the host is slower than real time it lags instead), so host-side timeouts behave
+ * as with the board. The run ends after --time-us of emulated time or at SIGTERM/SIGINT, then
+ * writes --csv (edge times since the emulated boot) as usual. The harness keeps the slave side open
+ * itself, so a host may close and reopen PATH at any time (the board does not reset on open:
+ * no --settle needed); replies the firmware sends while no host is reading wait in the pty
+ * (up to its buffer, then they are dropped and counted) and are read by the next opener.
  */
+#define _GNU_SOURCE /* posix_openpt, ptsname, cfmakeraw */
 #include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <termios.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "avr_eeprom.h"
 #include "avr_ioport.h"
@@ -91,6 +120,15 @@ typedef struct {
   FILE *out;
   avr_irq_t *input;
   uint64_t sent, received, first_cycle, last_cycle;
+  /* --uartN-pty: data/len/pos is a growing buffer of what the host wrote (not yet fed) */
+  int pty;                 /* pty master fd, -1 without a pty */
+  int pty_hold;            /* our own fd of the slave side: the master never sees a hangup */
+  const char *pty_link;    /* the symlink to the slave device */
+  char pty_name[128];      /* the slave device */
+  size_t cap;              /* of data */
+  uint8_t txbuf[4096];     /* what the firmware sent, not yet written to the master */
+  size_t tx_n;
+  uint64_t pty_in, tx_dropped;
 } uart_t;
 
 static uart_t g_uart[2];
@@ -102,6 +140,7 @@ static int fifo_full(const uart_fifo_t *c) { /* as fifo_declare.h's isfull (not 
 }
 
 static size_t released(const uart_t *u) {
+  if (u->pty >= 0) return u->len; /* a pty: everything the host has written */
   size_t end = 0;
   for (size_t i = 0; i < u->n_rel && u->rel[i].cycle <= g_avr->cycle; ++i) end = u->rel[i].end;
   return end;
@@ -133,14 +172,162 @@ static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
   uart_t *u = param;
   u->received++;
   if (u->out) fputc((int)(value & 0xFF), u->out);
+  if (u->pty >= 0) {
+    if (u->tx_n < sizeof u->txbuf) u->txbuf[u->tx_n++] = (uint8_t)value;
+    else u->tx_dropped++; /* nobody reads the pty: its buffer and ours are full */
+  }
 }
 static avr_cycle_count_t feed_check(avr_t *avr, avr_cycle_count_t when, void *param) {
   (void)avr;
   uart_t *u = param;
-  if (u->pos >= u->len) return 0; /* done: no more checks */
+  if (u->pty < 0 && u->pos >= u->len) return 0; /* done: no more checks (a pty never is) */
   if (!fifo_full(&u->model->input)) u->xoff = 0;
   uart_pump(u);
   return when + FEED_CHECK_CYCLES;
+}
+
+/* ---- pseudo-terminal link (--uartN-pty), paced to the wall clock ---- */
+#define PTY_SYNC_CYCLES 8000         /* 500 µs at 16 MHz: pty I/O and the wall-clock check */
+#define PTY_MAX_PENDING (256 * 1024) /* host bytes buffered here before we stop reading the pty */
+static volatile sig_atomic_t g_stop;
+static int g_paced;
+static struct timespec g_wall0;
+static uint32_t g_freq;
+
+static void on_signal(int sig) {
+  (void)sig;
+  g_stop = 1;
+}
+
+static int64_t wall_ns(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (int64_t)(t.tv_sec - g_wall0.tv_sec) * 1000000000LL + (t.tv_nsec - g_wall0.tv_nsec);
+}
+
+static void pty_open(uart_t *u, const char *link) {
+  int m = posix_openpt(O_RDWR | O_NOCTTY);
+  if (m < 0 || grantpt(m) != 0 || unlockpt(m) != 0 || !ptsname(m)) {
+    fprintf(stderr, "harness: cannot create a pseudo-terminal: %s\n", strerror(errno));
+    exit(1);
+  }
+  snprintf(u->pty_name, sizeof u->pty_name, "%s", ptsname(m));
+  int s = open(u->pty_name, O_RDWR | O_NOCTTY);
+  struct termios t;
+  if (s < 0 || tcgetattr(s, &t) != 0) {
+    fprintf(stderr, "harness: %s: %s\n", u->pty_name, strerror(errno));
+    exit(1);
+  }
+  cfmakeraw(&t);
+  cfsetispeed(&t, B115200);
+  cfsetospeed(&t, B115200);
+  tcsetattr(s, TCSANOW, &t);
+  fcntl(m, F_SETFL, fcntl(m, F_GETFL) | O_NONBLOCK);
+  fcntl(m, F_SETFD, FD_CLOEXEC);
+  fcntl(s, F_SETFD, FD_CLOEXEC);
+  /* the symlink is replaced atomically, so a new run can take over the same path */
+  size_t n = strlen(link) + 32;
+  char *tmp = malloc(n);
+  snprintf(tmp, n, "%s.tmp%ld", link, (long)getpid());
+  unlink(tmp);
+  if (symlink(u->pty_name, tmp) != 0 || rename(tmp, link) != 0) {
+    fprintf(stderr, "harness: cannot link %s -> %s: %s\n", link, u->pty_name, strerror(errno));
+    unlink(tmp);
+    exit(1);
+  }
+  free(tmp);
+  u->pty = m;
+  u->pty_hold = s;
+  u->pty_link = link;
+  u->cap = 4096;
+  u->data = malloc(u->cap);
+  u->len = u->pos = 0;
+}
+
+static void pty_close(uart_t *u) {
+  if (u->pty < 0) return;
+  char target[sizeof u->pty_name];
+  ssize_t n = readlink(u->pty_link, target, sizeof target - 1);
+  if (n > 0) {
+    target[n] = 0;
+    if (!strcmp(target, u->pty_name)) unlink(u->pty_link); /* still ours: remove it */
+  }
+  close(u->pty);
+  close(u->pty_hold);
+  u->pty = -1;
+}
+
+/* host -> UART: read what is there (non-blocking), then feed as the UART allows */
+static void pty_read(uart_t *u) {
+  if (u->pos == u->len) u->pos = u->len = 0;
+  for (;;) {
+    if (u->len - u->pos >= PTY_MAX_PENDING) break; /* the UART is behind: leave it in the pty */
+    if (u->cap - u->len < 1024) {
+      if (u->pos > 0) { /* compact */
+        memmove(u->data, u->data + u->pos, u->len - u->pos);
+        u->len -= u->pos;
+        u->pos = 0;
+      } else {
+        u->data = realloc(u->data, u->cap *= 2);
+        if (!u->data) {
+          perror("realloc");
+          exit(1);
+        }
+      }
+    }
+    ssize_t r = read(u->pty, u->data + u->len, u->cap - u->len);
+    if (r <= 0) break; /* EAGAIN: nothing more; EIO: no host (cannot happen while we hold the slave) */
+    u->len += (size_t)r;
+    u->pty_in += (uint64_t)r;
+  }
+  uart_pump(u);
+}
+
+/* UART -> host */
+static void pty_write(uart_t *u) {
+  size_t done = 0;
+  while (done < u->tx_n) {
+    ssize_t w = write(u->pty, u->txbuf + done, u->tx_n - done);
+    if (w <= 0) break; /* EAGAIN: the pty is full (nobody reading); kept, or dropped when ours fills */
+    done += (size_t)w;
+  }
+  memmove(u->txbuf, u->txbuf + done, u->tx_n - done);
+  u->tx_n -= done;
+}
+
+/* every PTY_SYNC_CYCLES: pty I/O, then wait (for host bytes, or the wall clock) while emulated time
+   is ahead of real time */
+static avr_cycle_count_t pty_sync(avr_t *avr, avr_cycle_count_t when, void *param) {
+  (void)param;
+  for (int i = 0; i < 2; ++i)
+    if (g_uart[i].pty >= 0) {
+      pty_write(&g_uart[i]);
+      pty_read(&g_uart[i]);
+    }
+  const int64_t emu = (int64_t)((double)avr->cycle * 1e9 / g_freq);
+  while (!g_stop) {
+    int64_t ahead = emu - wall_ns();
+    if (ahead <= 0) break;
+    struct pollfd fds[2];
+    uart_t *who[2];
+    nfds_t n = 0;
+    for (int i = 0; i < 2; ++i)
+      if (g_uart[i].pty >= 0 && g_uart[i].len - g_uart[i].pos < PTY_MAX_PENDING) {
+        fds[n] = (struct pollfd){.fd = g_uart[i].pty, .events = POLLIN};
+        who[n++] = &g_uart[i];
+      }
+    struct timespec ts = {(time_t)(ahead / 1000000000LL), (long)(ahead % 1000000000LL)};
+    int r = ppoll(fds, n, &ts, NULL);
+    if (r <= 0) continue; /* timeout (or EINTR: g_stop is checked) */
+    int got = 0;
+    for (nfds_t k = 0; k < n; ++k)
+      if (fds[k].revents & POLLIN) {
+        pty_read(who[k]);
+        got = 1;
+      }
+    if (!got) nanosleep(&ts, NULL); /* POLLHUP/POLLERR only: do not spin */
+  }
+  return when + PTY_SYNC_CYCLES;
 }
 
 static avr_uart_t *find_uart(avr_t *avr, char name) {
@@ -200,8 +387,9 @@ static void load_timed(uart_t *u, const char *path, uint32_t cycles_per_us) {
 }
 
 static void setup_uart(avr_t *avr, uart_t *u, int index, const char *in, const char *timed, const char *out,
-                       uint32_t cycles_per_us) {
+                       const char *pty, uint32_t cycles_per_us) {
   u->index = index;
+  u->pty = u->pty_hold = -1;
   char name = (char)('0' + index);
   u->model = find_uart(avr, name);
   u->input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(name), UART_IRQ_INPUT);
@@ -226,11 +414,13 @@ static void setup_uart(avr_t *avr, uart_t *u, int index, const char *in, const c
     }
   }
   avr_irq_register_notify(o, on_uart_out, u);
-  if (in && timed) {
-    fprintf(stderr, "harness: --uart%d and --uart%d-timed exclude each other\n", index, index);
+  if ((in != NULL) + (timed != NULL) + (pty != NULL) > 1) {
+    fprintf(stderr, "harness: --uart%d, --uart%d-timed and --uart%d-pty exclude each other\n", index, index, index);
     exit(1);
   }
-  if (in) {
+  if (pty) {
+    pty_open(u, pty);
+  } else if (in) {
     u->data = read_file(in, &u->len);
     u->rel = malloc(sizeof *u->rel);
     u->rel[0] = (release_t){g_feed_at_cycle, u->len};
@@ -238,7 +428,7 @@ static void setup_uart(avr_t *avr, uart_t *u, int index, const char *in, const c
   } else if (timed) {
     load_timed(u, timed, cycles_per_us);
   }
-  if (in || timed) {
+  if (in || timed || pty) {
     avr_irq_register_notify(xon, on_xon, u);
     avr_irq_register_notify(xoff, on_xoff, u);
     avr_cycle_timer_register(avr, FEED_CHECK_CYCLES, feed_check, u);
@@ -309,7 +499,7 @@ static void usage(void) {
   fprintf(stderr,
           "usage: npulse_harness FIRMWARE.elf --time-us N [--csv FILE] [--cycles] [--eeprom FILE]\n"
           "       [--uart0 FILE] [--uart1 FILE] [--uart0-timed FILE] [--uart1-timed FILE]\n"
-          "       [--uart0-out FILE] [--uart1-out FILE] [--feed-at-us N]\n"
+          "       [--uart0-out FILE] [--uart1-out FILE] [--feed-at-us N] [--uart0-pty PATH] [--uart1-pty PATH]\n"
           "       [--icm] [--icm-addr 0x68] [--icm-accel X,Y,Z] [--icm-gyro X,Y,Z] [--icm-mag X,Y,Z]\n"
           "       [--icm-off-at-us N] [--icm-on-at-us N]\n"
           "       [--port A] [--leds 4] [--mcu atmega2560] [--freq 16000000] [--stack] [--quiet]\n");
@@ -318,7 +508,7 @@ static void usage(void) {
 
 int main(int argc, char **argv) {
   const char *elf = NULL, *csv = NULL, *eeprom = NULL, *mcu = "atmega2560";
-  const char *uin[2] = {NULL, NULL}, *uout[2] = {NULL, NULL}, *utimed[2] = {NULL, NULL};
+  const char *uin[2] = {NULL, NULL}, *uout[2] = {NULL, NULL}, *utimed[2] = {NULL, NULL}, *upty[2] = {NULL, NULL};
   uint64_t time_us = 0, feed_at_us = 0;
   uint32_t freq = 16000000;
   int cycles_col = 0, quiet = 0, n_leds = 4, icm = 0, stack = 0;
@@ -339,6 +529,8 @@ int main(int argc, char **argv) {
     else if (!strcmp(a, "--uart1-timed")) utimed[1] = ARG();
     else if (!strcmp(a, "--uart0-out")) uout[0] = ARG();
     else if (!strcmp(a, "--uart1-out")) uout[1] = ARG();
+    else if (!strcmp(a, "--uart0-pty")) upty[0] = ARG();
+    else if (!strcmp(a, "--uart1-pty")) upty[1] = ARG();
     else if (!strcmp(a, "--feed-at-us")) feed_at_us = strtoull(ARG(), NULL, 0);
     else if (!strcmp(a, "--icm")) icm = 1;
     else if (!strcmp(a, "--icm-addr")) g_icm.addr = (uint8_t)strtoul(ARG(), NULL, 0);
@@ -406,7 +598,14 @@ int main(int argc, char **argv) {
     avr_irq_register_notify(irq, on_pin, (void *)(uintptr_t)i);
   }
   g_feed_at_cycle = feed_at_us * (freq / 1000000u);
-  for (int i = 0; i < 2; ++i) setup_uart(avr, &g_uart[i], i, uin[i], utimed[i], uout[i], freq / 1000000u);
+  g_freq = freq;
+  for (int i = 0; i < 2; ++i)
+    setup_uart(avr, &g_uart[i], i, uin[i], utimed[i], uout[i], upty[i], freq / 1000000u);
+  g_paced = upty[0] || upty[1];
+  for (int i = 0; i < 2; ++i)
+    if (g_uart[i].pty >= 0)
+      fprintf(stderr, "harness: uart%d on %s (pty %s), paced to the wall clock\n", i, g_uart[i].pty_link,
+              g_uart[i].pty_name);
   if (icm) {
     g_icm_off_cycle = icm_off_us * (freq / 1000000u);
     g_icm_on_cycle = icm_on_us * (freq / 1000000u);
@@ -415,13 +614,29 @@ int main(int argc, char **argv) {
 
   if (stack) avr_cycle_timer_register(avr, 32, sample_sp, NULL);
   const uint64_t end = time_us * (uint64_t)freq / 1000000u;
+  /* SIGTERM/SIGINT end the run (the CSV is still written); SIGPIPE must not kill it */
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_signal; /* no SA_RESTART: a wait in pty_sync returns at once */
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, NULL);
+  sigaction(SIGINT, &sa, NULL);
+  signal(SIGPIPE, SIG_IGN);
   int state = cpu_Running;
   clock_t t0 = clock();
-  while (avr->cycle < end) {
+  clock_gettime(CLOCK_MONOTONIC, &g_wall0);
+  if (g_paced) avr_cycle_timer_register(avr, PTY_SYNC_CYCLES, pty_sync, NULL);
+  while (avr->cycle < end && !g_stop) {
     state = avr_run(avr);
     if (state == cpu_Done || state == cpu_Crashed) break;
   }
   double wall = (double)(clock() - t0) / CLOCKS_PER_SEC;
+  double real = (double)wall_ns() / 1e9;
+  for (int i = 0; i < 2; ++i)
+    if (g_uart[i].pty >= 0) {
+      pty_write(&g_uart[i]); /* the last replies, if the pty takes them */
+      pty_close(&g_uart[i]);
+    }
 
   if (csv) {
     FILE *f = strcmp(csv, "-") ? fopen(csv, "w") : stdout;
@@ -447,8 +662,18 @@ int main(int argc, char **argv) {
     fprintf(stderr,
             "harness: %llu cycles (%.3f s simulated) in %.2f s wall, %zu edges, state %d\n",
             (unsigned long long)avr->cycle, (double)avr->cycle / freq, wall, g_n_edges, state);
+  if (!quiet && g_paced)
+    fprintf(stderr, "harness: paced: %.3f s real time%s\n", real, g_stop ? ", stopped by a signal" : "");
   for (int i = 0; i < 2 && !quiet; ++i) {
     const uart_t *u = &g_uart[i];
+    if (u->pty >= 0 || u->pty_link) {
+      double span = (double)(u->last_cycle - u->first_cycle) / freq;
+      fprintf(stderr, "harness: uart%d pty: %llu bytes from the host, fed %llu (first at %.3f s, last at %.3f s), "
+              "sent by firmware %llu, dropped %llu (pty full)\n", i, (unsigned long long)u->pty_in,
+              (unsigned long long)u->sent, (double)u->first_cycle / freq, (double)u->first_cycle / freq + span,
+              (unsigned long long)u->received, (unsigned long long)u->tx_dropped);
+      continue;
+    }
     double span = (double)(u->last_cycle - u->first_cycle) / freq;
     fprintf(stderr, "harness: uart%d fed %llu/%zu bytes (%.0f B/s over %.3f s from %.3f s), sent by firmware %llu\n",
             i, (unsigned long long)u->sent, u->len, span > 0 ? (double)(u->sent - 1) / span : 0.0, span,
