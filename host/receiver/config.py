@@ -14,7 +14,8 @@ class ReceiverConfig:
     detect_window_us: int = 20_000
     # filters (Sect. II-B)
     refractory_us: int = 0  # drop an event closer than this to the previous one of its pixel (0 = off)
-    highpass_us: int = 1_500  # detection: keep an event if its pixel fired the other polarity this recently
+    highpass_us: int | None = None  # detection: keep an event if its pixel fired the other polarity this
+    # recently (None: 1.5 x the scheme's shortest ON/OFF interval: min(t_on, t_off), or t_p for ascii)
     neighbour_us: int = 2_000  # detection: keep an event only if a 3x3 neighbour fired this recently
     hot_pixel_period_us: int = 1_000_000  # hot-pixel census period
     hot_pixel_ratio: float = 20.0  # hot: count > ratio * the largest count of its 8 neighbours

@@ -90,6 +90,10 @@ class Receiver:
         if cfg.jitter_tolerance is not None:
             link = replace(link, jitter_tolerance=cfg.jitter_tolerance)
         self.cb = replace(codebook, link=link)
+        if cfg.highpass_us is None:
+            shortest = link.t_p if cfg.scheme == "ascii" else min(link.t_on, link.t_off)
+            cfg = replace(cfg, highpass_us=int(1.5 * shortest))
+            self.cfg = cfg
         self.guard_us = cfg.guard_us if cfg.guard_us is not None else int(0.3 * min(link.t_on, link.t_off))
         self.pixels = PixelState(cfg.width, cfg.height)
         self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)

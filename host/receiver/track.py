@@ -34,8 +34,9 @@ class Track:
 
 class Tracker:
     def __init__(self, gate_px: float, timeout_us: int, position_gain: float, velocity_gain: float,
-                 history_every_us: int = 10_000, lock_us: int = 4_000_000):
+                 history_every_us: int = 10_000, lock_us: int = 4_000_000, merge_px: float = 4.0):
         self.lock_us = lock_us
+        self.merge_px = merge_px
         self.gate = gate_px
         self.timeout = timeout_us
         self.a, self.b = position_gain, velocity_gain
@@ -88,8 +89,16 @@ class Tracker:
             self.tracks.append(Track(self.next_id, c.x, c.y, last_seen_us=t_us, born_us=t_us, weight=c.weight,
                                      radius=c.radius, history=[(t_us, c.x, c.y)]))
             self.next_id += 1
-        self.tracks = [tr for tr in self.tracks if t_us - tr.last_seen_us <= self.timeout]
+        self.tracks = [tr for tr in self._merge(self.tracks) if t_us - tr.last_seen_us <= self.timeout]
         return self.tracks
+
+    def _merge(self, tracks: list[Track]) -> list[Track]:
+        """Two tracks closer than ``merge_px`` are one LED: the younger one is dropped."""
+        keep: list[Track] = []
+        for tr in sorted(tracks, key=lambda t: (t.born_us, t.id)):
+            if all(np.hypot(tr.x - k.x, tr.y - k.y) >= self.merge_px for k in keep):
+                keep.append(tr)
+        return sorted(keep, key=lambda t: t.id)
 
     def follow(self, tr: Track, x: float, y: float, t_us: int) -> None:
         """Move a track to the centroid of the events that made its edges in this step."""
