@@ -26,14 +26,14 @@ class ReceiverConfig:
     detector: str = "grid"  # grid | dbscan | pointnet
     detector_weights: str | None = None  # pointnet: weights file (None: the committed model)
     bin_px: int = 2  # histogram cell size for the grid detector
-    tau: int = 4  # histogram threshold (events per cell in the detection window)
-    min_cluster_events: int = 12
+    tau: int = 3  # histogram threshold (events per cell in the detection window)
+    min_cluster_events: int = 8
     dbscan_eps_px: float = 3.0
     dbscan_min_samples: int = 3
     max_clusters: int = 12
     leds: int = 4  # P: more clusters than this is reported as a warning
     # tracking
-    gate_px: float = 25.0
+    gate_px: float = 10.0  # association gate: a LED moves < 1 px per step; farther is another source
     track_timeout_us: int = 10_000_000
     velocity_gain: float = 0.3
     position_gain: float = 0.6
@@ -46,6 +46,7 @@ class ReceiverConfig:
     # decoding: edge jitter bound used by the decoder (None: the codebook's)
     jitter_tolerance: float | None = 0.45
     scheme: str = "dynamic"
+    min_agree: int = 2  # a message is "ok" when at least this many of its R copies agree (else incomplete)
 
     def to_dict(self) -> dict:
         return asdict(self)

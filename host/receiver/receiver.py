@@ -285,7 +285,7 @@ class Receiver:
                 if other.id != tr.id:
                     ox, oy = pos[other.id]
                     r = min(r, 0.45 * float(np.hypot(ox - cx, oy - cy)))
-            row = self._row(tr.id)
+            row = self.track_row[tr.id]
             ri = int(np.ceil(r))
             ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
             inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < cfg.width) & (
@@ -312,6 +312,8 @@ class Receiver:
         previous step's events too: its LED's first burst may precede the step that detected it."""
         cfg = self.cfg
         mid = end - cfg.step_us // 2
+        for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
+            self._row(tr.id)
         parts = []
         born = [tr for tr in tracks if tr.born_us == mid]
         if born and self.prev is not None and self.prev[0].size:
@@ -350,16 +352,22 @@ class Receiver:
     def _emit(self, tid: int, decoded: list[tuple[DecodedMessage, list[DecodedCopy]]], now: int) -> list[Message]:
         out = []
         track = next((t for t in self.tracker.tracks if t.id == tid), None)
+        need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
-            if m.status == "ok" and m.content.kind == "led_id" and track is not None:
+            status, reason = m.status, m.reason
+            if status == "ok" and m.agree < need:
+                # one lone copy is weak evidence (a single stray pulse reads as LED_1): not "ok"
+                # on its own, though it still takes part in the vote across LEDs (mode 1)
+                status, reason = "incomplete", f"only {m.agree} of {self.cb.link.redundancy} copies agree"
+            if status == "ok" and m.content.kind == "led_id" and track is not None:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
-                          m.content, m.status, m.copies, m.agree, tuple(c.symbols for c in copies),
+                          m.content, status, m.copies, m.agree, tuple(c.symbols for c in copies),
                           tuple(c.start_us for c in copies), (track.x, track.y) if track else None, "led",
-                          m.reason)
+                          reason)
             out.append(msg)
             if m.content.kind in ("value1", "predefined", "text") and m.status == "ok":
-                self.voting.append(msg)
+                self.voting.append(replace(msg, status="ok"))
         self.stats["messages"] += len(out)
         return out
 

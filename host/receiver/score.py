@@ -63,7 +63,7 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
     for m in messages:
         if m.kind != "led" or m.position is None:
             continue
-        pos = led_positions((m.start_us + m.end_us) // 2)
+        pos = led_positions(m.t_us)  # Message.position is the track's position when it was emitted
         d = np.hypot(pos[:, 0] - m.position[0], pos[:, 1] - m.position[1])
         led = int(np.argmin(d))
         pair = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
