@@ -7,6 +7,8 @@ NPULSE := $(VENV)/bin/npulse
 STAMP  := $(VENV)/.installed
 CODEBOOKS := $(wildcard codebooks/*.yaml codebooks/examples/*.yaml)
 FIRMWARE_CODEBOOK := codebooks/paper-90.yaml
+# extras installed into .venv; CI adds `learn` (torch, CPU) so the learned detector's torch tests run
+EXTRAS ?= test
 
 .PHONY: all venv demo test test-python generate check-generated clean
 
@@ -15,7 +17,7 @@ all: venv
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -25,6 +25,8 @@ COMMAND_MODULES = (
     "npulse.host.sim.cli",
     "npulse.host.bridge.cli",
     "npulse.host.ground.cli",
+    "npulse.host.learn.cli",
+    "npulse.host.pose.cli",
     "npulse.host.demo",
 )
 
