@@ -34,6 +34,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
     p.add_argument("--keep", metavar="FILE.raw", help="keep the simulated EVT 3.0 file here")
+    p.add_argument("--evt3-events", type=int, default=5_000_000, help="events for the EVT 3.0 decode bench")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -53,7 +54,7 @@ def run(args) -> int:
     from npulse.host.sim import write_simulation
 
     cb = Paper90Codec.codebook()
-    evt3 = bench_evt3(n_events=5_000_000, repeat=3)
+    evt3 = bench_evt3(n_events=args.evt3_events, repeat=3)
     tmpdir = None
     if args.keep:
         path = Path(args.keep)
@@ -103,7 +104,7 @@ def run(args) -> int:
         return 0
     print(f"scenario {args.scenario} (seed {args.seed}), {args.duration:g} s: {n:,} events "
           f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}")
-    print(f"EVT 3.0 decode alone (5 M synthetic events): kernel {evt3['kernel_mev_s']:.0f} Mev/s, "
+    print(f"EVT 3.0 decode alone ({args.evt3_events:,} synthetic events): kernel {evt3['kernel_mev_s']:.0f} Mev/s, "
           f"read_evt3 {evt3['read_mev_s']:.0f} Mev/s")
     print(f"end to end, EVT 3.0 file -> messages, one core: {report['end_to_end_mev_s']:.1f} Mev/s "
           f"({report['realtime_factor']:.2f}x real time)")

@@ -32,6 +32,7 @@ def register(sub) -> None:
     p.add_argument("--q", type=float, default=0.8, help="fig4: their share of occurrences (default 0.8)")
     p.add_argument("--seeds", type=int, default=2, help="fig7: seeds per distance (default 2)")
     p.add_argument("--duration", type=float, default=7.0, help="fig7: simulated seconds per run (default 7)")
+    p.add_argument("--distances", default=None, help="fig7: comma-separated distances in m (default 2, 2.5, .., 15)")
     p.set_defaults(func=run)
 
 
@@ -76,6 +77,11 @@ def run(args) -> int:
         from npulse.host import evaluate as E
 
         dists = [2.0 + 0.5 * i for i in range(27)]
+        if args.distances:
+            try:
+                dists = [float(d) for d in args.distances.split(",")]
+            except ValueError:
+                raise NpulseError(f"--distances {args.distances!r}: expected numbers like 2,2.5,15") from None
         sar, mar, sar_sd, mar_sd = [], [], [], []
         for d in dists:
             runs = [E.run_scenario(f"outdoor-d{d:g}", seed, args.duration) for seed in range(args.seeds)]
