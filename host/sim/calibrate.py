@@ -63,13 +63,15 @@ FIXED = {"background_cd": 0.01, "halo_fraction": 0.3, "halo_r_px": 2.0, "core_si
 
 
 def reference_path() -> Path:
-    """Where the reference CSV is: $NPULSE_REFERENCE_DIR, else ../shared/data/reference."""
+    """Where the reference CSV is: $NPULSE_REFERENCE_DIR, else ../shared/data/reference, else the
+    copy in tests/data/reference of a checkout."""
     env = os.environ.get("NPULSE_REFERENCE_DIR")
     cands = [Path(env)] if env else []
     here = Path(__file__).resolve()
     for up in here.parents:
         cands.append(up / "shared" / "data" / "reference")
         cands.append(up.parent / "shared" / "data" / "reference")
+    cands.append(here.parents[2] / "tests" / "data" / "reference")
     for c in cands:
         if (c / REFERENCE_CSV).is_file():
             return c / REFERENCE_CSV
