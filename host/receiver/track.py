@@ -52,20 +52,18 @@ class Tracker:
 
         A locked track (one whose pixels produced edges within ``lock_us``) is not moved by
         clusters — while its LED is dark, the clusters near it are other things (propellers) —
-        but absorbs the clusters within ``absorb`` of it (2.5 x its radius, at least 3 px); it is
-        moved by the centroid of its own burst events instead (``follow``)."""
-        free = []
-        for c in clusters:
-            absorbed = False
-            for tr in self.tracks:
-                if self.locked(tr, t_us):
-                    px, py = tr.predict(t_us)
-                    if np.hypot(c.x - px, c.y - py) <= min(self.gate, max(3.0, 2.5 * tr.radius)):
-                        absorbed = True
-                        tr.last_seen_us = t_us
-                        break
-            if not absorbed:
-                free.append(c)
+        but absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by
+        the centroid of its own burst events instead (``follow``)."""
+        free = list(clusters)
+        for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
+            if not self.locked(tr, t_us) or not free:
+                continue
+            px, py = tr.predict(t_us)
+            d = [np.hypot(c.x - px, c.y - py) for c in free]
+            i = int(np.argmin(d))
+            if d[i] <= self.gate:
+                free.pop(i)
+                tr.last_seen_us = t_us
         clusters = free
         live = [tr for tr in self.tracks if not self.locked(tr, t_us)]
         tracks = live
