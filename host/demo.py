@@ -96,7 +96,7 @@ def run(args) -> int:
     model_edges = read_edges_csv(out / "bridge" / "timeline.csv", leds=cb.link.leds)
 
     # 2. transmitter
-    why = fwemu.unavailable() if args.transmitter != "model" else "not requested"
+    why = fwemu.toolchain_missing() if args.transmitter != "model" else "not requested"
     if args.transmitter == "firmware" and why:
         raise fwemu.FirmwareEmulatorError(f"--transmitter firmware: {why}")
     if why is None:

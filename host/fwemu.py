@@ -31,14 +31,24 @@ class FirmwareEmulatorError(NpulseError):
     pass
 
 
-def unavailable() -> str | None:
-    """Why the emulated firmware cannot run here (None: it can)."""
-    for tool in ("make", "avr-gcc", "pkg-config", "cc"):
+def toolchain_missing() -> str | None:
+    """Why the firmware cannot be built and emulated here (None: it can)."""
+    for tool in ("make", "avr-gcc", "avr-g++", "avr-size", "cc", "pkg-config"):
         if shutil.which(tool) is None:
-            return f"{tool} not found (tools/install_avr_toolchain.sh installs the AVR toolchain)"
+            return f"{tool} not found (run tools/install_avr_toolchain.sh)"
     if subprocess.run(["pkg-config", "--exists", "simavr"], capture_output=True).returncode != 0:
-        return "libsimavr-dev not installed (tools/install_avr_toolchain.sh)"
+        return "libsimavr-dev not installed (run tools/install_avr_toolchain.sh)"
+    if not Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino").is_dir():
+        return "arduino-core-avr not installed (run tools/install_avr_toolchain.sh)"
     return None
+
+
+def script_bytes(records: bytes, repeat: bool = False) -> bytes:
+    """A whole EEPROM script: header, records, CRC-16/CCITT-FALSE over everything before it."""
+    if len(records) > 255:
+        raise FirmwareEmulatorError("script records longer than the firmware's 255-byte limit")
+    body = b"NP\x01" + bytes([1 if repeat else 0, len(records)]) + records
+    return body + struct.pack("<H", binascii.crc_hqx(body, 0xFFFF))
 
 
 def build() -> None:
@@ -57,10 +67,7 @@ def script(cb: Codebook, transmissions: list[dict], period_us: int) -> bytes:
         else:
             syms = [cb.index_of[n] for n in tr["per_led"][0]]
             rec += bytes([REC_ALL, len(syms), *syms])
-    if len(rec) > 255:
-        raise FirmwareEmulatorError("the demo's script is longer than the firmware's 255-byte limit")
-    body = b"NP\x01" + bytes([0, len(rec)]) + rec
-    return body + struct.pack("<H", binascii.crc_hqx(body, 0xFFFF))
+    return script_bytes(rec)
 
 
 def run(eeprom: bytes, time_us: int, workdir: Path, leds: int = 4) -> list[np.ndarray]:

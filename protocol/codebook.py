@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from .errors import CodebookError, EncodeError
 from .yamlsrc import Located, load_located
@@ -476,7 +476,3 @@ class _Validator:
                 self.fail(line, f"LED ID symbol name must be LED_1..LED_{link.leds}, got {name!r}")
         if kind == "message" and not _MESSAGE_NAME.match(name):
             self.fail(line, f"message symbol name must be UPPER_SNAKE_CASE, got {name!r}")
-
-
-def iter_kind(cb: Codebook, kind: str) -> Iterable[Symbol]:
-    return (s for s in cb.symbols if s.kind == kind)

@@ -5,15 +5,15 @@ The EEPROM script format is the firmware's own (firmware/arduino/npulse_tx/src/s
 
 from __future__ import annotations
 
-import binascii
 import csv
-import shutil
 import struct
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from npulse.host.fwemu import script_bytes, toolchain_missing  # noqa: F401  (the tests' helpers)
 
 ROOT = Path(__file__).resolve().parents[2]
 ELF = ROOT / "build" / "firmware" / "npulse_tx.elf"
@@ -23,31 +23,11 @@ F_CPU = 16_000_000
 REC_SCHEME, REC_ALL, REC_PER_LED, REC_MODE3, REC_VALUE1, REC_VALUE2, REC_PERIOD, REC_REDUNDANCY = range(1, 9)
 
 
-def toolchain_missing() -> str | None:
-    """Why the AVR/simavr tests cannot run here, or None."""
-    for tool in ("make", "avr-gcc", "avr-g++", "avr-size", "cc", "pkg-config"):
-        if shutil.which(tool) is None:
-            return f"{tool} not found (run tools/install_avr_toolchain.sh)"
-    if subprocess.run(["pkg-config", "--exists", "simavr"]).returncode != 0:
-        return "libsimavr-dev not installed (run tools/install_avr_toolchain.sh)"
-    if not Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino").is_dir():
-        return "arduino-core-avr not installed (run tools/install_avr_toolchain.sh)"
-    return None
-
-
 def make(*targets: str) -> subprocess.CompletedProcess:
     r = subprocess.run(["make", "-s", "-j8", *targets], cwd=ROOT, capture_output=True, text=True)
     if r.returncode != 0:
         raise AssertionError(f"make {' '.join(targets)} failed:\n{r.stdout}\n{r.stderr}")
     return r
-
-
-def script_bytes(records: bytes, repeat: bool = False) -> bytes:
-    head = b"NP\x01" + bytes([1 if repeat else 0, len(records)])
-    if len(records) > 255:
-        raise ValueError("script records longer than 255 bytes")
-    body = head + records
-    return body + struct.pack("<H", binascii.crc_hqx(body, 0xFFFF))
 
 
 def rec_per_led(per_led_indices: list[list[int]]) -> bytes:
