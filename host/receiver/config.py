@@ -16,6 +16,7 @@ class ReceiverConfig:
     refractory_us: int = 0  # drop an event closer than this to the previous one of its pixel (0 = off)
     highpass_us: int | None = None  # detection: keep an event if its pixel fired the other polarity this
     # recently (None: 1.5 x the scheme's shortest ON/OFF interval: min(t_on, t_off), or t_p for ascii)
+    highpass_min_us: int | None = None  # ... and at least this long ago (None: half the shortest interval)
     neighbour_us: int = 2_000  # detection: keep an event only if a 3x3 neighbour fired this recently
     hot_pixel_period_us: int = 1_000_000  # hot-pixel census period
     hot_pixel_ratio: float = 20.0  # hot: count > ratio * the largest count of its 8 neighbours
@@ -34,7 +35,10 @@ class ReceiverConfig:
     leds: int = 4  # P: more clusters than this is reported as a warning
     # tracking
     gate_px: float = 10.0  # association gate: a LED moves < 1 px per step; farther is another source
-    track_timeout_us: int = 10_000_000
+    track_timeout_us: int = 10_000_000  # a track that has shown a good pulse, unseen this long, ends
+    tentative_timeout_us: int = 100_000  # ... one that has not (clutter so far)
+    lock_us: int = 250_000  # a track is locked (its LED is transmitting) this long after a good pulse
+    good_pulse_tolerance: float = 0.25  # a good pulse: rise and fall from bursts, t_on ± this x t_on apart
     velocity_gain: float = 0.3
     position_gain: float = 0.6
     # pulse extraction
@@ -42,6 +46,10 @@ class ReceiverConfig:
     radius_max_px: float = 8.0  # ... and at most: a LED is a few pixels; more only gathers clutter
     burst_us: int = 400  # events of one polarity within this window form an edge
     burst_min: int = 2
+    # a burst's centroid must lie within max(burst_offset_min_px, burst_offset_ratio x disc radius)
+    # of the track's centre (propeller blades sweep the rim of a disc; a LED's burst is centred)
+    burst_offset_ratio: float = 0.6
+    burst_offset_min_px: float = 2.0
     guard_us: int | None = None  # ignore other-polarity events this soon after an edge (None: 0.3 t_on)
     # decoding: edge jitter bound used by the decoder (None: the codebook's)
     jitter_tolerance: float | None = 0.45

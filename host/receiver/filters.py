@@ -3,8 +3,10 @@
 The kernel walks events in time order and keeps, per pixel, the time of its last event of each
 polarity, so results do not depend on how the stream is chunked.
 - refractory: drop an event less than ``refractory_us`` after the previous event of its pixel;
-- high-pass (detection only): keep an event whose pixel fired the *other* polarity within
-  ``highpass_us`` — the fast ON/OFF alternation of a blinking LED, not slow lamp flicker or drift;
+- high-pass (detection only): keep an event whose pixel fired the *other* polarity between
+  ``highpass_min_us`` and ``highpass_us`` before — the ON/OFF alternation of a blinking LED at its
+  pulse timing, not slow lamp flicker or drift, nor a propeller blade's quick dip (OFF as it
+  enters a pixel, ON a few hundred µs later as it leaves);
 - neighbourhood (background activity): keep an event only if one of its 8 neighbours fired within
   ``neighbour_us``;
 - hot pixels: masked by a periodic census (``HotPixelCensus``).
@@ -46,7 +48,7 @@ class PixelState:
 
 
 @njit(cache=True)
-def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, neighbour, hot, rows,
+def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpass_min, neighbour, hot, rows,
                    keep_raw, keep_det):
     outside = 0
     for i in range(t.size):
@@ -68,7 +70,8 @@ def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, neighb
             keep_det[i] = False
             continue
         keep_raw[i] = True
-        fast = ti - rows[k, 1 - pi] <= highpass  # the other polarity fired this recently
+        since = ti - rows[k, 1 - pi]
+        fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
         rows[k, pi] = ti
         near = False
         if fast:
@@ -97,7 +100,8 @@ def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus")
     if n:
         state.rebase(int(ev["t"][0]))
         outside = _filter_kernel(ev["x"], ev["y"], ev["t"], ev["p"], state.base, state.width, state.height,
-                                 cfg.refractory_us, cfg.highpass_us, cfg.neighbour_us, hot.mask, state.rows,
+                                 cfg.refractory_us, cfg.highpass_us, cfg.highpass_min_us, cfg.neighbour_us,
+                                 hot.mask, state.rows,
                                  keep_raw, keep_det)
     return keep_raw, keep_det, int(outside)
 

@@ -1,10 +1,13 @@
 """Edge extraction per track: raw polarity events near a LED -> its ON/OFF edge times (µs).
 
 A rising edge is a burst of ON events while the LED is believed OFF; a falling edge a burst of OFF
-events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us``;
+events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us``
+whose centroid lies within ``offset_px`` of the track's centre (spatial coincidence: a LED's burst
+is centred on its blob, a propeller blade sweeping the edge of the disc is not);
 ``need`` adapts to the LED: a quarter of the running mean burst size of the track (at least
 ``burst_min``, at most 16), so a bright LED is not fooled by noise events that fall in its disc. The
-edge time is the first event of the burst; events of the current level within ``t_p - guard_us`` of
+edge time is the middle one of the burst's first ``need`` events (a stray event that happens to
+precede the burst does not move it); events of the current level within ``t_p - guard_us`` of
 its edge are that burst's tail (a new burst of that level cannot come sooner), and events of the other polarity within ``guard_us`` of it are the late tail
 of the transition before (a LED's events keep coming for up to a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at least a
 quarter of the mean burst, uncapped: the slow decay after a transition is no burst) means an edge
@@ -18,8 +21,12 @@ import numpy as np
 from numba import njit
 
 # state columns per track
-S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN = range(10)
-NSTATE = 10  # S_SX, S_SY, S_SN: sums of x, y and count of the events in bursts (the LED's own pixels)
+(S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN, S_CSX, S_CSY, S_RISE,
+ S_GOOD, S_CAND_MID) = range(15)
+NSTATE = 15  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
+# own pixels); S_CSX, S_CSY: sums of x, y of the candidate burst's events; S_RISE: the last rising
+# edge found from a burst (not inserted); S_GOOD: the last fall that ended a good pulse; S_CAND_MID:
+# the time of the candidate's middle event of the first ``need`` (the edge time)
 
 
 def new_state(n_tracks: int) -> np.ndarray:
@@ -27,12 +34,14 @@ def new_state(n_tracks: int) -> np.ndarray:
     st[:, S_CAND_T] = -(2**62)
     st[:, S_CAND_POL] = -1
     st[:, S_LAST_EDGE] = -(2**62)
+    st[:, S_RISE] = -(2**62)
+    st[:, S_GOOD] = -(2**62)
     return st
 
 
 @njit(cache=True)
-def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, burst_min, t_on, t_p, guard_us, out_track,
-             out_t, out_level):
+def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, offset2, burst_us, burst_min, t_on, t_p,
+             guard_us, good_us, strong_min, out_track, out_t, out_level):
     n_out = 0
     for i in range(t.size):
         if not keep[i]:
@@ -50,9 +59,10 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, 
         if pol == state[k, 0] and since < t_p - guard_us:
             if since <= burst_us:
                 state[k, 5] += 1  # size of the burst that made the current edge
-                state[k, 7] += xi
-                state[k, 8] += yi
-                state[k, 9] += 1
+                if (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]:
+                    state[k, 7] += xi
+                    state[k, 8] += yi
+                    state[k, 9] += 1
             continue
         if pol != state[k, 0] and since < guard_us:
             continue  # late events of the previous transition, still arriving after this edge
@@ -60,20 +70,36 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, 
             state[k, 1] = ti
             state[k, 2] = pol
             state[k, 3] = 1
+            state[k, 10] = xi
+            state[k, 11] = yi
+            state[k, 14] = ti
         else:
             state[k, 3] += 1
-            if state[k, 3] >= 2:  # events that form a burst are the LED's own
-                state[k, 7] += xi
-                state[k, 8] += yi
-                state[k, 9] += 1
+            state[k, 10] += xi
+            state[k, 11] += yi
         quarter = state[k, 6] // 64  # a quarter of the mean burst size (mean kept x16)
         need = min(max(quarter, burst_min), 16)
         if pol == state[k, 0]:
             # a second burst of the current level means a missed edge only if it is a real burst,
             # not the slow decay that follows a transition
-            need = max(quarter, burst_min)
-        if state[k, 3] == need:
-            edge_t = state[k, 1]
+            need = max(3 * quarter, burst_min)
+        n = state[k, 3]
+        if n == (need + 1) // 2:
+            state[k, 14] = ti
+        if n < need:
+            continue
+        # a strong burst (three quarters of the LED's mean burst) is accepted off-centre: the LED moved
+        strong = max(need + 1, (3 * state[k, 6]) // 64, strong_min)
+        if n == need:
+            ox = state[k, 10] / n - cx[k]
+            oy = state[k, 11] / n - cy[k]
+            if ox * ox + oy * oy > offset2[k]:
+                continue  # off-centre: a blade at the rim, or the LED moved; only a strong burst will do
+        if n == need or n == strong:
+            state[k, 7] += state[k, 10]  # the accepted burst's events are the LED's own pixels
+            state[k, 8] += state[k, 11]
+            state[k, 9] += n
+            edge_t = state[k, 14]  # a stray event before the burst does not set its time
             level = state[k, 0]
             if pol == level:
                 # the opposite edge was missed: insert it at its nominal place
@@ -86,6 +112,12 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, 
                 out_t[n_out] = fill
                 out_level[n_out] = 1 - pol
                 n_out += 1
+                if pol == 0:
+                    state[k, 12] = -(2**62)  # an inserted rise makes no good pulse
+            if pol == 1:
+                state[k, 12] = edge_t
+            elif abs(edge_t - state[k, 12] - t_on) <= good_us:
+                state[k, 13] = edge_t
             out_track[n_out] = k
             out_t[n_out] = edge_t
             out_level[n_out] = pol
@@ -99,15 +131,19 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, burst_us, 
 
 
 def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, coarse_w: int, label: np.ndarray,
-                  width: int, state: np.ndarray,
-                  burst_us: int, burst_min: int, t_on: int, t_p: int, guard_us: int
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  width: int, state: np.ndarray, cx: np.ndarray, cy: np.ndarray, offset_px: np.ndarray,
+                  burst_us: int, burst_min: int, t_on: int, t_p: int, guard_us: int, good_us: int,
+                  strong_min: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(track row, edge time, level) of every edge found in the kept events on labelled pixels;
-    ``coarse`` marks the 8 x 8 pixel blocks (``coarse_w`` per row) that hold any labelled pixel."""
+    ``coarse`` marks the 8 x 8 pixel blocks (``coarse_w`` per row) that hold any labelled pixel;
+    ``cx``, ``cy``, ``offset_px``: per state row, the track's centre and the largest offset of a
+    burst's centroid from it (px). A good pulse (its time kept in ``S_GOOD``) is a rise and a fall,
+    both found from bursts, ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED."""
     cap = 2 * int(keep.sum()) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
-    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, coarse, coarse_w, label, width, state, burst_us, burst_min, t_on, t_p,
-                 guard_us, out_track, out_t, out_level)
+    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, coarse, coarse_w, label, width, state, cx, cy,
+                 offset_px * offset_px, burst_us, burst_min, t_on, t_p, guard_us, good_us, strong_min, out_track,
+                 out_t, out_level)
     return out_track[:n], out_t[:n], out_level[:n]

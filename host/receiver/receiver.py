@@ -9,6 +9,7 @@ as a warning, and dropped. Buffered events out of time order are sorted (counted
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass, field, replace
 
@@ -23,7 +24,7 @@ from npulse.protocol.messages import Content
 from .config import ReceiverConfig
 from .detect import Cluster, detect_dbscan, detect_grid
 from .filters import HotPixelCensus, PixelState, filter_events
-from .pulses import S_SN, S_SX, S_SY, extract_edges, new_state
+from .pulses import S_GOOD, S_SN, S_SX, S_SY, extract_edges, new_state
 from .stream_decode import StreamDecoder
 from .track import Track, Tracker
 
@@ -52,9 +53,11 @@ class Message:
     agree: int
     copy_symbols: tuple[tuple[str | None, ...], ...] = ()
     copy_starts: tuple[int, ...] = ()
-    position: tuple[float, float] | None = None
+    position: tuple[float, float] | None = None  # the track's image position (px) at ``position_us``:
+    # the start of the last copy that carries the message (the track's history entry at or before it)
     kind: str = "led"
     reason: str | None = None
+    position_us: int | None = None
 
     def to_dict(self) -> dict:
         c = self.content
@@ -64,6 +67,7 @@ class Message:
              "content": {k: v for k, v in vars(c).items() if v is not None}, "text": c.describe()}
         if self.position is not None:
             d["position"] = [round(self.position[0], 2), round(self.position[1], 2)]
+            d["position_us"] = self.position_us
         if self.reason:
             d["reason"] = self.reason
         return d
@@ -82,7 +86,8 @@ class Receiver:
                 raise ReceiverError(f"the pointnet detector is not available: {exc}") from None
             self.learned = PointNetDetector.load(cfg.detector_weights)
         self.det_window: deque[np.ndarray] = deque()
-        self.prev: tuple[np.ndarray, np.ndarray] | None = None  # the previous step's (events, keep)
+        # the (events, keep) of the steps in the detection window before the current one
+        self.prev: deque[tuple[np.ndarray, np.ndarray]] = deque()
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
         self.cfg = cfg
@@ -94,16 +99,24 @@ class Receiver:
             shortest = link.t_p if cfg.scheme == "ascii" else min(link.t_on, link.t_off)
             cfg = replace(cfg, highpass_us=int(1.5 * shortest))
             self.cfg = cfg
+        if cfg.highpass_min_us is None:
+            cfg = replace(cfg, highpass_min_us=int(0.5 * min(link.t_on, link.t_off)))
+            self.cfg = cfg
         self.guard_us = cfg.guard_us if cfg.guard_us is not None else int(0.3 * min(link.t_on, link.t_off))
         self.pixels = PixelState(cfg.width, cfg.height)
         self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
-        self.tracker = Tracker(cfg.gate_px, cfg.track_timeout_us, cfg.position_gain, cfg.velocity_gain)
+        self.tracker = Tracker(cfg.gate_px, cfg.track_timeout_us, cfg.position_gain, cfg.velocity_gain,
+                               lock_us=cfg.lock_us, tentative_timeout_us=cfg.tentative_timeout_us)
+        self.good_us = int(cfg.good_pulse_tolerance * link.t_on)
         self.hist_steps: deque[np.ndarray] = deque()
         self.hist_sum = None
         self.n_hist = max(1, cfg.detect_window_us // cfg.step_us)
         self.pulse_state = new_state(64)
+        self.centre = np.zeros((64, 2))  # per state row: the track's centre and burst offset bound (px)
+        self.offset = np.zeros(64)
         self.track_row: dict[int, int] = {}
         self.decoders: dict[int, StreamDecoder] = {}
+        self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
         self.label = np.full(cfg.width * cfg.height, -1, dtype=np.int32)
         self.coarse_w = -(-cfg.width // 8)
         self.coarse = np.zeros(self.coarse_w * -(-cfg.height // 8), dtype=np.bool_)
@@ -271,21 +284,34 @@ class Receiver:
         self.pulse_state = state
         self.track_row = {tid: i for i, (tid, _) in enumerate(keep)}
         self.decoders = {tid: self.decoders[tid] for tid, _ in keep}
+        self.track_obj = {tid: t for tid, t in self.track_obj.items() if tid in self.decoders}
 
     def _paint(self, tracks: list[Track], others: list[Track], t_us: int) -> list:
-        """Label the pixels of each track's disc (radius from its blob, capped, and at most 0.45 x
-        the distance to any other track) with its state row; returns what to unpaint."""
+        """Label the pixels of each track's disc with its state row; returns what to unpaint.
+
+        The radius comes from the track's blob, capped, and is at most 0.45 x the distance to any
+        other track — for a locked track, any other locked track: the clutter near a LED does not
+        shrink its disc. Locked tracks are painted last, so where discs overlap they own the pixels."""
         cfg = self.cfg
         painted = []
-        pos = {tr.id: tr.predict(t_us) for tr in others}
-        for tr in tracks:
-            cx, cy = pos[tr.id]
+        if self.centre.shape[0] < self.pulse_state.shape[0]:
+            self.centre = np.resize(self.centre, (self.pulse_state.shape[0], 2))
+            self.offset = np.resize(self.offset, self.pulse_state.shape[0])
+        locked = {tr.id: self.tracker.locked(tr, t_us) for tr in others}
+        xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
+        lock_mask = np.array([locked[tr.id] for tr in others], dtype=bool)
+        index = {tr.id: i for i, tr in enumerate(others)}
+        for tr in sorted(tracks, key=lambda tr: locked[tr.id]):
+            i = index[tr.id]
+            cx, cy = xy[i]
             r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
-            for other in others:
-                if other.id != tr.id:
-                    ox, oy = pos[other.id]
-                    r = min(r, 0.45 * float(np.hypot(ox - cx, oy - cy)))
+            near = lock_mask.copy() if locked[tr.id] else np.ones(len(others), dtype=bool)
+            near[i] = False
+            if near.any():
+                r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))
             row = self.track_row[tr.id]
+            self.centre[row] = (cx, cy)
+            self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
             ri = int(np.ceil(r))
             ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
             inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < cfg.width) & (
@@ -305,26 +331,33 @@ class Receiver:
     def _edges(self, ev: np.ndarray, keep: np.ndarray):
         cfg = self.cfg
         return extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width, self.pulse_state,
-                             cfg.burst_us, cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p, self.guard_us)
+                             self.centre[:, 0].copy(), self.centre[:, 1].copy(), self.offset, cfg.burst_us, cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p, self.guard_us,
+                             self.good_us)
 
     def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
         """Edges of every track from this step's events. A track born in this step first reads the
-        previous step's events too: its LED's first burst may precede the step that detected it."""
+        earlier steps of the detection window too: the events that made it be detected hold its
+        LED's first pulses."""
         cfg = self.cfg
         mid = end - cfg.step_us // 2
         for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
             self._row(tr.id)
+            self.track_obj[tr.id] = tr
         parts = []
-        born = [tr for tr in tracks if tr.born_us == mid]
-        if born and self.prev is not None and self.prev[0].size:
+        born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]
+        if born and self.prev:
             painted = self._paint(born, tracks, mid)
-            parts.append(self._edges(*self.prev))
+            for pev, pkeep in self.prev:
+                if pev.size:
+                    parts.append(self._edges(pev, pkeep))
             self._unpaint(painted)
         painted = self._paint(tracks, tracks, mid)
         if ev.size and painted:
             parts.append(self._edges(ev, keep))
         self._unpaint(painted)
-        self.prev = (ev, keep)
+        self.prev.append((ev, keep))
+        if len(self.prev) > max(1, self.n_hist - 1):
+            self.prev.popleft()
         if parts:
             tr_idx = np.concatenate([p[0] for p in parts])
             t_edge = np.concatenate([p[1] for p in parts])
@@ -333,8 +366,10 @@ class Receiver:
             t_edge = tr_idx
         for tr in tracks:
             st = self.pulse_state[self.track_row[tr.id]]
+            if st[S_GOOD] > -(2**61):
+                tr.last_good_us = int(st[S_GOOD])
             if st[S_SN] >= 3:
-                self.tracker.follow(tr, st[S_SX] / st[S_SN], st[S_SY] / st[S_SN], end)
+                self.tracker.follow(tr, st[S_SX] / st[S_SN], st[S_SY] / st[S_SN], mid)
                 st[S_SX] = st[S_SY] = st[S_SN] = 0
         row_to_tid = {row: tid for tid, row in self.track_row.items()}
         if tr_idx.size:
@@ -355,21 +390,42 @@ class Receiver:
         need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
             status, reason = m.status, m.reason
-            if status == "ok" and m.agree < need:
+            agree = max(m.agree, self._supporting(m.symbols, copies))
+            support = [c for c in copies if self._supporting(m.symbols, [c])] or copies
+            pos, pos_us = self._position(tid, support[-1].start_us if support else m.start_us)
+            if status == "ok" and agree < need:
                 # one lone copy is weak evidence (a single stray pulse reads as LED_1): not "ok"
                 # on its own, though it still takes part in the vote across LEDs (mode 1)
-                status, reason = "incomplete", f"only {m.agree} of {self.cb.link.redundancy} copies agree"
+                status, reason = "incomplete", f"only {agree} of {self.cb.link.redundancy} copies agree"
             if status == "ok" and m.content.kind == "led_id" and track is not None:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
                           m.content, status, m.copies, m.agree, tuple(c.symbols for c in copies),
-                          tuple(c.start_us for c in copies), (track.x, track.y) if track else None, "led",
-                          reason)
+                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us)
             out.append(msg)
             if m.content.kind in ("value1", "predefined", "text") and m.status == "ok":
                 self.voting.append(replace(msg, status="ok"))
         self.stats["messages"] += len(out)
         return out
+
+    @staticmethod
+    def _supporting(symbols: tuple, copies: list[DecodedCopy]) -> int:
+        """Copies that carry ``symbols``: equal to them, or — for a message of 3 or more symbols —
+        beginning with them (the copy ran on into stray pulses after the message)."""
+        n = len(symbols)
+        return sum(1 for c in copies if tuple(c.symbols) == symbols or (n >= 3 and tuple(c.symbols[:n]) == symbols))
+
+    def _position(self, tid: int, t_us: int) -> tuple[tuple[float, float] | None, int | None]:
+        """Where track ``tid`` was at ``t_us`` (the start of a copy: its LED was transmitting then),
+        from the track's history; also for a track that has since ended."""
+        tr = self.track_obj.get(tid)
+        if tr is None:
+            return None, None
+        if not tr.history:
+            return (tr.x, tr.y), tr.t_us
+        i = bisect_right(tr.history, t_us, key=lambda h: h[0]) - 1
+        t, x, y = tr.history[max(i, 0)]
+        return (x, y), t
 
     def _vote(self, now: int, final: bool) -> list[Message]:
         """Mode 1: messages of different tracks that overlap in time are voted into one record, once

@@ -63,7 +63,8 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
     for m in messages:
         if m.kind != "led" or m.position is None:
             continue
-        pos = led_positions(m.t_us)  # Message.position is the track's position when it was emitted
+        # Message.position is the track's position at position_us (the start of its last supporting copy)
+        pos = led_positions(m.position_us if m.position_us is not None else m.t_us)
         d = np.hypot(pos[:, 0] - m.position[0], pos[:, 1] - m.position[1])
         led = int(np.argmin(d))
         pair = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])

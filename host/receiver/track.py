@@ -18,24 +18,39 @@ class Track:
     y: float
     vx: float = 0.0  # px per µs
     vy: float = 0.0
-    last_seen_us: int = 0
+    last_seen_us: int = 0  # last time a cluster or a burst of its LED showed it
+    t_us: int = 0  # the time of (x, y): predictions extrapolate from it
     born_us: int = 0
     hits: int = 1
     weight: int = 0
     radius: float = 1.0
     led_id: int | None = None  # set once the track decodes a mode-3 LED ID
-    last_edge_us: int | None = None  # last time its pixels produced an edge: then it is "locked"
+    last_edge_us: int | None = None  # last time its pixels produced an edge
+    last_good_us: int | None = None  # last good pulse (host/receiver/pulses.py): the track is a LED's
+    reacquired_us: int | None = None  # when a cluster re-found it after a long dark
     history: list[tuple[int, float, float]] = field(default_factory=list)
 
+    HISTORY_MAX = 4096  # history entries kept (~40 s of observation at one per 10 ms): bounded memory
+
+    def record(self, t_us: int, every_us: int) -> None:
+        """Append (t, x, y) to the history, at most one entry per ``every_us``."""
+        if not self.history or t_us - self.history[-1][0] >= every_us:
+            self.history.append((t_us, self.x, self.y))
+            if len(self.history) > self.HISTORY_MAX:
+                del self.history[: self.HISTORY_MAX // 2]
+
     def predict(self, t_us: int) -> tuple[float, float]:
-        dt = t_us - self.last_seen_us
+        dt = t_us - self.t_us
         return self.x + self.vx * dt, self.y + self.vy * dt
 
 
 class Tracker:
     def __init__(self, gate_px: float, timeout_us: int, position_gain: float, velocity_gain: float,
-                 history_every_us: int = 10_000, lock_us: int = 4_000_000, merge_px: float = 4.0):
+                 history_every_us: int = 10_000, lock_us: int = 250_000, merge_px: float = 4.0,
+                 tentative_timeout_us: int = 100_000, reacquire_after_us: int = 200_000):
         self.lock_us = lock_us
+        self.tentative_timeout = tentative_timeout_us
+        self.reacquire_after = reacquire_after_us
         self.merge_px = merge_px
         self.gate = gate_px
         self.timeout = timeout_us
@@ -45,15 +60,23 @@ class Tracker:
         self.history_every = history_every_us
 
     def locked(self, tr: Track, t_us: int) -> bool:
-        return tr.last_edge_us is not None and t_us - tr.last_edge_us <= self.lock_us
+        """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
+        return tr.last_good_us is not None and t_us - tr.last_good_us <= self.lock_us
+
+    def alive(self, tr: Track, t_us: int) -> bool:
+        """A track that has shown a good pulse lives ``timeout`` after it was last seen; a
+        tentative one (clutter, so far) ``tentative_timeout``."""
+        limit = self.timeout if tr.last_good_us is not None else self.tentative_timeout
+        return t_us - tr.last_seen_us <= limit
 
     def update(self, clusters: list[Cluster], t_us: int) -> list[Track]:
         """Associate this step's clusters (detected at ``t_us``); returns the live tracks.
 
-        A locked track (one whose pixels produced edges within ``lock_us``) is not moved by
-        clusters — while its LED is dark, the clusters near it are other things (propellers) —
-        but absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by
-        the centroid of its own burst events instead (``follow``)."""
+        A locked track (one with a good pulse within ``lock_us``) is not moved by clusters — while
+        its LED is dark between pulses, the clusters near it are other things (propellers) — but
+        absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by the
+        centroid of its own burst events instead (``follow``). A track re-found by a cluster after
+        ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set)."""
         free = list(clusters)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
             if not self.locked(tr, t_us) or not free:
@@ -84,43 +107,72 @@ class Tracker:
             new = list(clusters)
         tracks = self.tracks
         for c in new:
-            self.tracks.append(Track(self.next_id, c.x, c.y, last_seen_us=t_us, born_us=t_us, weight=c.weight,
-                                     radius=c.radius, history=[(t_us, c.x, c.y)]))
+            self.tracks.append(Track(self.next_id, c.x, c.y, last_seen_us=t_us, t_us=t_us, born_us=t_us,
+                                     weight=c.weight, radius=c.radius, history=[(t_us, c.x, c.y)]))
             self.next_id += 1
-        self.tracks = [tr for tr in self._merge(self.tracks) if t_us - tr.last_seen_us <= self.timeout]
+        self.tracks = [tr for tr in self._merge(self.tracks, t_us) if self.alive(tr, t_us)]
         return self.tracks
 
-    def _merge(self, tracks: list[Track]) -> list[Track]:
-        """Two tracks closer than ``merge_px`` are one LED: the younger one is dropped."""
-        keep: list[Track] = []
-        for tr in sorted(tracks, key=lambda t: (t.born_us, t.id)):
-            if all(np.hypot(tr.x - k.x, tr.y - k.y) >= self.merge_px for k in keep):
-                keep.append(tr)
-        return sorted(keep, key=lambda t: t.id)
+    def _merge(self, tracks: list[Track], t_us: int) -> list[Track]:
+        """Two tracks closer than ``merge_px`` are one LED: a locked one is kept over one that is
+        not, else the older one."""
+        if len(tracks) < 2:
+            return tracks
+        xy = np.array([(t.x, t.y) for t in tracks])
+        d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+        close = d < self.merge_px
+        np.fill_diagonal(close, False)
+        if not close.any():
+            return tracks
+        order = sorted(range(len(tracks)), key=lambda i: (not self.locked(tracks[i], t_us), tracks[i].born_us,
+                                                          tracks[i].id))
+        kept: list[int] = []
+        for i in order:
+            if not any(close[i, j] for j in kept):
+                kept.append(i)
+        return [tracks[i] for i in sorted(kept, key=lambda i: tracks[i].id)]
 
     def follow(self, tr: Track, x: float, y: float, t_us: int) -> None:
-        """Move a track to the centroid of the events that made its edges in this step."""
-        tr.x += self.a * (x - tr.x)
-        tr.y += self.a * (y - tr.y)
-        tr.vx = tr.vy = 0.0
+        """Move a track towards the centroid of the events that made its edges in this step (at
+        ``t_us``), with the same alpha-beta filter as for clusters: a LED on a moving UAV stays
+        centred in its disc from pulse to pulse."""
+        dt = t_us - tr.t_us
+        px, py = tr.predict(t_us)
+        rx, ry = x - px, y - py
+        tr.x, tr.y = px + self.a * rx, py + self.a * ry
+        if 0 < dt < 50_000:
+            tr.vx += self.b * rx / dt
+            tr.vy += self.b * ry / dt
+        else:
+            tr.vx = tr.vy = 0.0
+        tr.t_us = t_us
         tr.last_edge_us = t_us
-        tr.last_seen_us = t_us
-        if not tr.history or t_us - tr.history[-1][0] >= self.history_every:
-            tr.history.append((t_us, tr.x, tr.y))
+        if tr.last_good_us is not None:  # a tentative track lives by its clusters only
+            tr.last_seen_us = t_us
+        tr.record(t_us, self.history_every)
 
     def _correct(self, tr: Track, c: Cluster, t_us: int, pred) -> None:
         dt = max(t_us - tr.last_seen_us, 1)
+        if dt >= self.reacquire_after:  # long unseen: its old position and motion say little
+            tr.x, tr.y, tr.vx, tr.vy, tr.t_us = c.x, c.y, 0.0, 0.0, t_us
+            tr.reacquired_us = t_us
+            tr.last_seen_us = t_us
+            tr.hits += 1
+            tr.weight, tr.radius = c.weight, c.radius
+            tr.record(t_us, 0)
+            return
         rx, ry = c.x - pred[0], c.y - pred[1]
         tr.x = pred[0] + self.a * rx
         tr.y = pred[1] + self.a * ry
+        dt = max(t_us - tr.t_us, 1)
         if dt < 200_000:  # velocity only from short gaps: a LED dark for long says nothing of motion
             tr.vx += self.b * rx / dt
             tr.vy += self.b * ry / dt
         else:
             tr.vx = tr.vy = 0.0
+        tr.t_us = t_us
         tr.last_seen_us = t_us
         tr.hits += 1
         tr.weight = c.weight
         tr.radius = c.radius
-        if not tr.history or t_us - tr.history[-1][0] >= self.history_every:
-            tr.history.append((t_us, tr.x, tr.y))
+        tr.record(t_us, self.history_every)

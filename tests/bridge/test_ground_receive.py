@@ -44,7 +44,9 @@ def test_receive_prints_decoded_telemetry(mode1_scene):
     assert [(i["name"], i["value"]) for i in items if i["kind"] == "value"] == vals
     assert [i["text"] for i in items if i["kind"] == "text"] == texts == ["Low battery"]
     assert all(i["source"] == "voted" for i in items)
-    assert [i["start_us"] for i in items] == [t["start_us"] for t in sent["transmissions"]]
+    # an edge's time is estimated from its burst of events (host/receiver/pulses.py): within 100 µs
+    got, want = [i["start_us"] for i in items], [t["start_us"] for t in sent["transmissions"]]
+    assert len(got) == len(want) and all(abs(a - b) <= 100 for a, b in zip(got, want)), (got, want)
     assert summary["summary"] and summary["published"] == len(sent["transmissions"])
 
 
