@@ -7,6 +7,8 @@ several scenarios, over all of them). The command line that produced a result is
 from __future__ import annotations
 
 import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 from npulse.protocol.errors import NpulseError
 
@@ -22,15 +24,29 @@ def register(sub) -> None:
     p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
     p.add_argument("--table1", action="store_true", help="every row of the paper's Table I")
     p.add_argument("--markdown", metavar="FILE", help="with --table1: also write the table as markdown")
+    p.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1); the results "
+                   "do not depend on it")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
 
-def _runs(names, seeds, duration, detector, progress):
+def _run_one(job):
+    """One (scenario, seed) run, without its messages and truth (small enough to return from a process)."""
+    name, seed, duration, detector = job
+    r = E.run_scenario(name, seed, duration, detector=detector)
+    return replace(r, messages=[], truth={})
+
+
+def _runs(names, seeds, duration, detector, progress, jobs=1):
+    work = [(name, seed, duration, detector) for name in names for seed in range(seeds)]
     out = []
-    for name in names:
-        for seed in range(seeds):
-            r = E.run_scenario(name, seed, duration, detector=detector)
+    if jobs <= 1:
+        for job in work:
+            out.append(_run_one(job))
+            progress(out[-1])
+        return out
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for r in pool.map(_run_one, work):
             progress(r)
             out.append(r)
     return out
@@ -39,6 +55,8 @@ def _runs(names, seeds, duration, detector, progress):
 def run(args) -> int:
     if args.seeds < 1:
         raise NpulseError("--seeds must be >= 1")
+    if args.jobs < 1:
+        raise NpulseError("--jobs must be >= 1")
     if not args.table1 and not args.scenarios:
         raise NpulseError("name at least one scenario (npulse simulate --list), or use --table1")
     cmd = "npulse " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("npulse") else None
@@ -48,7 +66,7 @@ def run(args) -> int:
               f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s)", file=sys.stderr)
 
     if not args.table1:
-        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress)
+        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress, args.jobs)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
@@ -59,8 +77,10 @@ def run(args) -> int:
                 print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   seeds 0..{args.seeds - 1}")
         return 0
     rows = []
+    every = [name for row in E.TABLE1 for name in row.scenarios]
+    done = {(r.scenario, r.seed): r for r in _runs(every, args.seeds, args.duration, args.detector, progress, args.jobs)}
     for row in E.TABLE1:
-        rs = _runs(row.scenarios, args.seeds, args.duration, args.detector, progress)
+        rs = [done[(name, seed)] for name in row.scenarios for seed in range(args.seeds)]
         sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
         rows.append({"row": row.label, "scenarios": list(row.scenarios), "SAR": sar, "MAR": mar,
                      "paper_SAR": row.paper_sar, "paper_MAR": row.paper_mar,

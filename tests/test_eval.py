@@ -49,6 +49,17 @@ def test_eval_cli_json():
     assert row["scenario"] == "outdoor-d3" and row["seeds"] == [0] and row["MAR"][0] == 100.0
 
 
+def test_eval_jobs_do_not_change_results():
+    def runs(jobs):
+        out = npulse("eval", "outdoor-d3", "indoor-lamps", "--seeds", "2", "--duration", "1.2", "--jobs", jobs,
+                     "--json").stdout
+        rows = [json.loads(x) for x in out.splitlines()]
+        return [(r["scenario"], [(x["seed"], x["symbols_ok"], x["messages_ok"], x["events"]) for x in r["runs"]])
+                for r in rows]
+
+    assert runs("2") == runs("1")
+
+
 def test_bench_cli_runs():
     rep = json.loads(npulse("bench", "--scenario", "indoor-dark", "--duration", "0.8", "--evt3-events", "200000",
                             "--json").stdout)

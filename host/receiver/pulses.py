@@ -6,8 +6,8 @@ whose centroid lies within ``offset_px`` of the track's centre (spatial coincide
 is centred on its blob, a propeller blade sweeping the edge of the disc is not);
 ``need`` adapts to the LED: a quarter of the running mean burst size of the track (at least
 ``burst_min``, at most 16), so a bright LED is not fooled by noise events that fall in its disc. The
-edge time is the middle one of the burst's first ``need`` events (a stray event that happens to
-precede the burst does not move it); events of the current level within ``t_p - guard_us`` of
+edge time is that of event ``need // 2 + 1`` of the burst (its middle, at least the second: a stray
+event just before the burst does not move it); events of the current level within ``t_p - guard_us`` of
 its edge are that burst's tail (a new burst of that level cannot come sooner), and events of the other polarity within ``guard_us`` of it are the late tail
 of the transition before (a LED's events keep coming for up to a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at least a
 quarter of the mean burst, uncapped: the slow decay after a transition is no burst) means an edge
@@ -84,7 +84,7 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
             # not the slow decay that follows a transition
             need = max(3 * quarter, burst_min)
         n = state[k, 3]
-        if n == (need + 1) // 2:
+        if n == need // 2 + 1:
             state[k, 14] = ti
         if n < need:
             continue

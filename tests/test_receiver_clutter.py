@@ -1,0 +1,122 @@
+"""Receiver rules against clutter: blades at the rim of a LED's disc, stray events before a burst,
+the detection band-pass, and tentative tracks (host/receiver/pulses.py, filters.py, track.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from npulse.host.events.dtype import EVENT_DTYPE
+from npulse.host.receiver import Receiver, ReceiverConfig
+from npulse.host.receiver.detect import Cluster
+from npulse.host.receiver.filters import HotPixelCensus, PixelState, filter_events
+from npulse.host.receiver.track import Tracker
+from npulse.protocol import messages
+from npulse.protocol.generated import Paper90Codec
+from npulse.protocol.timeline import build_timeline
+
+from receiver_synth import render
+
+CB = Paper90Codec.codebook()
+LED = (400, 300)
+
+
+def _events(x, y, t, p) -> np.ndarray:
+    ev = np.empty(len(t), dtype=EVENT_DTYPE)
+    ev["x"], ev["y"], ev["t"], ev["p"] = x, y, t, p
+    return ev
+
+
+def _blades(t_end: int, period_us: int = 6_000, dwell_us: int = 300, seed: int = 0) -> np.ndarray:
+    """A propeller blade sweeping the rim of the LED's disc, 4-5 px to its right, every ``period_us``:
+    OFF events as it enters the pixels, ON events ``dwell_us`` later as it leaves."""
+    rng = np.random.default_rng(seed)
+    rim = [(LED[0] + 4, LED[1] + dy) for dy in (-2, -1, 0, 1, 2)] + [(LED[0] + 5, LED[1])]
+    xs, ys, ts, ps = [], [], [], []
+    for t0 in range(1_000, t_end, period_us):
+        for k, (x, y) in enumerate(rim):
+            t_in = t0 + 40 * k + int(rng.integers(0, 20))
+            xs += [x, x]
+            ys += [y, y]
+            ts += [t_in, t_in + dwell_us]
+            ps += [0, 1]
+    return _events(xs, ys, ts, ps)
+
+
+def _scene(extra=None, seed=2):
+    trs = [messages.mode2_values(CB, "accelerometer", (0.12, -9.81, 0.53))]
+    tl = build_timeline(CB, trs)
+    edges = [tl.edges[0]] + [np.zeros(0, dtype=np.int64)] * 3
+    ev = render(edges, [LED], seed=seed)
+    if extra is not None:
+        ev = np.concatenate([ev, extra(int(ev["t"][-1]))])
+        ev = ev[np.argsort(ev["t"], kind="stable")]
+    return trs[0].per_led[0], ev
+
+
+def _decode(ev, **cfg):
+    rx = Receiver(CB, ReceiverConfig(**cfg))
+    msgs = rx.feed(ev) + rx.flush()
+    return [m for m in msgs if m.kind == "led" and m.position is not None
+            and np.hypot(m.position[0] - LED[0], m.position[1] - LED[1]) < 3]
+
+
+def test_blades_at_the_rim_do_not_corrupt_the_led():
+    want, ev = _scene(_blades)
+    got = _decode(ev)
+    assert [(m.symbols, m.status, m.agree) for m in got] == [(want, "ok", 3)]
+
+
+def test_without_the_centroid_rule_the_blades_corrupt_it():
+    """The same scene with the spatial-coincidence rule switched off: the blades' bursts become
+    edges (the rule above is what keeps them out)."""
+    want, ev = _scene(_blades)
+    got = _decode(ev, burst_offset_min_px=100.0)
+    assert not any(m.symbols == want and m.status == "ok" and m.agree == 3 for m in got)
+
+
+def test_a_stray_event_before_a_burst_does_not_move_the_edge():
+    def strays(t_end):
+        tl = build_timeline(CB, [messages.mode2_values(CB, "accelerometer", (0.12, -9.81, 0.53))])
+        rises = tl.edges[0][0::2]
+        return _events([LED[0]] * rises.size, [LED[1]] * rises.size, rises - 280, [1] * rises.size)
+
+    want, ev = _scene(strays)
+    got = _decode(ev)
+    assert [(m.symbols, m.status) for m in got] == [(want, "ok")]
+    tl = build_timeline(CB, [messages.mode2_values(CB, "accelerometer", (0.12, -9.81, 0.53))])
+    assert abs(got[0].start_us - int(tl.edges[0][0])) <= 200  # the renderer's latency, not the stray's lead
+
+
+def test_detection_band_pass_keeps_pulse_edges_and_drops_blade_dips():
+    """For detection a pixel's event is kept when the pixel fired the other polarity 0.5 to 1.5
+    x the shortest ON/OFF interval before (and a neighbour fired recently)."""
+    cfg = ReceiverConfig(highpass_us=1_500, highpass_min_us=500)
+    block = [(x, y) for x in range(10, 13) for y in range(10, 13)]
+    xs, ys, ts, ps = [], [], [], []
+    for t0, dt, first in ((10_000, 1_000, 1), (20_000, 300, 0)):  # a LED pulse, then a blade's dip
+        for i, (x, y) in enumerate(block):
+            xs += [x, x]
+            ys += [y, y]
+            ts += [t0 + i, t0 + dt + i]
+            ps += [first, 1 - first]
+    ev = _events(xs, ys, ts, ps)
+    ev = ev[np.argsort(ev["t"], kind="stable")]
+    state = PixelState(64, 64)
+    _, keep_det, _ = filter_events(ev, state, cfg, HotPixelCensus(state, 10**9, 20.0, 10**9))
+    kept = ev[keep_det]
+    second_led = (ev["t"] >= 11_000) & (ev["t"] < 12_000)
+    second_blade = ev["t"] >= 20_300
+    assert keep_det[second_led].sum() >= len(block) - 1  # the LED's falling edge (its first pixel has no neighbour yet)
+    assert not keep_det[second_blade].any()
+    assert kept.size and kept["t"].max() < 20_000
+
+
+def test_tentative_tracks_end_after_their_timeout_locked_ones_do_not():
+    tr = Tracker(gate_px=10.0, timeout_us=10_000_000, position_gain=0.6, velocity_gain=0.3,
+                 tentative_timeout_us=100_000)
+    tr.update([Cluster(100.0, 100.0, 50, 1.0), Cluster(300.0, 100.0, 50, 1.0)], 0)
+    led = next(t for t in tr.tracks if t.x > 200)
+    led.last_good_us = 0  # this one has shown a good pulse
+    assert len(tr.update([], 50_000)) == 2
+    left = tr.update([], 150_000)
+    assert [t.id for t in left] == [led.id]
