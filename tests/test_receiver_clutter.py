@@ -120,3 +120,30 @@ def test_tentative_tracks_end_after_their_timeout_locked_ones_do_not():
     assert len(tr.update([], 50_000)) == 2
     left = tr.update([], 150_000)
     assert [t.id for t in left] == [led.id]
+
+
+def _hub(t_end: int, centre=(700, 400), radius=20, seed=1) -> np.ndarray:
+    """A rotor hub: a disc of pixels, each dipping at pulse-like timing (OFF, then ON 1 ms later) at
+    random times — busy enough for the histogram, far wider than any LED."""
+    rng = np.random.default_rng(seed)
+    n = 400 * t_end // 1000
+    ang, r = rng.uniform(0, 2 * np.pi, n), radius * np.sqrt(rng.uniform(0, 1, n))
+    x = (centre[0] + r * np.cos(ang)).astype(int)
+    y = (centre[1] + r * np.sin(ang)).astype(int)
+    t0 = rng.integers(0, t_end, n)
+    return _events(np.concatenate([x, x]), np.concatenate([y, y]), np.concatenate([t0, t0 + 1_000]),
+                   np.concatenate([np.zeros(n, int), np.ones(n, int)]))
+
+
+def test_clusters_wider_than_a_led_are_not_tracked():
+    want, ev = _scene(_hub)
+    rx = Receiver(CB, ReceiverConfig())
+    msgs = rx.feed(ev) + rx.flush()
+    near_hub = [t for t in rx.track_obj.values() if np.hypot(t.x - 700, t.y - 400) < 25]
+    assert near_hub == []
+    assert [(m.symbols, m.status) for m in msgs if m.kind == "led" and m.position is not None
+            and np.hypot(m.position[0] - LED[0], m.position[1] - LED[1]) < 3] == [(want, "ok")]
+    rx = Receiver(CB, ReceiverConfig(max_cluster_radius_px=None))  # without the cap the hub is tracked
+    rx.feed(ev)
+    rx.flush()
+    assert any(np.hypot(t.x - 700, t.y - 400) < 25 for t in rx.track_obj.values())

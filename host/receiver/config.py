@@ -32,6 +32,7 @@ class ReceiverConfig:
     dbscan_eps_px: float = 3.0
     dbscan_min_samples: int = 3
     max_clusters: int = 12
+    max_cluster_radius_px: float | None = 8.0  # larger clusters (RMS radius) are not LEDs (rotor hubs; None: no limit)
     leds: int = 4  # P: more clusters than this is reported as a warning
     # tracking
     gate_px: float = 10.0  # association gate: a LED moves < 1 px per step; farther is another source

@@ -2,16 +2,18 @@
 
 A rising edge is a burst of ON events while the LED is believed OFF; a falling edge a burst of OFF
 events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us``
-whose centroid lies within ``offset_px`` of the track's centre (spatial coincidence: a LED's burst
-is centred on its blob, a propeller blade sweeping the edge of the disc is not);
+on the LED's own pixels, those within ``offset_px`` of the track's centre (spatial coincidence: a
+LED's burst is centred on its blob, a propeller blade sweeping the edge of the disc is not), or a
+strong burst anywhere in the disc (three quarters of the LED's mean burst: the LED moved);
 ``need`` adapts to the LED: a quarter of the running mean burst size of the track (at least
 ``burst_min``, at most 16), so a bright LED is not fooled by noise events that fall in its disc. The
 edge time is that of event ``need // 2 + 1`` of the burst (its middle, at least the second: a stray
-event just before the burst does not move it); events of the current level within ``t_p - guard_us`` of
-its edge are that burst's tail (a new burst of that level cannot come sooner), and events of the other polarity within ``guard_us`` of it are the late tail
-of the transition before (a LED's events keep coming for up to a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at least a
-quarter of the mean burst, uncapped: the slow decay after a transition is no burst) means an edge
-was missed: the missing edge is inserted ``t_on`` after (or before) the last one, so one lost burst
+event just before the burst does not move it); events of the current level within
+``t_p - guard_us`` of its edge are that burst's tail (a new burst of that level cannot come sooner), and events of the
+other polarity within ``guard_us`` of it are the late tail of the transition before (a LED's events
+keep coming for up to a millisecond after its edge). A burst of the polarity the LED already has
+(later than that, and at least three quarters of the mean burst, uncapped: the slow decay after a
+transition, long in a dark room, is no burst) means an edge was missed: the missing edge is inserted ``t_on`` after (or before) the last one, so one lost burst
 does not merge two pulses. All state is carried across calls, so chunking does not change the result.
 """
 
@@ -22,11 +24,12 @@ from numba import njit
 
 # state columns per track
 (S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN, S_CSX, S_CSY, S_RISE,
- S_GOOD, S_CAND_MID) = range(15)
-NSTATE = 15  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
+ S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY) = range(19)
+NSTATE = 19  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
 # own pixels); S_CSX, S_CSY: sums of x, y of the candidate burst's events; S_RISE: the last rising
 # edge found from a burst (not inserted); S_GOOD: the last fall that ended a good pulse; S_CAND_MID:
-# the time of the candidate's middle event of the first ``need`` (the edge time)
+# the time of the candidate's middle event of the first ``need`` (a strong burst's edge time);
+# S_CN, S_CMID, S_CCX, S_CCY: the same for its centred events (within ``offset_px`` of the centre)
 
 
 def new_state(n_tracks: int) -> np.ndarray:
@@ -66,6 +69,7 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
             continue
         if pol != state[k, 0] and since < guard_us:
             continue  # late events of the previous transition, still arriving after this edge
+        centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]
         if state[k, 2] != pol or ti - state[k, 1] > burst_us:
             state[k, 1] = ti
             state[k, 2] = pol
@@ -73,6 +77,9 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
             state[k, 10] = xi
             state[k, 11] = yi
             state[k, 14] = ti
+            state[k, 15] = 0
+            state[k, 17] = 0
+            state[k, 18] = 0
         else:
             state[k, 3] += 1
             state[k, 10] += xi
@@ -84,22 +91,31 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
             # not the slow decay that follows a transition
             need = max(3 * quarter, burst_min)
         n = state[k, 3]
-        if n == need // 2 + 1:
+        mid = need // 2 + 1  # the edge time is this event's: a stray event before the burst does not set it
+        if n == mid:
             state[k, 14] = ti
-        if n < need:
-            continue
-        # a strong burst (three quarters of the LED's mean burst) is accepted off-centre: the LED moved
-        strong = max(need + 1, (3 * state[k, 6]) // 64, strong_min)
-        if n == need:
-            ox = state[k, 10] / n - cx[k]
-            oy = state[k, 11] / n - cy[k]
-            if ox * ox + oy * oy > offset2[k]:
-                continue  # off-centre: a blade at the rim, or the LED moved; only a strong burst will do
-        if n == need or n == strong:
-            state[k, 7] += state[k, 10]  # the accepted burst's events are the LED's own pixels
-            state[k, 8] += state[k, 11]
-            state[k, 9] += n
-            edge_t = state[k, 14]  # a stray event before the burst does not set its time
+        on_led = False
+        if centred:
+            state[k, 15] += 1
+            state[k, 17] += xi
+            state[k, 18] += yi
+            if state[k, 15] == 1 or state[k, 15] == mid:
+                state[k, 16] = ti
+            on_led = state[k, 15] == need  # need events on the LED's own pixels: its burst
+        # a strong burst (three quarters of the LED's mean burst) counts wherever it lies in the disc:
+        # the LED moved
+        strong = n == max(need + 1, (3 * state[k, 6]) // 64, strong_min)
+        if on_led or strong:
+            if on_led:
+                state[k, 7] += state[k, 17]  # the accepted burst's events are the LED's own pixels
+                state[k, 8] += state[k, 18]
+                state[k, 9] += state[k, 15]
+                edge_t = state[k, 16]
+            else:
+                state[k, 7] += state[k, 10]
+                state[k, 8] += state[k, 11]
+                state[k, 9] += n
+                edge_t = state[k, 14]
             level = state[k, 0]
             if pol == level:
                 # the opposite edge was missed: insert it at its nominal place

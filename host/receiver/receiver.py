@@ -258,6 +258,8 @@ class Receiver:
             self.stats["clusters_over_P"] += 1
             self._warn("clusters", f"more LED candidates than P = {cfg.leds}; all are tracked, noise decodes "
                                    "as invalid")
+        if cfg.max_cluster_radius_px is not None:
+            clusters = [c for c in clusters if c.radius <= cfg.max_cluster_radius_px]
         clusters.sort(key=lambda c: -c.weight)
         return clusters[: cfg.max_clusters]
 
