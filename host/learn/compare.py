@@ -55,6 +55,8 @@ def run_detector(name: str, win, cfg: ReceiverConfig, learned=None) -> list:
         cl = learned.detect(win.x, win.y, win.t, win.width, win.height, refine_centres=False)
     else:
         raise ValueError(name)
+    if cfg.max_cluster_radius_px is not None:
+        cl = [c for c in cl if c.radius <= cfg.max_cluster_radius_px]
     cl.sort(key=lambda c: -c.weight)
     return cl[: cfg.max_clusters]
 

@@ -1,9 +1,10 @@
 """LED ID -> image positions over time, from a mode-3 receiver run.
 
-A track's position is trusted only while it is *certified* to be on its LED: during an ``ok``
-mode-3 message (``content.kind == 'led_id'``) the track's pulses decoded to that LED's ID, so its
-history samples (every 10 ms while observed) between the message's ``start_us`` and ``end_us`` are
-that LED's image positions. Outside those intervals a track may be dark, coasting or dragged by
+A track's position is trusted only while it is *certified* to be on its LED: during the copies
+of an ``ok`` mode-3 message (``content.kind == 'led_id'``) that carry its ID, the track's pulses
+decoded to that LED's ID, so its history samples (every 10 ms while observed) from each such
+copy's start to ``COPY_US`` after it are that LED's image positions (a copy of an ID lasts at
+most 18 ms; the message's ``end_us`` can reach into stray pulses after the last copy). Outside those intervals a track may be dark, coasting or dragged by
 clutter (propellers), and its history is not used. Messages longer than ``max_message_us`` are not
 trusted either (a mode-3 ID message lasts ~0.1 s; a long one spans a decoder resynchronisation).
 """
@@ -15,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 MAX_MESSAGE_US = 1_000_000
+COPY_US = 20_000
 
 
 @dataclass
@@ -72,7 +74,16 @@ class ObservationCollector:
                 skipped["no_track"] += 1
                 continue
             h = np.asarray(tr.history, dtype=np.float64).reshape(-1, 3)
-            sel = h[(h[:, 0] >= m.start_us) & (h[:, 0] <= m.end_us)]
+            copies = zip(getattr(m, "copy_starts", ()), getattr(m, "copy_symbols", ()))
+            starts = [st for st, syms in copies if tuple(syms) == tuple(m.symbols)]
+            if not starts:  # a message without its copies (built by hand): its whole span
+                starts, spans = [m.start_us], [m.end_us - m.start_us]
+            else:
+                spans = [COPY_US] * len(starts)
+            inside = np.zeros(len(h), dtype=bool)
+            for st, span in zip(starts, spans):
+                inside |= (h[:, 0] >= st) & (h[:, 0] <= st + span)
+            sel = h[inside]
             if sel.size == 0:
                 skipped["no_samples"] += 1
                 continue

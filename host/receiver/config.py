@@ -51,6 +51,7 @@ class ReceiverConfig:
     # of the track's centre (propeller blades sweep the rim of a disc; a LED's burst is centred)
     burst_offset_ratio: float = 0.6
     burst_offset_min_px: float = 2.0
+    burst_strong_min: int = 8  # a strong burst (counted anywhere in the disc) has at least this many events
     guard_us: int | None = None  # ignore other-polarity events this soon after an edge (None: 0.3 t_on)
     # decoding: edge jitter bound used by the decoder (None: the codebook's)
     jitter_tolerance: float | None = 0.45

@@ -334,7 +334,7 @@ class Receiver:
         cfg = self.cfg
         return extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width, self.pulse_state,
                              self.centre[:, 0].copy(), self.centre[:, 1].copy(), self.offset, cfg.burst_us, cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p, self.guard_us,
-                             self.good_us)
+                             self.good_us, cfg.burst_strong_min)
 
     def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
         """Edges of every track from this step's events. A track born in this step first reads the

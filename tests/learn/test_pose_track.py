@@ -23,6 +23,9 @@ class FakeMsg:
     status: str
     content: Content
     kind: str = "led"
+    symbols: tuple = ()
+    copy_starts: tuple = ()
+    copy_symbols: tuple = ()
 
 
 def test_only_certified_samples_are_used():
@@ -40,6 +43,19 @@ def test_only_certified_samples_are_used():
     a = obs.by_id[2]
     assert a[:, 0].min() == 200_000 and a[:, 0].max() == 250_000 and len(a) == 6
     assert obs.skipped == {"not_ok": 1, "too_long": 1, "no_track": 1}
+
+
+def test_only_the_copies_that_carry_the_id_certify_samples():
+    """A message's end can reach into stray pulses after its last copy: samples are certified from
+    each copy that carries the ID to 20 ms after its start, not to the message's end."""
+    tr = FakeTrack(3, [(t, 100.0, 50.0) for t in range(0, 1_000_000, 5_000)])
+    col = ObservationCollector()
+    col.see_tracks([tr])
+    col.add_messages([FakeMsg(3, 200_000, 600_000, "ok", Content("led_id", 3, led_id=2), symbols=("LED_2",),
+                              copy_starts=(200_000, 234_000, 268_000),
+                              copy_symbols=(("LED_2",), ("LED_2", "GPS_LOST"), ("LED_2",)))])
+    t = col.result().by_id[2][:, 0]
+    assert list(t) == [200_000, 205_000, 210_000, 215_000, 220_000, 270_000, 275_000, 280_000, 285_000]
 
 
 def test_conflicting_positions_are_left_out():
