@@ -25,7 +25,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from npulse.host.receiver.config import ReceiverConfig
-from npulse.host.receiver.detect import detect_dbscan, detect_grid
+from npulse.host.receiver.detect import detect_dbscan, detect_grid, led_sized
 
 DETECTORS = ("grid", "dbscan", "pointnet", "pointnet-raw")
 GATE_PX = 4.0
@@ -55,8 +55,7 @@ def run_detector(name: str, win, cfg: ReceiverConfig, learned=None) -> list:
         cl = learned.detect(win.x, win.y, win.t, win.width, win.height, refine_centres=False)
     else:
         raise ValueError(name)
-    if cfg.max_cluster_radius_px is not None:
-        cl = [c for c in cl if c.radius <= cfg.max_cluster_radius_px]
+    cl = led_sized(cl, cfg.max_cluster_radius_px)
     cl.sort(key=lambda c: -c.weight)
     return cl[: cfg.max_clusters]
 

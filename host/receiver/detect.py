@@ -18,6 +18,13 @@ class Cluster:
     radius: float  # weighted RMS radius, px
 
 
+def led_sized(clusters: list[Cluster], max_radius_px: float | None) -> list[Cluster]:
+    """The clusters no wider than a LED can be (RMS radius <= ``max_radius_px``; None: all)."""
+    if max_radius_px is None:
+        return clusters
+    return [c for c in clusters if c.radius <= max_radius_px]
+
+
 def histogram(x: np.ndarray, y: np.ndarray, width: int, height: int, bin_px: int = 1) -> np.ndarray:
     """H(x, y): event count per cell of ``bin_px`` x ``bin_px`` pixels (polarity ignored)."""
     w, h = -(-width // bin_px), -(-height // bin_px)

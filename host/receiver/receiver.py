@@ -22,7 +22,7 @@ from npulse.protocol.errors import NpulseError
 from npulse.protocol.messages import Content
 
 from .config import ReceiverConfig
-from .detect import Cluster, detect_dbscan, detect_grid
+from .detect import Cluster, detect_dbscan, detect_grid, led_sized
 from .filters import HotPixelCensus, PixelState, filter_events
 from .pulses import S_GOOD, S_SN, S_SX, S_SY, extract_edges, new_state
 from .stream_decode import StreamDecoder
@@ -258,8 +258,7 @@ class Receiver:
             self.stats["clusters_over_P"] += 1
             self._warn("clusters", f"more LED candidates than P = {cfg.leds}; all are tracked, noise decodes "
                                    "as invalid")
-        if cfg.max_cluster_radius_px is not None:
-            clusters = [c for c in clusters if c.radius <= cfg.max_cluster_radius_px]
+        clusters = led_sized(clusters, cfg.max_cluster_radius_px)
         clusters.sort(key=lambda c: -c.weight)
         return clusters[: cfg.max_clusters]
 
