@@ -4,8 +4,9 @@ A track's position is trusted only while it is *certified* to be on its LED: dur
 of an ``ok`` mode-3 message (``content.kind == 'led_id'``) that carry its ID, the track's pulses
 decoded to that LED's ID, so its history samples (every 10 ms while observed) from each such
 copy's start to ``COPY_US`` after it are that LED's image positions (a copy of an ID lasts at
-most 18 ms; the message's ``end_us`` can reach into stray pulses after the last copy). Outside those intervals a track may be dark, coasting or dragged by
-clutter (propellers), and its history is not used. Messages longer than ``max_message_us`` are not
+most 18 ms; the message's ``end_us`` can reach into stray pulses after the last copy). Outside
+those intervals a track may be dark, coasting or dragged by clutter (propellers), and its history
+is not used. Messages longer than ``max_message_us`` are not
 trusted either (a mode-3 ID message lasts ~0.1 s; a long one spans a decoder resynchronisation).
 """
 

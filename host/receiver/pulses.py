@@ -1,20 +1,21 @@
 """Edge extraction per track: raw polarity events near a LED -> its ON/OFF edge times (µs).
 
 A rising edge is a burst of ON events while the LED is believed OFF; a falling edge a burst of OFF
-events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us``
-on the LED's own pixels, those within ``offset_px`` of the track's centre (spatial coincidence: a
-LED's burst is centred on its blob, a propeller blade sweeping the edge of the disc is not), or a
-strong burst anywhere in the disc (three quarters of the LED's mean burst: the LED moved);
-``need`` adapts to the LED: a quarter of the running mean burst size of the track (at least
-``burst_min``, at most 16), so a bright LED is not fooled by noise events that fall in its disc. The
-edge time is that of event ``need // 2 + 1`` of the burst (its middle, at least the second: a stray
-event just before the burst does not move it); events of the current level within
-``t_p - guard_us`` of its edge are that burst's tail (a new burst of that level cannot come sooner), and events of the
-other polarity within ``guard_us`` of it are the late tail of the transition before (a LED's events
-keep coming for up to a millisecond after its edge). A burst of the polarity the LED already has
-(later than that, and at least three quarters of the mean burst, uncapped: the slow decay after a
-transition, long in a dark room, is no burst) means an edge was missed: the missing edge is inserted ``t_on`` after (or before) the last one, so one lost burst
-does not merge two pulses. All state is carried across calls, so chunking does not change the result.
+events while it is ON. A burst is at least ``need`` events of one polarity within ``burst_us`` on
+the LED's own pixels, those within ``offset_px`` of the track's centre (spatial coincidence: a LED's
+burst is centred on its blob, a propeller blade sweeping the edge of the disc is not), or a strong
+burst anywhere in the disc (three quarters of the LED's mean burst: the LED moved); ``need`` adapts
+to the LED: a quarter of the running mean burst size of the track (at least ``burst_min``, at most
+16), so a bright LED is not fooled by noise events that fall in its disc. The edge time is that of
+event ``need // 2 + 1`` of the burst (its middle, at least the second: a stray event just before the
+burst does not move it); events of the current level within ``t_p - guard_us`` of its edge are that
+burst's tail (a new burst of that level cannot come sooner), and events of the other polarity within
+``guard_us`` of it are the late tail of the transition before (a LED's events keep coming for up to
+a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at
+least three quarters of the mean burst, uncapped: the slow decay after a transition, long in a dark
+room, is no burst) means an edge was missed: the missing edge is inserted ``t_on`` after (or before)
+the last one, so one lost burst does not merge two pulses. All state is carried across calls, so
+chunking does not change the result.
 """
 
 from __future__ import annotations
@@ -59,24 +60,23 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
         ti = t[i]
         pol = 1 if p[i] > 0 else 0
         since = ti - state[k, 4]
+        centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]  # on the LED's own pixels
         if pol == state[k, 0] and since < t_p - guard_us:
             if since <= burst_us:
                 state[k, 5] += 1  # size of the burst that made the current edge
-                if (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]:
+                if centred:
                     state[k, 7] += xi
                     state[k, 8] += yi
                     state[k, 9] += 1
             continue
         if pol != state[k, 0] and since < guard_us:
             continue  # late events of the previous transition, still arriving after this edge
-        centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]
         if state[k, 2] != pol or ti - state[k, 1] > burst_us:
             state[k, 1] = ti
             state[k, 2] = pol
             state[k, 3] = 1
             state[k, 10] = xi
             state[k, 11] = yi
-            state[k, 14] = ti
             state[k, 15] = 0
             state[k, 17] = 0
             state[k, 18] = 0
@@ -99,7 +99,7 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
             state[k, 15] += 1
             state[k, 17] += xi
             state[k, 18] += yi
-            if state[k, 15] == 1 or state[k, 15] == mid:
+            if state[k, 15] == mid:
                 state[k, 16] = ti
             on_led = state[k, 15] == need  # need events on the LED's own pixels: its burst
         # a strong burst (three quarters of the LED's mean burst) counts wherever it lies in the disc:
@@ -152,8 +152,8 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, coarse_w
                   strong_min: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(track row, edge time, level) of every edge found in the kept events on labelled pixels;
     ``coarse`` marks the 8 x 8 pixel blocks (``coarse_w`` per row) that hold any labelled pixel;
-    ``cx``, ``cy``, ``offset_px``: per state row, the track's centre and the largest offset of a
-    burst's centroid from it (px). A good pulse (its time kept in ``S_GOOD``) is a rise and a fall,
+    ``cx``, ``cy``, ``offset_px``: per state row, the track's centre and the radius around it of
+    the LED's own pixels (px). A good pulse (its time kept in ``S_GOOD``) is a rise and a fall,
     both found from bursts, ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED."""
     cap = 2 * int(keep.sum()) + 2
     out_track = np.empty(cap, dtype=np.int64)

@@ -112,8 +112,8 @@ class Receiver:
         self.hist_sum = None
         self.n_hist = max(1, cfg.detect_window_us // cfg.step_us)
         self.pulse_state = new_state(64)
-        self.centre = np.zeros((64, 2))  # per state row: the track's centre and burst offset bound (px)
-        self.offset = np.zeros(64)
+        # per state row: the track's centre and the radius of the LED's own pixels around it (px)
+        self.cx, self.cy, self.offset = np.zeros(64), np.zeros(64), np.zeros(64)
         self.track_row: dict[int, int] = {}
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
@@ -295,9 +295,9 @@ class Receiver:
         shrink its disc. Locked tracks are painted last, so where discs overlap they own the pixels."""
         cfg = self.cfg
         painted = []
-        if self.centre.shape[0] < self.pulse_state.shape[0]:
-            self.centre = np.resize(self.centre, (self.pulse_state.shape[0], 2))
-            self.offset = np.resize(self.offset, self.pulse_state.shape[0])
+        if self.cx.size < self.pulse_state.shape[0]:
+            n = self.pulse_state.shape[0]
+            self.cx, self.cy, self.offset = np.resize(self.cx, n), np.resize(self.cy, n), np.resize(self.offset, n)
         locked = {tr.id: self.tracker.locked(tr, t_us) for tr in others}
         xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
         lock_mask = np.array([locked[tr.id] for tr in others], dtype=bool)
@@ -311,7 +311,7 @@ class Receiver:
             if near.any():
                 r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))
             row = self.track_row[tr.id]
-            self.centre[row] = (cx, cy)
+            self.cx[row], self.cy[row] = cx, cy
             self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
             ri = int(np.ceil(r))
             ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
@@ -332,8 +332,8 @@ class Receiver:
     def _edges(self, ev: np.ndarray, keep: np.ndarray):
         cfg = self.cfg
         return extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width, self.pulse_state,
-                             self.centre[:, 0].copy(), self.centre[:, 1].copy(), self.offset, cfg.burst_us, cfg.burst_min, self.cb.link.t_on, self.cb.link.t_p, self.guard_us,
-                             self.good_us, cfg.burst_strong_min)
+                             self.cx, self.cy, self.offset, cfg.burst_us, cfg.burst_min, self.cb.link.t_on,
+                             self.cb.link.t_p, self.guard_us, self.good_us, cfg.burst_strong_min)
 
     def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
         """Edges of every track from this step's events. A track born in this step first reads the
@@ -391,9 +391,10 @@ class Receiver:
         need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
             status, reason = m.status, m.reason
-            agree = max(m.agree, self._supporting(m.symbols, copies))
-            support = [c for c in copies if self._supporting(m.symbols, [c])] or copies
-            pos, pos_us = self._position(tid, support[-1].start_us if support else m.start_us)
+            support = [c for c in copies if self._carries(c, m.symbols)]
+            agree = max(m.agree, len(support))
+            last = (support or copies)[-1].start_us if copies else m.start_us
+            pos, pos_us = self._position(tid, last)
             if status == "ok" and agree < need:
                 # one lone copy is weak evidence (a single stray pulse reads as LED_1): not "ok"
                 # on its own, though it still takes part in the vote across LEDs (mode 1)
@@ -410,11 +411,11 @@ class Receiver:
         return out
 
     @staticmethod
-    def _supporting(symbols: tuple, copies: list[DecodedCopy]) -> int:
-        """Copies that carry ``symbols``: equal to them, or — for a message of 3 or more symbols —
-        beginning with them (the copy ran on into stray pulses after the message)."""
+    def _carries(copy: DecodedCopy, symbols: tuple) -> bool:
+        """A copy carries ``symbols`` when equal to them or — for a message of 3 or more symbols —
+        when it begins with them (the copy ran on into stray pulses after the message)."""
         n = len(symbols)
-        return sum(1 for c in copies if tuple(c.symbols) == symbols or (n >= 3 and tuple(c.symbols[:n]) == symbols))
+        return tuple(copy.symbols) == symbols or (n >= 3 and tuple(copy.symbols[:n]) == symbols)
 
     def _position(self, tid: int, t_us: int) -> tuple[tuple[float, float] | None, int | None]:
         """Where track ``tid`` was at ``t_us`` (the start of a copy: its LED was transmitting then),

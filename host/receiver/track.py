@@ -136,43 +136,36 @@ class Tracker:
         """Move a track towards the centroid of the events that made its edges in this step (at
         ``t_us``), with the same alpha-beta filter as for clusters: a LED on a moving UAV stays
         centred in its disc from pulse to pulse."""
-        dt = t_us - tr.t_us
-        px, py = tr.predict(t_us)
-        rx, ry = x - px, y - py
-        tr.x, tr.y = px + self.a * rx, py + self.a * ry
-        if 0 < dt < 50_000:
-            tr.vx += self.b * rx / dt
-            tr.vy += self.b * ry / dt
-        else:
-            tr.vx = tr.vy = 0.0
-        tr.t_us = t_us
+        self._alpha_beta(tr, x, y, t_us, tr.predict(t_us), 50_000)
         tr.last_edge_us = t_us
         if tr.last_good_us is not None:  # a tentative track lives by its clusters only
             tr.last_seen_us = t_us
         tr.record(t_us, self.history_every)
 
-    def _correct(self, tr: Track, c: Cluster, t_us: int, pred) -> None:
-        dt = max(t_us - tr.last_seen_us, 1)
-        if dt >= self.reacquire_after:  # long unseen: its old position and motion say little
-            tr.x, tr.y, tr.vx, tr.vy, tr.t_us = c.x, c.y, 0.0, 0.0, t_us
-            tr.reacquired_us = t_us
-            tr.last_seen_us = t_us
-            tr.hits += 1
-            tr.weight, tr.radius = c.weight, c.radius
-            tr.record(t_us, 0)
-            return
-        rx, ry = c.x - pred[0], c.y - pred[1]
-        tr.x = pred[0] + self.a * rx
-        tr.y = pred[1] + self.a * ry
-        dt = max(t_us - tr.t_us, 1)
-        if dt < 200_000:  # velocity only from short gaps: a LED dark for long says nothing of motion
+    def _alpha_beta(self, tr: Track, x: float, y: float, t_us: int, pred, max_dt_us: int) -> None:
+        """Position towards the measurement (x, y) at ``t_us`` with gain a; velocity by b x the
+        residual over the time since the last update, from gaps under ``max_dt_us`` only (a LED dark
+        for long says nothing of motion)."""
+        rx, ry = x - pred[0], y - pred[1]
+        tr.x, tr.y = pred[0] + self.a * rx, pred[1] + self.a * ry
+        dt = t_us - tr.t_us
+        if 0 < dt < max_dt_us:
             tr.vx += self.b * rx / dt
             tr.vy += self.b * ry / dt
         else:
             tr.vx = tr.vy = 0.0
         tr.t_us = t_us
+
+    def _correct(self, tr: Track, c: Cluster, t_us: int, pred) -> None:
+        if t_us - tr.last_seen_us >= self.reacquire_after:  # long unseen: old position and motion say little
+            tr.x, tr.y, tr.vx, tr.vy, tr.t_us = c.x, c.y, 0.0, 0.0, t_us
+            tr.reacquired_us = t_us
+            every = 0
+        else:
+            self._alpha_beta(tr, c.x, c.y, t_us, pred, 200_000)
+            every = self.history_every
         tr.last_seen_us = t_us
         tr.hits += 1
         tr.weight = c.weight
         tr.radius = c.radius
-        tr.record(t_us, self.history_every)
+        tr.record(t_us, every)
