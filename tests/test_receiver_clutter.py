@@ -147,3 +147,63 @@ def test_clusters_wider_than_a_led_are_not_tracked():
     rx.feed(ev)
     rx.flush()
     assert any(np.hypot(t.x - 700, t.y - 400) < 25 for t in rx.track_obj.values())
+
+
+def test_dark_locked_tracks_move_with_the_ones_that_pulse():
+    tr = Tracker(gate_px=10.0, timeout_us=10_000_000, position_gain=0.5, velocity_gain=0.25)
+    tr.update([Cluster(100.0, 100.0, 50, 1.0), Cluster(140.0, 100.0, 50, 1.0), Cluster(900.0, 100.0, 50, 1.0)], 0)
+    near, far = (next(t for t in tr.tracks if abs(t.x - x) < 1) for x in (140.0, 900.0))
+    near.vx = 1e-4  # px/µs: 0.5 px over the 5 ms to the next step
+    residuals = [(100.0, 100.0, 2.0, -1.0, 5_000), (100.0, 140.0, 1.0, -1.0, 5_000)]
+    tr.share(residuals, [near, far], gain=1.0, within_px=150.0, t_us=5_000)
+    # predicted to t = 5 ms, then a x the mean residual (1.5, -1); velocity + b x residual / 5 ms
+    assert np.allclose((near.x, near.y, near.t_us), (140.5 + 0.75, 99.5, 5_000))
+    assert np.allclose((near.vx, near.vy), (1e-4 + 0.25 * 1.5 / 5_000, -0.25 / 5_000))
+    assert (far.x, far.y) == (900.0, 100.0)  # not within 150 px of any LED that pulsed: another body
+    before = (near.x, near.y, near.vx)
+    tr.share(residuals, [near], gain=0.0, within_px=150.0, t_us=10_000)
+    assert (near.x, near.y, near.vx) == before
+
+
+def test_a_track_no_longer_locked_stops_where_its_motion_carried_it():
+    tr = Tracker(gate_px=10.0, timeout_us=10_000_000, position_gain=0.6, velocity_gain=0.3)
+    t = tr.update([Cluster(100.0, 100.0, 50, 1.0)], 0)[0]
+    t.vx, t.vy = 1e-5, -2e-5  # px/µs
+    tr.settle(t, 300_000)
+    assert np.allclose((t.x, t.y, t.vx, t.vy, t.t_us), (103.0, 94.0, 0.0, 0.0, 300_000))
+    assert t.predict(3_000_000) == (103.0, 94.0)  # a LED dark for seconds is not extrapolated away
+
+
+def _moving_kite(v_px_per_s=(300.0, 150.0), move_us=(150_000, 180_000), dark_us=300_000, seed=3):
+    """Four LEDs 40 px apart on a body that is jolted: it moves at ``v_px_per_s`` during ``move_us``
+    only. LEDs 2-4 pulse on (t_on every t_p); LED 1 sends its ID, is dark for ``dark_us`` while
+    the body moves, and sends it again."""
+    one = build_timeline(CB, [messages.mode3_ids(CB)]).edges[0]
+    link = CB.link
+    train = np.arange(0, dark_us + 200_000, link.t_p, dtype=np.int64)
+    train = np.stack([train, train + link.t_on], axis=1).reshape(-1)
+    edges = [np.concatenate([one, one + dark_us]), train, train, train]
+    base = [(400.0, 300.0), (440.0, 300.0), (400.0, 340.0), (440.0, 340.0)]
+    parts = []
+    for k, e in enumerate(edges):
+        for i in range(0, e.size, 2):
+            moving_s = (min(max(int(e[i]), move_us[0]), move_us[1]) - move_us[0]) / 1e6
+            pos = (base[k][0] + v_px_per_s[0] * moving_s, base[k][1] + v_px_per_s[1] * moving_s)
+            parts.append(render([e[i:i + 2]], [pos], seed=seed + i + 100_000 * k, noise_hz=0.0))
+    parts.append(render([np.zeros(0, dtype=np.int64)], [(0, 0)], seed=seed, t_end=int(train[-1]) + 50_000))
+    ev = np.concatenate(parts)
+    return ev[np.argsort(ev["t"], kind="stable")]
+
+
+def test_a_led_dark_while_its_body_moves_keeps_its_track():
+    ev = _moving_kite()
+    led1 = []
+    for gain in (1.0, 0.0):
+        rx = Receiver(CB, ReceiverConfig(kite_gain=gain, lock_us=400_000))  # locked through the dark
+        led1.append([m for m in rx.feed(ev) + rx.flush() if m.kind == "led" and m.symbols == ("LED_1",)])
+    shared, alone = led1
+    assert [m.status for m in shared] == ["ok", "ok"]
+    assert shared[0].track == shared[1].track  # carried along by the three LEDs that kept pulsing
+    # without: its track stays where the LED was, absorbs the LED's new cluster (locked tracks are not
+    # moved by clusters) and reads nothing: the second message is lost
+    assert [m.status for m in alone] == ["ok"]

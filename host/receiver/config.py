@@ -42,6 +42,10 @@ class ReceiverConfig:
     good_pulse_tolerance: float = 0.25  # a good pulse: rise and fall from bursts, t_on ± this x t_on apart
     velocity_gain: float = 0.3
     position_gain: float = 0.6
+    # rigid body: a locked track dark in a step takes kite_gain x the alpha-beta update of the locked
+    # tracks within kite_px of it that pulsed (host/receiver/track.py; 0: off)
+    kite_gain: float = 1.0
+    kite_px: float = 150.0
     # pulse extraction
     radius_px: float = 5.0  # pixels around a track whose events are its LED's (at least ...)
     radius_max_px: float = 8.0  # ... and at most: a LED is a few pixels; more only gathers clutter

@@ -25,12 +25,13 @@ from numba import njit
 
 # state columns per track
 (S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN, S_CSX, S_CSY, S_RISE,
- S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY) = range(19)
-NSTATE = 19  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
+ S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY, S_OSX, S_OSY, S_OSN) = range(22)
+NSTATE = 22  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
 # own pixels); S_CSX, S_CSY: sums of x, y of the candidate burst's events; S_RISE: the last rising
 # edge found from a burst (not inserted); S_GOOD: the last fall that ended a good pulse; S_CAND_MID:
 # the time of the candidate's middle event of the first ``need`` (a strong burst's edge time);
-# S_CN, S_CMID, S_CCX, S_CCY: the same for its centred events (within ``offset_px`` of the centre)
+# S_CN, S_CMID, S_CCX, S_CCY: the same for its centred events (within ``offset_px`` of the centre);
+# S_OSX, S_OSY, S_OSN: sums of x, y and count of the events of accepted strong (off-centre) bursts
 
 
 def new_state(n_tracks: int) -> np.ndarray:
@@ -112,9 +113,9 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
                 state[k, 9] += state[k, 15]
                 edge_t = state[k, 16]
             else:
-                state[k, 7] += state[k, 10]
-                state[k, 8] += state[k, 11]
-                state[k, 9] += n
+                state[k, 19] += state[k, 10]  # a strong burst: kept apart (where the LED moved to)
+                state[k, 20] += state[k, 11]
+                state[k, 21] += n
                 edge_t = state[k, 14]
             level = state[k, 0]
             if pol == level:

@@ -24,7 +24,7 @@ from npulse.protocol.messages import Content
 from .config import ReceiverConfig
 from .detect import Cluster, detect_dbscan, detect_grid, led_sized
 from .filters import HotPixelCensus, PixelState, filter_events
-from .pulses import S_GOOD, S_SN, S_SX, S_SY, extract_edges, new_state
+from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, extract_edges, new_state
 from .stream_decode import StreamDecoder
 from .track import Track, Tracker
 
@@ -365,13 +365,24 @@ class Receiver:
         else:
             tr_idx = np.zeros(0, dtype=np.int64)
             t_edge = tr_idx
+        residuals, still = [], []
         for tr in tracks:
             st = self.pulse_state[self.track_row[tr.id]]
             if st[S_GOOD] > -(2**61):
                 tr.last_good_us = int(st[S_GOOD])
-            if st[S_SN] >= 3:
-                self.tracker.follow(tr, st[S_SX] / st[S_SN], st[S_SY] / st[S_SN], mid)
-                st[S_SX] = st[S_SY] = st[S_SN] = 0
+            locked = self.tracker.locked(tr, mid)
+            n = st[S_SN] + st[S_OSN]
+            if n >= 3:
+                px, py = tr.predict(mid)
+                if locked and st[S_SN] >= 3:  # the LED's own pixels: a measure of the body's motion
+                    residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us))
+                self.tracker.follow(tr, (st[S_SX] + st[S_OSX]) / n, (st[S_SY] + st[S_OSY]) / n, mid)
+                st[S_SX] = st[S_SY] = st[S_SN] = st[S_OSX] = st[S_OSY] = st[S_OSN] = 0
+            elif locked:
+                still.append(tr)
+            elif tr.last_good_us is not None:
+                self.tracker.settle(tr, mid)
+        self.tracker.share(residuals, still, cfg.kite_gain, cfg.kite_px, mid)
         row_to_tid = {row: tid for tid, row in self.track_row.items()}
         if tr_idx.size:
             order = np.argsort(tr_idx, kind="stable")

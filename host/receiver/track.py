@@ -1,5 +1,6 @@
 """Tracking-by-detection: Hungarian association of clusters to tracks with a constant-velocity
-model (alpha-beta filter), so a LED keeps its track through motion, vibration and dropouts."""
+model (alpha-beta filter), so a LED keeps its track through motion, vibration and dropouts; the
+LEDs of one body share their motion, so a LED that is dark moves with the ones that pulse."""
 
 from __future__ import annotations
 
@@ -45,6 +46,7 @@ class Track:
 
 
 class Tracker:
+    FOLLOW_MAX_DT_US = 50_000  # a LED's own bursts update its velocity only across gaps shorter than this
     def __init__(self, gate_px: float, timeout_us: int, position_gain: float, velocity_gain: float,
                  history_every_us: int = 10_000, lock_us: int = 250_000, merge_px: float = 4.0,
                  tentative_timeout_us: int = 100_000, reacquire_after_us: int = 200_000):
@@ -136,11 +138,44 @@ class Tracker:
         """Move a track towards the centroid of the events that made its edges in this step (at
         ``t_us``), with the same alpha-beta filter as for clusters: a LED on a moving UAV stays
         centred in its disc from pulse to pulse."""
-        self._alpha_beta(tr, x, y, t_us, tr.predict(t_us), 50_000)
+        self._alpha_beta(tr, x, y, t_us, tr.predict(t_us), self.FOLLOW_MAX_DT_US)
         tr.last_edge_us = t_us
         if tr.last_good_us is not None:  # a tentative track lives by its clusters only
             tr.last_seen_us = t_us
         tr.record(t_us, self.history_every)
+
+    def share(self, residuals: list[tuple[float, float, float, float, int]], others: list[Track], gain: float,
+              within_px: float, t_us: int) -> None:
+        """Rigid body: the LEDs of one transmitter move together in the image, so the locked tracks
+        dark in this step take ``gain`` x the alpha-beta update of the LEDs that pulsed (as one
+        filter of the body's translation would): each of ``others`` moves by gain x a x the mean
+        residual (measurement - prediction, px) of the followed tracks within ``within_px`` of it,
+        and its velocity by gain x b x their mean residual over the time since their last update
+        (gaps under ``FOLLOW_MAX_DT_US`` only). Each such track is first carried to ``t_us`` by its
+        own prediction, so velocities taken up step by step add up as the body's motion does.
+        ``residuals`` holds (x, y, rx, ry, dt_us) per followed track."""
+        if not residuals or gain <= 0.0:
+            return
+        res = np.array(residuals, dtype=np.float64)
+        dt = res[:, 4]
+        rate = np.where((dt > 0) & (dt < self.FOLLOW_MAX_DT_US), 1.0 / np.maximum(dt, 1.0), 0.0)
+        for tr in others:
+            near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
+            if near.any():
+                tr.x, tr.y = tr.predict(t_us)  # moved from here on with the body's velocity
+                tr.t_us = t_us
+                tr.x += gain * self.a * float(res[near, 2].mean())
+                tr.y += gain * self.a * float(res[near, 3].mean())
+                tr.vx += gain * self.b * float((res[near, 2] * rate[near]).mean())
+                tr.vy += gain * self.b * float((res[near, 3] * rate[near]).mean())
+
+    def settle(self, tr: Track, t_us: int) -> None:
+        """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its
+        LED has been dark too long for its velocity (its own, or its body's) to mean anything."""
+        if tr.vx or tr.vy:
+            tr.x, tr.y = tr.predict(t_us)
+            tr.vx = tr.vy = 0.0
+            tr.t_us = t_us
 
     def _alpha_beta(self, tr: Track, x: float, y: float, t_us: int, pred, max_dt_us: int) -> None:
         """Position towards the measurement (x, y) at ``t_us`` with gain a; velocity by b x the
