@@ -70,17 +70,41 @@ def script(cb: Codebook, transmissions: list[dict], period_us: int) -> bytes:
     return script_bytes(rec)
 
 
+def harness_edges(time_us: int, csv_path: Path, eeprom_path: Path | None = None, extra: list[str] | tuple = (),
+                  elf: Path = ELF, leds: int = 4, timeout_s: float = 600) -> tuple[list[np.ndarray], str]:
+    """Run ``elf`` in the simavr harness for ``time_us`` of emulated time, the LED edges written to
+    ``csv_path``; returns each LED's edge times (``read_harness_edges``) and the harness's stderr."""
+    args = [str(HARNESS), str(elf), "--time-us", str(time_us), "--csv", str(csv_path), "--cycles"]
+    if eeprom_path is not None:
+        args += ["--eeprom", str(eeprom_path)]
+    args += list(extra)
+    r = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s)
+    if r.returncode != 0:
+        raise FirmwareEmulatorError(f"simavr harness failed ({r.returncode}):\n{r.stderr[-2000:]}")
+    return read_harness_edges(csv_path, leds), r.stderr
+
+
+def read_harness_edges(csv_path: Path, leds: int = 4) -> list[np.ndarray]:
+    """Each LED's edge times in µs since boot (cycle / 16, float) from the harness's CSV
+    (``led,t_us,level,cycle``); the edges of each LED must alternate (on, off, ...) from off."""
+    per: list[list[float]] = [[] for _ in range(leds)]
+    last_level = [0] * leds
+    with open(csv_path, newline="") as fh:
+        rd = csv.DictReader(fh)
+        if rd.fieldnames != ["led", "t_us", "level", "cycle"]:
+            raise FirmwareEmulatorError(f"{csv_path}:1: unexpected header {rd.fieldnames}")
+        for row in rd:
+            led, level = int(row["led"]), int(row["level"])
+            if level == last_level[led]:
+                raise FirmwareEmulatorError(f"{csv_path}:{rd.line_num}: LED {led} edges do not alternate "
+                                            f"(cycle {row['cycle']})")
+            last_level[led] = level
+            per[led].append(int(row["cycle"]) / (F_CPU / 1e6))
+    return [np.array(p, dtype=np.float64) for p in per]
+
+
 def run(eeprom: bytes, time_us: int, workdir: Path, leds: int = 4) -> list[np.ndarray]:
     """LED edge times (integer µs since boot) recorded from the emulated ATmega2560."""
     (workdir / "eeprom.bin").write_bytes(eeprom)
-    out = workdir / "firmware_edges.csv"
-    args = [str(HARNESS), str(ELF), "--time-us", str(time_us), "--csv", str(out), "--cycles",
-            "--eeprom", str(workdir / "eeprom.bin")]
-    r = subprocess.run(args, capture_output=True, text=True, timeout=600)
-    if r.returncode != 0:
-        raise FirmwareEmulatorError(f"simavr harness failed ({r.returncode}): {r.stderr[-2000:]}")
-    per: list[list[int]] = [[] for _ in range(leds)]
-    with open(out, newline="") as fh:
-        for row in csv.DictReader(fh):
-            per[int(row["led"])].append(int(round(int(row["cycle"]) / (F_CPU / 1e6))))
-    return [np.array(p, dtype=np.int64) for p in per]
+    per, _ = harness_edges(time_us, workdir / "firmware_edges.csv", workdir / "eeprom.bin", leds=leds)
+    return [np.rint(p).astype(np.int64) for p in per]

@@ -7,7 +7,6 @@ The build and toolchain checks are the firmware tests' own (``tests/firmware/fws
 
 from __future__ import annotations
 
-import csv
 import os
 import signal
 import subprocess
@@ -24,9 +23,8 @@ if str(_FW_TESTS) not in sys.path:
 
 import fwsim  # noqa: E402  (tests/firmware/fwsim.py: toolchain_missing, make, script_bytes, ...)
 
+from npulse.host.fwemu import read_harness_edges  # noqa: E402
 from npulse.protocol.hostlink import Cmd, FrameReader, encode_frame  # noqa: E402
-
-F_CPU = fwsim.F_CPU
 
 
 def unavailable() -> str | None:
@@ -90,7 +88,7 @@ class FirmwarePty:
         self.stderr = self.stderr_path.read_text()
         if rc != 0:
             raise AssertionError(f"harness failed ({rc}):\n{self.stderr}")
-        return read_edges(self.csv, leds)
+        return read_harness_edges(self.csv, leds)
 
     def kill(self) -> None:
         if self.proc.poll() is None:
@@ -98,20 +96,6 @@ class FirmwarePty:
             self.proc.wait(timeout=5)
         if not self._err.closed:
             self._err.close()
-
-
-def read_edges(path: Path, leds: int = 4) -> list[np.ndarray]:
-    per: list[list[float]] = [[] for _ in range(leds)]
-    last = [0] * leds
-    with open(path, newline="") as fh:
-        rd = csv.DictReader(fh)
-        assert rd.fieldnames == ["led", "t_us", "level", "cycle"]
-        for row in rd:
-            led, level = int(row["led"]), int(row["level"])
-            assert level != last[led], f"LED {led} edges do not alternate at cycle {row['cycle']}"
-            last[led] = level
-            per[led].append(int(row["cycle"]) / (F_CPU / 1e6))
-    return [np.array(p) for p in per]
 
 
 class HostPort:

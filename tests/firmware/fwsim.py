@@ -5,7 +5,6 @@ The EEPROM script format is the firmware's own (firmware/arduino/npulse_tx/src/s
 
 from __future__ import annotations
 
-import csv
 import struct
 import subprocess
 from dataclasses import dataclass
@@ -13,12 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from npulse.host.fwemu import script_bytes, toolchain_missing  # noqa: F401  (the tests' helpers)
+from npulse.host.fwemu import ELF, F_CPU, HARNESS, harness_edges, script_bytes, toolchain_missing  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[2]
-ELF = ROOT / "build" / "firmware" / "npulse_tx.elf"
-HARNESS = ROOT / "build" / "sim" / "npulse_harness"
-F_CPU = 16_000_000
 
 REC_SCHEME, REC_ALL, REC_PER_LED, REC_MODE3, REC_VALUE1, REC_VALUE2, REC_PERIOD, REC_REDUNDANCY = range(1, 9)
 
@@ -54,25 +50,12 @@ class SimEdges:
 
 def run_harness(tmp: Path, time_us: int, eeprom: bytes | None = None, leds: int = 4,
                 extra: list[str] | None = None, elf: Path = ELF) -> SimEdges:
-    args = [str(HARNESS), str(elf), "--time-us", str(time_us), "--csv", str(tmp / "edges.csv"), "--cycles"]
+    eeprom_path = None
     if eeprom is not None:
-        (tmp / "eeprom.bin").write_bytes(eeprom)
-        args += ["--eeprom", str(tmp / "eeprom.bin")]
-    args += extra or []
-    r = subprocess.run(args, capture_output=True, text=True, timeout=120)
-    if r.returncode != 0:
-        raise AssertionError(f"harness failed ({r.returncode}):\n{r.stderr}")
-    per: list[list[float]] = [[] for _ in range(leds)]
-    last_level = [0] * leds
-    with open(tmp / "edges.csv", newline="") as fh:
-        rd = csv.DictReader(fh)
-        assert rd.fieldnames == ["led", "t_us", "level", "cycle"]
-        for row in rd:
-            led, level = int(row["led"]), int(row["level"])
-            assert level != last_level[led], f"LED {led} edges do not alternate at cycle {row['cycle']}"
-            last_level[led] = level
-            per[led].append(int(row["cycle"]) / (F_CPU / 1e6))
-    return SimEdges([np.array(p) for p in per], tmp / "edges.csv", r.stderr)
+        eeprom_path = tmp / "eeprom.bin"
+        eeprom_path.write_bytes(eeprom)
+    per, stderr = harness_edges(time_us, tmp / "edges.csv", eeprom_path, extra or [], elf, leds, timeout_s=120)
+    return SimEdges(per, tmp / "edges.csv", stderr)
 
 
 def compare_edges(sim: list[np.ndarray], want: list[np.ndarray], tol_us: float = 10.0) -> float:
