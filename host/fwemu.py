@@ -24,7 +24,9 @@ ROOT = Path(__file__).resolve().parent.parent
 ELF = ROOT / "build" / "firmware" / "npulse_tx.elf"
 HARNESS = ROOT / "build" / "sim" / "npulse_harness"
 F_CPU = 16_000_000
-REC_ALL, REC_VALUE1, REC_PERIOD = 2, 5, 7
+# the script's record codes (firmware/arduino/npulse_tx/src/script.h)
+(REC_SCHEME, REC_ALL, REC_PER_LED, REC_MODE3, REC_VALUE1, REC_VALUE2, REC_PERIOD, REC_REDUNDANCY,
+ REC_ONLINE) = range(1, 10)
 
 
 class FirmwareEmulatorError(NpulseError):

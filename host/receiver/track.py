@@ -47,6 +47,7 @@ class Track:
 
 class Tracker:
     FOLLOW_MAX_DT_US = 50_000  # a LED's own bursts update its velocity only across gaps shorter than this
+
     def __init__(self, gate_px: float, timeout_us: int, position_gain: float, velocity_gain: float,
                  history_every_us: int = 10_000, lock_us: int = 250_000, merge_px: float = 4.0,
                  tentative_timeout_us: int = 100_000, reacquire_after_us: int = 200_000):

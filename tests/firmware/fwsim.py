@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from npulse.host.fwemu import ELF, F_CPU, HARNESS, harness_edges, script_bytes, toolchain_missing  # noqa: F401
+from npulse.host.fwemu import (ELF, F_CPU, HARNESS, REC_ALL, REC_MODE3, REC_ONLINE, REC_PER_LED,  # noqa: F401
+                                REC_PERIOD, REC_REDUNDANCY, REC_SCHEME, REC_VALUE1, REC_VALUE2, harness_edges,
+                                script_bytes, toolchain_missing)
 
 ROOT = Path(__file__).resolve().parents[2]
-
-REC_SCHEME, REC_ALL, REC_PER_LED, REC_MODE3, REC_VALUE1, REC_VALUE2, REC_PERIOD, REC_REDUNDANCY = range(1, 9)
 
 
 def make(*targets: str) -> subprocess.CompletedProcess:
@@ -104,4 +104,4 @@ def timed_chunks(chunks: list[tuple[int, bytes]]) -> bytes:
 
 def rec_online(mode: int, period_ms: int, sources: int) -> bytes:
     """Online scheme record; sources: 1 local IMU, 2 flight controller, 4 flight controller IMU."""
-    return bytes([9, mode]) + struct.pack("<I", period_ms) + bytes([sources])
+    return bytes([REC_ONLINE, mode]) + struct.pack("<I", period_ms) + bytes([sources])
