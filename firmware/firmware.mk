@@ -2,6 +2,7 @@
 #   make firmware               ELF + HEX (build/firmware/npulse_tx.{elf,hex}) and avr-size report
 #   make flash PORT=/dev/ttyACM0   upload with avrdude (wiring protocol, 115200, Arduino Mega 2560)
 #   make firmware-test-native   pure C++ logic, g++ -fsanitize=address,undefined, prints N passed, N failed
+#   make float5-cli             build/firmware-native/float5_cli: the firmware's float5 encoder as a filter
 #   make simavr-harness         build/sim/npulse_harness (C, libsimavr)
 #   make firmware-toolchain     apt-get the AVR toolchain when avr-gcc is missing (tools/install_avr_toolchain.sh)
 #   make mavlink-headers        regenerate src/mavlink/ (pymavlink mavgen, trimmed common dialect)
@@ -64,7 +65,7 @@ FW_ELF       := $(FW_BUILD)/npulse_tx.elf
 FW_HEX       := $(FW_BUILD)/npulse_tx.hex
 
 .PHONY: firmware flash firmware-size firmware-test-native simavr-harness firmware-toolchain firmware-clean \
-        mavlink-headers
+        mavlink-headers float5-cli
 
 firmware: $(FW_HEX) firmware-size
 
@@ -134,6 +135,14 @@ $(FW_NATIVE)/run_tests: $(FW_NATIVE_TESTS) $(wildcard tests/firmware/native/*.h)
 
 firmware-test-native: $(FW_NATIVE)/run_tests
 	$(FW_NATIVE)/run_tests
+
+# the firmware's float5 encoder as a filter (stdin float32 bits -> digits), compared with Python's
+FW_FLOAT5_CLI := $(FW_NATIVE)/float5_cli
+$(FW_FLOAT5_CLI): tests/firmware/tools/float5_cli.cpp $(FW_SRC_DIR)/float5.cpp $(FW_SRC_DIR)/float5.h
+	@mkdir -p $(@D)
+	$(FW_HOST_CXX) $(FW_NATIVE_FLAGS) -o $@ tests/firmware/tools/float5_cli.cpp $(FW_SRC_DIR)/float5.cpp
+
+float5-cli: $(FW_FLOAT5_CLI)
 
 # ---- simavr harness ----
 FW_HARNESS := $(FW_SIM_BUILD)/npulse_harness

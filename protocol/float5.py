@@ -31,7 +31,8 @@ class Float5:
 
 
 def encode(x: float, saturate: bool = False) -> Float5:
-    """Round ``x`` to 3 significant digits (to nearest, exact on the binary value).
+    """Round ``x`` to 3 significant digits: to nearest, ties to even, on the exact binary value
+    (SPEC.md, Float5: the one rule the firmware's float5.cpp implements too).
 
     Raises Float5RangeError for NaN/inf and, unless ``saturate``, for values outside the range;
     with ``saturate`` they clamp to +/-9.99e9 or to zero and the result has ``saturated=True``.

@@ -33,6 +33,18 @@ TEST(float5_examples) {
   CHECK_EQ(digits_of(-1e-9f), 31009);
 }
 
+// SPEC's one rule: the float32's exact value, to nearest, ties to even (as Python's float5.encode)
+TEST(float5_ties_to_even_on_the_exact_value) {
+  CHECK_EQ(digits_of(1.125f), 11120);     // exact tie: even (was 11130, half-up)
+  CHECK_EQ(digits_of(1.375f), 11380);     // exact tie: even upwards
+  CHECK_EQ(digits_of(-2.625f), 22620);
+  CHECK_EQ(digits_of(45.05f), 14501);     // 45.0499992...: below the tie (was 14511, float product)
+  CHECK_EQ(digits_of(1.0049999952f), 11000);  // (was 11010)
+  CHECK_EQ(digits_of(0.5625f), 45621);
+  CHECK_EQ(digits_of(9995.0f), 11004);    // exact tie 999.5 -> 1000: the next decade
+  CHECK_EQ(digits_of(9985.0f), 19983);    // exact tie 998.5 -> 998
+}
+
 TEST(float5_range_and_saturation) {
   Float5Status st;
   CHECK_EQ(digits_of(1e10f, &st), 19999);

@@ -1,6 +1,7 @@
 // npulse Float5 (protocol/SPEC.md "Float5"): five digits S d1 d2 d3 e,
 // value = sign_m * d1.d2d3 * 10^(sign_e * e); S: 1=(+m,+e) 2=(-m,+e) 3=(-m,-e) 4=(+m,-e); zero = 10000.
-// 32-bit float arithmetic (AVR double == float); may differ from Python only at exact ties.
+// Encoding rounds the float32's exact binary value to 3 significant digits, to nearest, ties to even
+// (SPEC's one rule), in integer arithmetic: the same digits as Python's float5.encode of that value.
 #pragma once
 #include <stdint.h>
 
@@ -8,7 +9,7 @@ namespace npulse {
 
 enum Float5Status : uint8_t {
   FLOAT5_OK = 0,
-  FLOAT5_SATURATED = 1,  // |x| > 9.99e9 -> +/-9.99e9, or 0 < |x| < 1e-9 -> zero (after rounding)
+  FLOAT5_SATURATED = 1,  // |x| rounds above 9.99e9 -> +/-9.99e9, or 0 < |x| rounds below 1.00e-9 -> zero
   FLOAT5_INVALID = 2,    // NaN or +/-inf: digits are zero's (10000); do not send as a value
 };
 
