@@ -78,7 +78,8 @@ static uint8_t data_reg(const icm_model_t *m, uint8_t reg) {
 
 static uint8_t ak_reg(const icm_model_t *m, uint8_t reg) {
   uint8_t mode = m->ak[AK_CNTL2] & 0x1F;
-  if (reg == AK_ST1) return mode ? 0x01 : 0x00; /* DRDY in any measurement mode */
+  if (reg == AK_ST1) return mode && (!m->mag_manual || m->mag_drdy) ? 0x01 : 0x00; /* DRDY */
+  if (reg == AK_ST2) return m->mag_hofl ? 0x08 : 0x00;
   if (reg >= AK_HXL && reg < AK_HXL + 6) {
     int i = (reg - AK_HXL) / 2;
     int16_t raw = mode ? sat16(m->mag[i] / 0.15) : 0;
@@ -149,6 +150,7 @@ uint8_t icm_model_read(icm_model_t *m) {
       v = m->regs[bank(m)][r];
   } else {
     v = ak_reg(m, m->reg);
+    if (m->reg == AK_ST2) m->mag_drdy = 0; /* reading ST2 ends the data read */
   }
   m->reg++;
   return v;
@@ -157,3 +159,5 @@ uint8_t icm_model_read(icm_model_t *m) {
 void icm_model_stop(icm_model_t *m) { m->dev = 0; }
 
 uint8_t icm_model_peek(const icm_model_t *m, int b, uint8_t reg) { return m->regs[b & 3][reg & 0x7F]; }
+
+void icm_model_mag_sample(icm_model_t *m) { m->mag_drdy = 1; }

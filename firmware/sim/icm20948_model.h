@@ -9,7 +9,11 @@
  * ACCEL_XOUT_H..GYRO_ZOUT_L (bank 0, 0x2D..0x38, big-endian, computed from the physical values with
  * the configured full scale, saturated to int16, zero while asleep or disabled), register
  * auto-increment. AK09916: WIA1/WIA2 (0x48/0x09), CNTL2 mode (0x31), CNTL3 soft reset (0x32),
- * ST1.DRDY (0x10), HXL..HZH (0x11..0x16, little-endian, 0.15 µT/LSB), ST2 (0x18).
+ * ST1.DRDY (0x10), HXL..HZH (0x11..0x16, little-endian, 0.15 µT/LSB), ST2 (0x18, HOFL bit 3).
+ * DRDY: with mag_manual = 0 (default) every read in a measurement mode finds a new sample; with
+ * mag_manual = 1 only icm_model_mag_sample() makes one (DRDY = 1) and reading ST2 consumes it
+ * (DRDY = 0), as on the chip. mag_hofl = 1 sets ST2.HOFL (magnetic overflow) on every sample.
+ * ICM registers also record the DLPF bits written to GYRO_CONFIG_1 / ACCEL_CONFIG (not modelled).
  */
 #ifndef NPULSE_ICM20948_MODEL_H
 #define NPULSE_ICM20948_MODEL_H
@@ -30,6 +34,9 @@ typedef struct icm_model {
   double accel[3];       /* m/s^2 */
   double gyro[3];        /* rad/s */
   double mag[3];         /* µT */
+  int mag_manual;        /* 1: DRDY only after icm_model_mag_sample(), cleared by reading ST2 */
+  int mag_drdy;          /* a new sample is waiting (mag_manual) */
+  int mag_hofl;          /* ST2.HOFL set */
   /* transaction state */
   uint8_t dev;           /* addressed device: 0 none, 1 ICM, 2 AK09916 */
   uint8_t reading;
@@ -46,6 +53,8 @@ int icm_model_write(icm_model_t *m, uint8_t byte);
 /* a byte read by the master from the addressed device */
 uint8_t icm_model_read(icm_model_t *m);
 void icm_model_stop(icm_model_t *m);
+/* mag_manual: the AK09916 finished a measurement (ST1.DRDY = 1 until ST2 is read) */
+void icm_model_mag_sample(icm_model_t *m);
 
 /* the current register value (for tests), bank 0..3 */
 uint8_t icm_model_peek(const icm_model_t *m, int bank, uint8_t reg);

@@ -209,3 +209,148 @@ TEST(app_online_transmission_contents) {
                                                digit_symbol(8), digit_symbol(1), digit_symbol(0)}));
   CHECK_EQ(next->min_period_us, 0u);  // the first reading follows the LED IDs directly
 }
+
+// Issue 15.1: breakouts with AD0 high answer at 0x69; the driver probes both (begin and every retry)
+TEST(icm_probes_0x68_and_0x69) {
+  for (uint8_t addr : {(uint8_t)0x68, (uint8_t)0x69}) {
+    ModelBus bus(addr);
+    bus.m.accel[2] = 9.80665;
+    Icm20948 imu;
+    imu.init(&bus);
+    CHECK(imu.begin());
+    CHECK_EQ(imu.addr(), addr);
+    ImuReading r;
+    CHECK(imu.read(r));
+    CHECK(std::fabs(r.accel[2] - 9.80665) < 0.01);
+  }
+  // nothing at either address: addr() 0; then the chip appears at 0x69: found by the retry
+  ModelBus bus(0x69);
+  bus.m.present = 0;
+  Icm20948 imu;
+  imu.init(&bus);
+  imu.poll(0);
+  CHECK(!imu.ok());
+  CHECK_EQ(imu.addr(), 0);
+  bus.m.present = 1;
+  imu.poll(1000);
+  CHECK(imu.ok());
+  CHECK_EQ(imu.addr(), 0x69);
+}
+
+TEST(icm_configures_dlpf) {
+  ModelBus bus;
+  Icm20948 imu;
+  imu.init(&bus);
+  CHECK(imu.begin());
+  CHECK_EQ(icm_model_peek(&bus.m, 2, 0x01), (4 << 3) | (1 << 1) | 1);  // GYRO_DLPFCFG 4, FS 500 dps, FCHOICE
+  CHECK_EQ(icm_model_peek(&bus.m, 2, 0x14), (4 << 3) | (1 << 1) | 1);  // ACCEL_DLPFCFG 4, FS 4 g, FCHOICE
+}
+
+// Issue 15.7: a sample counts only with DRDY = 1 and HOFL = 0; nothing before the first sample
+TEST(icm_mag_drdy_and_overflow) {
+  ModelBus bus;
+  bus.m.mag_manual = 1;  // DRDY only when the model made a sample
+  bus.m.mag[0] = 30.0; bus.m.mag[1] = -12.0; bus.m.mag[2] = 45.0;
+  Icm20948 imu;
+  imu.init(&bus);
+  CHECK(imu.begin());
+  ImuReading r;
+  CHECK(imu.read(r));
+  CHECK(!r.mag_ok);  // before the first sample: no value (was 0,0,0 as valid)
+  icm_model_mag_sample(&bus.m);
+  CHECK(imu.read(r));
+  CHECK(r.mag_ok);
+  CHECK(std::fabs(r.mag[0] - 30.0) <= 0.15 && std::fabs(r.mag[2] - 45.0) <= 0.15);
+  bus.m.mag[0] = -5.0;
+  CHECK(imu.read(r));
+  CHECK(!r.mag_ok);  // DRDY = 0 (ST2 read consumed the sample): not the last value again
+  icm_model_mag_sample(&bus.m);
+  bus.m.mag_hofl = 1;
+  CHECK(imu.read(r));
+  CHECK(!r.mag_ok);  // overflow: not a measurement
+  CHECK_EQ(imu.mag_overflows(), 1);
+  bus.m.mag_hofl = 0;
+  icm_model_mag_sample(&bus.m);
+  CHECK(imu.read(r));
+  CHECK(r.mag_ok);
+  CHECK(std::fabs(r.mag[0] + 5.0) <= 0.15);
+}
+
+namespace {
+// the float5 value a mode-2 LED message carries (axis digit, then the five float5 digits)
+bool mode2_value(const Transmission& tx, int l, float* v) {
+  if (tx.n[l] != 6) return false;
+  uint8_t d[5];
+  for (int i = 0; i < 5; ++i) {
+    int found = -1;
+    for (int k = 0; k < 10; ++k)
+      if (digit_symbol((uint8_t)k) == tx.sym[l][1 + i]) found = k;
+    if (found < 0) return false;
+    d[i] = (uint8_t)found;
+  }
+  return float5_decode(d, v);
+}
+}  // namespace
+
+// Issue 15.10: a reading sends the mean of the 100 Hz samples since the previous reading
+TEST(app_online_imu_values_are_averaged) {
+  ModelBus bus;
+  bus.m.mag_manual = 1;  // the magnetometer has a sample only when the test makes one
+  Icm20948 imu;
+  imu.init(&bus);
+  Scheduler s;
+  s.init();
+  s.start(0);
+  App app;
+  Bytes script = make_script({REC_MODE3, REC_ONLINE, 2, 0xB8, 0x0B, 0, 0, SRC_IMU});
+  app.init(&s, rd, &script, (uint16_t)script.b.size(), &imu);
+  app.poll(0);
+  hand_over(s);
+  app.poll(1);  // first reading (accelerometer) at once: one sample
+  CHECK(app.online());
+  hand_over(s);
+  const uint32_t due1 = 1 + kOnlineAnchorMs + 3000;
+  // vibration: accel x alternates 1 and 3 m/s^2, gyro z alternates -0.5 and 1.5 rad/s
+  int polls = 0;
+  Transmission* next = s.submit_buffer();
+  for (uint32_t t = 11; t < due1 - kOnlineAheadMs; t += 10, ++polls) {
+    bus.m.accel[0] = polls % 2 ? 3.0 : 1.0;
+    bus.m.gyro[2] = polls % 2 ? 1.5 : -0.5;
+    app.poll(t);
+  }
+  CHECK(!s.pending());
+  CHECK_EQ(app.imu_average().samples(), (uint16_t)polls);
+  bus.m.gyro[2] = 1.5;  // the sample at the reading itself (the mean's last one)
+  app.poll(due1 - kOnlineAheadMs);
+  CHECK(s.pending());  // the gyroscope reading (slot 2)
+  float v;
+  CHECK(mode2_value(*next, 2, &v));
+  CHECK(std::fabs(v - 0.5f) <= 0.005f + 0.005f);  // mean of -0.5 / 1.5 (+ one 1.5): ~0.5, not 1.5
+  CHECK_EQ(app.imu_average().samples(), 0);  // restarted for the next reading
+  hand_over(s);
+  // next reading: the magnetometer, only its new samples count (none: the slot is skipped)
+  next = s.submit_buffer();
+  polls = 0;
+  for (uint32_t t = due1 - kOnlineAheadMs + 10; t < due1 + 3000 - kOnlineAheadMs; t += 10, ++polls) {
+    bus.m.accel[0] = polls % 2 ? 3.0 : 1.0;
+    bus.m.mag[0] = polls % 2 ? 20.0 : 40.0;
+    if (polls < 20) icm_model_mag_sample(&bus.m);
+    app.poll(t);
+  }
+  CHECK_EQ(app.imu_average().mag_samples(), 20);
+  app.poll(due1 + 3000 - kOnlineAheadMs);
+  CHECK(s.pending());
+  CHECK(mode2_value(*next, 0, &v));
+  CHECK(std::fabs(v - 30.0f) <= 0.05f + 0.15f);  // mean of the 20 samples
+  hand_over(s);
+  // accelerometer: the mean of everything since the magnetometer reading
+  next = s.submit_buffer();
+  for (uint32_t t = due1 + 3000 - kOnlineAheadMs + 10; t < due1 + 6000 - kOnlineAheadMs; t += 10, ++polls) {
+    bus.m.accel[0] = polls % 2 ? 3.0 : 1.0;
+    app.poll(t);
+  }
+  app.poll(due1 + 6000 - kOnlineAheadMs);
+  CHECK(s.pending());
+  CHECK(mode2_value(*next, 0, &v));
+  CHECK(std::fabs(v - 2.0f) <= 0.005f + 0.005f);
+}

@@ -51,6 +51,8 @@ void App::init(Scheduler* sched, ByteReader user_rd, const void* user_ctx, uint1
   host_set_ = 0;
   now_ms_ = 0;
   host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = host_tx_ = 0;
+  imu_avg_.reset();
+  imu_sample_ms_ = 0;
 }
 
 void App::on_host_byte(uint8_t b) {
@@ -138,7 +140,8 @@ bool App::build_online(Transmission& tx, uint32_t now_ms) {
     if (src == SRC_IMU) {
       if (!imu_read) {
         imu_read = true;
-        if (!imu_ || !imu_->read(r)) {  // one "IMU fault" for the whole local group
+        ImuReading now_r;  // one more sample at the reading, then the mean since the previous one
+        if (!imu_ || !imu_->read(now_r)) {  // one "IMU fault" for the whole local group
           uint8_t sym = cb::SYM_MSG_IMU_FAULT;
           build_predefined(tx, online_link_, 1, &sym, 1);
           ++imu_faults_;
@@ -146,6 +149,8 @@ bool App::build_online(Transmission& tx, uint32_t now_ms) {
           chan_ = 0;
           return true;
         }
+        imu_avg_.add(now_r);
+        imu_avg_.mean(r);
       }
       if (s == S_MAG && !r.mag_ok) {
         next_slot();
@@ -197,6 +202,12 @@ void App::poll(uint32_t now_ms) {
   now_ms_ = now_ms;
   telemetry_.poll(now_ms);
   if (imu_) imu_->poll(now_ms);
+  if (imu_ && phase_ == PHASE_ONLINE && (online_sources_ & SRC_IMU) && imu_->ok() &&
+      (uint32_t)(now_ms - imu_sample_ms_) >= kImuSampleMs) {  // src/imu_avg.h: 100 Hz samples
+    imu_sample_ms_ = now_ms;
+    ImuReading r;
+    if (imu_->read(r)) imu_avg_.add(r); else imu_avg_.reset();
+  }
   Transmission* tx = sched_->submit_buffer();
   if (!tx) return;
   if (host_.queued()) {  // host transmissions go first; the reading grid restarts after them
@@ -228,6 +239,8 @@ void App::poll(uint32_t now_ms) {
     anchored_ = false;
     next_due_ms_ = now_ms;
     slot_ = chan_ = 0;
+    imu_avg_.reset();
+    imu_sample_ms_ = now_ms;
   }
   // online: the next reading kOnlineAheadMs before it is due. Anchored (the previous reading was
   // sent on the grid): due one period after the previous due, and chained by the scheduler
@@ -245,6 +258,7 @@ void App::poll(uint32_t now_ms) {
     next_due_ms_ = now_ms + online_period_ms_;
     return;
   }
+  imu_avg_.reset();  // the next reading averages the samples from here on
   if (anchored_) {
     tx->min_period_us = online_period_ms_ * 1000UL;
     next_due_ms_ += online_period_ms_;

@@ -7,6 +7,7 @@
 #include <stdint.h>
 #include "hostlink.h"
 #include "icm20948.h"
+#include "imu_avg.h"
 #include "scheduler.h"
 #include "script.h"
 #include "telemetry.h"
@@ -25,7 +26,8 @@ constexpr uint32_t kDefaultOnlinePeriodMs = 3000;
 
 // Online sources (bit mask of the script's online record) and the reading cycle they give, one
 // slot per reading in mode 2 (x, y, z together), one (slot, channel) per reading in mode 1:
-//   SRC_IMU     local ICM-20948: accelerometer, gyroscope, magnetometer ("IMU fault" while it fails)
+//   SRC_IMU     local ICM-20948: accelerometer, gyroscope, magnetometer ("IMU fault" while it fails);
+//               each value is the mean of the 100 Hz samples since the previous reading (imu_avg.h)
 //   SRC_FC      flight controller (MAVLink): attitude, battery, altitude ("Telemetry link lost"
 //               when no HEARTBEAT came for 3 s; nothing before the first 3 s after boot)
 //   SRC_FC_IMU  flight controller IMU (SCALED_IMU / SCALED_IMU2 / RAW_IMU): accel, gyro, mag
@@ -73,6 +75,7 @@ class App {
   uint32_t readings() const { return readings_; }
   uint32_t imu_faults_sent() const { return imu_faults_; }
   uint32_t link_lost_sent() const { return link_lost_; }
+  const ImuAverage& imu_average() const { return imu_avg_; }
   LinkParams link;  // current timing (base of everything that follows; SET_TIMING / SET_MODE)
 
  private:
@@ -95,6 +98,8 @@ class App {
   uint8_t host_set_;
   uint32_t now_ms_;  // of the latest poll (host commands and STATUS uptime)
   uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_, host_tx_;
+  ImuAverage imu_avg_;  // IMU samples since the previous online reading (src/imu_avg.h)
+  uint32_t imu_sample_ms_;
 };
 
 }  // namespace npulse
