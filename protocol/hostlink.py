@@ -61,7 +61,8 @@ BODIES = {
     Cmd.ACK: Struct("type" / Byte, "seq" / Byte, "result" / Byte),
     Cmd.STATUS: Struct("mode" / Byte, "scheme" / Byte, "fingerprint" / Int64ul, "frames_ok" / Int16ul,
                        "frames_rejected" / Int16ul, "mavlink_ok" / Int16ul, "mavlink_bad" / Int16ul,
-                       "queue" / Byte, "imu_ok" / Byte, "uptime_ms" / Int32ul, "transmissions" / Int16ul),
+                       "queue" / Byte, "imu_ok" / Byte, "uptime_ms" / Int32ul, "transmissions" / Int16ul,
+                       "imu_addr" / Byte, "late_aborts" / Int16ul, "mag_overflows" / Int16ul),
 }
 SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 

@@ -272,7 +272,8 @@ class StandIn:
         return dict(mode=self.mode, scheme=SCHEME_CODES[self.scheme], fingerprint=int(self.cb.fingerprint, 16),
                     frames_ok=self.frames_ok & 0xFFFF, frames_rejected=self.frames_rejected & 0xFFFF, mavlink_ok=0,
                     mavlink_bad=0, queue=min(255, len(self.ends)), imu_ok=0,
-                    uptime_ms=int((now - self.t_start) * 1000) & 0xFFFFFFFF, transmissions=self.transmissions & 0xFFFF)
+                    uptime_ms=int((now - self.t_start) * 1000) & 0xFFFFFFFF, transmissions=self.transmissions & 0xFFFF,
+                    imu_addr=0, late_aborts=0, mag_overflows=0)
 
     def timeline(self) -> Timeline:
         """The LED timeline of everything accepted (with the last timing and scheme)."""

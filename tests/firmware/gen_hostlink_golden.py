@@ -184,7 +184,8 @@ def cases() -> list[tuple]:
 
 def status_golden() -> tuple[dict, bytes]:
     fields = dict(mode=1, scheme=1, fingerprint=int(CB.fingerprint, 16), frames_ok=0x1234, frames_rejected=0,
-                  mavlink_ok=65535, mavlink_bad=258, queue=3, imu_ok=1, uptime_ms=0x89ABCDEF, transmissions=7)
+                  mavlink_ok=65535, mavlink_bad=258, queue=3, imu_ok=1, uptime_ms=0x89ABCDEF, transmissions=7,
+                  imu_addr=0x69, late_aborts=0x0102, mag_overflows=0xFEDC)
     return fields, encode_frame(Cmd.STATUS, 0x5A, **fields)
 
 

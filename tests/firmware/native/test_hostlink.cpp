@@ -200,6 +200,9 @@ TEST(hostlink_encoder_matches_python) {
   s.imu_ok = (uint8_t)golden::kStatus_imu_ok;
   s.uptime_ms = (uint32_t)golden::kStatus_uptime_ms;
   s.transmissions = (uint16_t)golden::kStatus_transmissions;
+  s.imu_addr = (uint8_t)golden::kStatus_imu_addr;
+  s.late_aborts = (uint16_t)golden::kStatus_late_aborts;
+  s.mag_overflows = (uint16_t)golden::kStatus_mag_overflows;
   uint8_t body[hl::kStatusBody];
   hl_status_body(s, body);
   Bytes w = frame(hl::STATUS, golden::kStatusSeq, Bytes(body, body + sizeof body));
@@ -422,6 +425,9 @@ TEST(hostlink_status_fields) {
   CHECK_EQ(s.body[19], 0);                       // imu_ok (no IMU)
   CHECK_EQ(le(s.body, 20, 4), 1234u);            // uptime_ms
   CHECK_EQ(le(s.body, 24, 2), 0u);               // transmissions
+  CHECK_EQ(s.body[26], 0);                       // imu_addr (no IMU)
+  CHECK_EQ(le(s.body, 27, 2), 0u);               // late_aborts
+  CHECK_EQ(le(s.body, 29, 2), 0u);               // mag_overflows
 }
 
 TEST(hostlink_commands_take_effect_in_order) {

@@ -294,3 +294,51 @@ TEST(scheduler_too_fast_edges_are_late_not_lost) {
   CHECK_EQ(sim.ev.size(), 2u * symbol_pulses(cb::kDigitSymbol[3]) * s.link.r);
   CHECK_EQ(sim.port, 0);
 }
+
+// Issue 15.9: an interrupt entry held off (here 300 µs) writes an edge late. The scheduler sees it
+// from TCNT1 (not the nominal tick), aborts the transmission (dark at once, the rest dropped), counts
+// it, arms every compare after the actual time, and starts the next transmission >= G_T later.
+TEST(scheduler_late_interrupt_aborts_the_transmission) {
+  std::mt19937 rng(9);
+  Sim sim;
+  sim.s.init();
+  sim.start(0);
+  ref::TxSpec a = random_tx(rng, 2), b = random_tx(rng, 2);
+  a.link.r = 3;
+  Transmission* buf = sim.s.submit_buffer();
+  ref::fill(*buf, a);
+  sim.s.submit();
+  // run into the transmission: 10 events written
+  for (int guard = 0; guard < 100000 && sim.s.events() < 10; ++guard) sim.step();
+  CHECK_EQ(sim.s.events(), 10u);
+  buf = sim.s.submit_buffer();
+  ref::fill(*buf, b);
+  sim.s.submit();
+  // the next compare is an event: its interrupt comes 600 ticks (300 µs) late
+  for (int guard = 0; guard < 1000 && sim.port == sim.s.port_next(); ++guard) sim.step();
+  const uint32_t due = sim.s.write_tick(), actual = due + 600;
+  sim.port = sim.s.port_next();
+  const size_t n_before = sim.ev.size();
+  sim.ev.push_back({actual, sim.port});
+  sim.s.on_compare_at((uint16_t)actual);
+  CHECK_EQ(sim.s.late_aborts(), 1);
+  CHECK((int32_t)(sim.s.armed() - actual) >= (int32_t)kMinLeadTicks);  // not in the past (was)
+  CHECK_EQ(sim.s.port_next(), 0);  // dark at once
+  sim.s.refill(due);
+  // the rest of transmission a is gone: after the dark write, the next edge is b's, >= G_T later
+  for (int guard = 0; guard < 10000000 && (sim.s.tx_started() < 2 || !sim.s.idle()); ++guard) sim.step();
+  CHECK(!sim.bad_arm);
+  CHECK(sim.ev.size() > n_before + 2);
+  CHECK_EQ(sim.ev[n_before + 1].port, 0);
+  const uint32_t dark_until = sim.ev[n_before + 2].tick;
+  CHECK((int32_t)(dark_until - actual) >= (int32_t)(kTicksPerUs * a.link.g_t));
+  CHECK_EQ(sim.s.tx_started(), 2u);
+  CHECK_EQ(sim.s.late_aborts(), 1);  // b ran on time
+  // b's edges are exactly its timeline from its start
+  std::vector<ref::TxSpec> only_b = {b};
+  auto want = ref::timeline(only_b, nullptr);
+  Sim tail;
+  tail.ev.assign(sim.ev.begin() + (long)n_before + 2, sim.ev.end());
+  auto got = tail.per_led(sim.s.tx_start_tick());
+  for (int l = 0; l < kLeds; ++l) CHECK(same(got[l], want[l]));
+}

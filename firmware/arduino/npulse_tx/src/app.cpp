@@ -96,9 +96,12 @@ void App::host_status(HostStatus& s) const {
   cli();
 #endif
   s.transmissions = (uint16_t)sched_->tx_started();
+  s.late_aborts = sched_->late_aborts();
 #if defined(__AVR__)
   SREG = sreg;
 #endif
+  s.imu_addr = imu_ ? imu_->addr() : 0;
+  s.mag_overflows = imu_ ? imu_->mag_overflows() : 0;
   s.frames_ok = s.frames_rejected = 0;  // HostLink's
   s.queue = 0;
 }

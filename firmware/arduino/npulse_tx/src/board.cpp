@@ -67,8 +67,9 @@ void __vector_npulse_timer1_body(void) {
 #if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the short part, PB6 (12) refill
   PORTB |= (1 << PB7);
 #endif
+  const uint16_t tcnt = TCNT1;  // the actual time, right after the port write: a late entry shows
   uint32_t now;
-  uint16_t ocr = npulse::g_sched.on_compare(&now);
+  uint16_t ocr = npulse::g_sched.on_compare_at(tcnt, &now);
   OCR1A = ocr;
   npulse_port_next = npulse::g_sched.port_next();
   npulse_spin_lo = npulse::g_sched.spin_lo();

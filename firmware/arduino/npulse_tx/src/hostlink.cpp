@@ -97,7 +97,10 @@ void hl_status_body(const HostStatus& s, uint8_t out[hl::kStatusBody]) {
   *p++ = s.queue;
   *p++ = s.imu_ok;
   p = put32(p, s.uptime_ms);
-  put16(p, s.transmissions);
+  p = put16(p, s.transmissions);
+  *p++ = s.imu_addr;
+  p = put16(p, s.late_aborts);
+  put16(p, s.mag_overflows);
 }
 
 void HostLink::reply(uint8_t type, uint8_t seq, const uint8_t* body, uint8_t n) {

@@ -39,7 +39,7 @@ enum Type : uint8_t {
 };
 enum Result : uint8_t { OK = 0, BAD_LENGTH = 1, BAD_VALUE = 2, BUSY = 3, UNKNOWN_COMMAND = 4 };
 constexpr uint8_t kMaxPayload = 64;  // type + seq + body + CRC
-constexpr uint8_t kStatusBody = 26;
+constexpr uint8_t kStatusBody = 31;
 }  // namespace hl
 
 constexpr uint8_t kHostQueueLen = 4;
@@ -82,6 +82,10 @@ struct HostStatus {
   uint8_t queue, imu_ok;
   uint32_t uptime_ms;
   uint16_t transmissions;
+  // issue 15 (appended): the IMU's I2C address (0x68 / 0x69; 0 = none answers), transmissions
+  // aborted for a late LED interrupt (src/scheduler.h), magnetometer samples dropped for ST2.HOFL
+  uint8_t imu_addr;
+  uint16_t late_aborts, mag_overflows;
 };
 // The STATUS body (hl::kStatusBody bytes, little-endian).
 void hl_status_body(const HostStatus& s, uint8_t out[hl::kStatusBody]);

@@ -9,6 +9,9 @@ void Scheduler::init() {
   event_armed_ = false;
   port_ = port_next_ = 0;
   events_ = late_ = 0;
+  late_aborts_ = 0;
+  abort_ = 0;
+  abort_tick_ = 0;
   q_head_ = q_tail_ = 0;
   active_ = 0;
   pending_ = 0;
@@ -35,24 +38,37 @@ void Scheduler::submit() {
   pending_ = 1;
 }
 
-uint16_t Scheduler::on_compare(uint32_t* now_out) {
-  const uint32_t now = write_;  // the port was just written at this tick
+uint16_t Scheduler::on_compare_at(uint16_t tcnt, uint32_t* now_out) {
+  const uint32_t now = write_;  // the port write was due at this tick
   if (now_out) *now_out = now;
+  const int16_t lag = (int16_t)(tcnt - (uint16_t)now);  // how late it actually came
+  const uint32_t actual = lag > 0 ? now + (uint32_t)lag : now;
   uint8_t head = q_head_;
   if (event_armed_) {  // the queue head was just written to the port
     port_ = port_next_;
     ++events_;
     q_head_ = ++head;
+    if (lag > kLateWriteTicks && !abort_) {  // a late interrupt: the transmission is corrupted
+      ++late_aborts_;
+      abort_tick_ = actual;
+      abort_ = 1;
+    }
   }
   uint32_t next;
-  if (head != q_tail_) {
+  if (abort_) {  // dark at once; refill() drops the queued events and ends the transmission
+    port_ = 0;
+    next = write_ = actual + kMinLeadTicks;
+    port_next_ = 0;
+    event_armed_ = false;
+  } else if (head != q_tail_) {
     PortEvent& e = q_[head & (kQueueLen - 1)];
-    uint32_t delta = e.tick - now;
+    uint32_t delta = e.tick - actual;
     if ((int32_t)delta < (int32_t)(kEarlyTicks + kMinLeadTicks)) {  // missed (refill too slow)
       ++late_;
-      e.tick = now + kEarlyTicks + kMinLeadTicks;  // as soon as possible
+      e.tick = actual + kEarlyTicks + kMinLeadTicks;  // as soon as possible
       delta = kEarlyTicks + kMinLeadTicks;
     }
+    delta = e.tick - now;
     if (delta > kMaxStepTicks) {
       next = write_ = now + kStepTicks;
       port_next_ = port_;
@@ -111,6 +127,14 @@ bool Scheduler::try_start(uint32_t now) {
 
 void Scheduler::refill(uint32_t now) {
   for (;;) {
+    if (abort_) {  // on_compare_at saw a late write: drop the rest of the transmission
+      q_tail_ = q_head_;  // on_compare_at consumes nothing while abort_ is set
+      running_ = false;
+      const uint32_t next = abort_tick_ + kTicksPerUs * buf_[active_].link.g_t;
+      if (!have_prev_ || tick_before(earliest_next_, next)) earliest_next_ = next;
+      NPULSE_BARRIER();
+      abort_ = 0;
+    }
     const uint8_t tail = q_tail_;
     if ((uint8_t)(tail - q_head_) >= kQueueLen) return;  // full
     if (!running_ && !try_start(now)) return;

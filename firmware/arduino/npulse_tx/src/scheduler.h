@@ -37,6 +37,10 @@ constexpr uint32_t kEarlyTicks = 32;
 // the prologue after the port write (measured: tests/firmware/test_firmware_sim.py::test_isr_budget),
 // and another interrupt may hold it up. 50 µs = 800 cycles.
 constexpr uint32_t kMinLeadTicks = 100;
+// An event written this long after its tick (20 µs) is late: its transmission is aborted. The ISR
+// itself reads TCNT1 about 6 ticks after the write; UART/Timer0/TWI interrupts never make it later
+// than kEarlyTicks.
+constexpr int16_t kLateWriteTicks = 40;
 // A transmission started from idle begins this long after the compare whose refill started it
 // (after any compare already armed, plus 1 ms).
 constexpr uint32_t kStartLeadTicks = kMaxStepTicks + 2000;
@@ -56,11 +60,20 @@ class Scheduler {
   void init();
   // Arm the first compare: `tcnt` is the timer's current count. Returns the OCR1A value.
   uint16_t start(uint32_t tcnt);
-  // Fast part of the compare ISR. Precondition: port_next() was just written to the port at tick
-  // write_tick(). Returns the next OCR1A value (low 16 bits of the new armed()); port_next() is then
-  // the value to write at the new write_tick() (whose low byte is spin_lo()). *now (optional)
-  // receives the tick of this port write, for refill().
-  uint16_t on_compare(uint32_t* now = nullptr);
+  // Fast part of the compare ISR. Precondition: port_next() was just written to the port, due at
+  // tick write_tick(); `tcnt` is TCNT1 read right after that write (the actual time). Returns the
+  // next OCR1A value (low 16 bits of the new armed()); port_next() is then the value to write at the
+  // new write_tick() (whose low byte is spin_lo()). *now (optional) receives the tick the write was
+  // due at, for refill().
+  // A late interrupt (issue 15.9): when an event's write came more than kLateWriteTicks after its
+  // tick (interrupts held off longer than kEarlyTicks + kLateWriteTicks), the transmission is
+  // corrupted: it is aborted (the rest of its events dropped, LEDs dark from the next compare, the
+  // next transmission no earlier than G_T after the abort) and counted in late_aborts(). Every
+  // compare is armed from the actual time, so it is never in the past (a missed compare would
+  // freeze the LEDs for a whole timer period, 32.8 ms).
+  uint16_t on_compare_at(uint16_t tcnt, uint32_t* now = nullptr);
+  // The same for an interrupt on time (native tests): tcnt = the low 16 bits of write_tick().
+  uint16_t on_compare(uint32_t* now = nullptr) { return on_compare_at((uint16_t)write_, now); }
   // Slow part: generate events into the queue (not reentrant: the caller guards it).
   // `now` is the tick of the compare that triggered it.
   void refill(uint32_t now);
@@ -83,6 +96,7 @@ class Scheduler {
   uint32_t tx_started() const { return tx_started_; }
   uint32_t events() const { return events_; }
   uint32_t late_events() const { return late_; }
+  uint16_t late_aborts() const { return late_aborts_; }  // transmissions aborted for a late write
   uint32_t tx_start_tick() const { return base_; }  // of the latest started transmission
 
  private:
@@ -92,6 +106,9 @@ class Scheduler {
   bool event_armed_;  // the armed compare is the queue head event (not a step / idle wake)
   uint8_t port_, port_next_;
   uint32_t events_, late_;
+  uint16_t late_aborts_;
+  volatile uint8_t abort_;  // set by on_compare_at, done (queue flushed) by refill
+  uint32_t abort_tick_;
   // the queue: refill() writes q_[tail], on_compare() reads q_[head]
   PortEvent q_[kQueueLen];
   volatile uint8_t q_head_, q_tail_;
