@@ -19,6 +19,9 @@
  *     --icm-accel X,Y,Z  its accelerometer values, m/s^2 (default 0,0,9.80665)
  *     --icm-gyro X,Y,Z   gyroscope, rad/s (default 0,0,0);  --icm-mag X,Y,Z  magnetometer, µT
  *     --icm-off-at-us N  the IMU stops answering at this time (--icm-on-at-us N: answers again)
+ *     --irq-hold-at-us T --irq-hold-us D   drive PC0 (Mega pin 37) high from T for D µs: the test
+ *                        build -DNPULSE_TEST_IRQ_HOLD holds interrupts off while it is high (a late
+ *                        LED interrupt, issue 15.9)
  *     --port X           LED port letter (default A);  --leds N  LED pins 0..N-1 (default 4)
  *     --mcu NAME         default atmega2560;  --freq HZ  default 16000000
  *     --stack            sample the stack pointer every 32 cycles and report the deepest stack
@@ -486,6 +489,14 @@ static void attach_icm(avr_t *avr) {
   if (g_icm_on_cycle) avr_cycle_timer_register(avr, g_icm_on_cycle, icm_presence, (void *)1);
 }
 
+/* ---- PC0 pulse (NPULSE_TEST_IRQ_HOLD: interrupts held off while high) ---- */
+static avr_irq_t *g_hold_pin;
+static avr_cycle_count_t hold_pin(avr_t *avr, avr_cycle_count_t when, void *param) {
+  (void)avr; (void)when;
+  avr_raise_irq(g_hold_pin, param != NULL);
+  return 0;
+}
+
 /* ---- stack depth sampling ---- */
 static uint16_t g_min_sp = 0xFFFF;
 static avr_cycle_count_t sample_sp(avr_t *avr, avr_cycle_count_t when, void *param) {
@@ -501,7 +512,7 @@ static void usage(void) {
           "       [--uart0 FILE] [--uart1 FILE] [--uart0-timed FILE] [--uart1-timed FILE]\n"
           "       [--uart0-out FILE] [--uart1-out FILE] [--feed-at-us N] [--uart0-pty PATH] [--uart1-pty PATH]\n"
           "       [--icm] [--icm-addr 0x68] [--icm-accel X,Y,Z] [--icm-gyro X,Y,Z] [--icm-mag X,Y,Z]\n"
-          "       [--icm-off-at-us N] [--icm-on-at-us N]\n"
+          "       [--icm-off-at-us N] [--icm-on-at-us N] [--irq-hold-at-us T --irq-hold-us D]\n"
           "       [--port A] [--leds 4] [--mcu atmega2560] [--freq 16000000] [--stack] [--quiet]\n");
   exit(1);
 }
@@ -513,7 +524,7 @@ int main(int argc, char **argv) {
   uint32_t freq = 16000000;
   int cycles_col = 0, quiet = 0, n_leds = 4, icm = 0, stack = 0;
   char port = 'A';
-  uint64_t icm_off_us = 0, icm_on_us = 0;
+  uint64_t icm_off_us = 0, icm_on_us = 0, hold_at_us = 0, hold_us = 0;
   icm_model_init(&g_icm, 0x68);
   g_icm.accel[2] = 9.80665;
   for (int i = 1; i < argc; ++i) {
@@ -538,6 +549,8 @@ int main(int argc, char **argv) {
     else if (!strcmp(a, "--icm-gyro")) parse3(ARG(), g_icm.gyro);
     else if (!strcmp(a, "--icm-mag")) parse3(ARG(), g_icm.mag);
     else if (!strcmp(a, "--icm-off-at-us")) icm_off_us = strtoull(ARG(), NULL, 0);
+    else if (!strcmp(a, "--irq-hold-at-us")) hold_at_us = strtoull(ARG(), NULL, 0);
+    else if (!strcmp(a, "--irq-hold-us")) hold_us = strtoull(ARG(), NULL, 0);
     else if (!strcmp(a, "--icm-on-at-us")) icm_on_us = strtoull(ARG(), NULL, 0);
     else if (!strcmp(a, "--port")) port = ARG()[0];
     else if (!strcmp(a, "--leds")) n_leds = atoi(ARG());
@@ -612,6 +625,12 @@ int main(int argc, char **argv) {
     attach_icm(avr);
   }
 
+  if (hold_at_us && hold_us) {
+    g_hold_pin = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), IOPORT_IRQ_PIN0);
+    avr_raise_irq(g_hold_pin, 0);
+    avr_cycle_timer_register(avr, hold_at_us * (freq / 1000000u), hold_pin, (void *)1);
+    avr_cycle_timer_register(avr, (hold_at_us + hold_us) * (freq / 1000000u), hold_pin, NULL);
+  }
   if (stack) avr_cycle_timer_register(avr, 32, sample_sp, NULL);
   const uint64_t end = time_us * (uint64_t)freq / 1000000u;
   /* SIGTERM/SIGINT end the run (the CSV is still written); SIGPIPE must not kill it */

@@ -124,6 +124,14 @@ void board_setup() {
 }
 
 void board_loop(uint32_t now_ms) {
+#if defined(NPULSE_TEST_IRQ_HOLD)  // test build: interrupts off while PC0 (pin 37) is high (harness
+  if (PINC & 1) {                   // --irq-hold-at-us): a late LED interrupt, issue 15.9
+    cli();
+    while (PINC & 1) {
+    }
+    sei();
+  }
+#endif
   g_app.poll(now_ms);
 #if defined(NPULSE_I2C_STRESS)  // test build: keep the I2C bus busy all the time
   ImuReading r;
