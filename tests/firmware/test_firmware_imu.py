@@ -142,3 +142,22 @@ def test_edges_exact_with_i2c_and_both_uarts_busy(tmp_path):
     assert reads > t_us / 1000, sim.stderr  # > 1 register read per ms on average: the bus is busy
     worst = fwsim.compare_edges(sim.per_led, list(tl.edges), 10.0)
     assert worst <= 2.0, worst
+
+
+@pytest.mark.parametrize("addr", [0x68, 0x69])
+def test_imu_found_at_either_address(tmp_path, addr):
+    """Issue 15.1: AD0 high (0x69, most breakouts) or low (0x68): the driver probes both, the
+    readings are values (not "IMU fault"), and STATUS says which address answered."""
+    from npulse.protocol.hostlink import Cmd, FrameReader, encode_frame
+
+    (tmp_path / "u0.bin").write_bytes(fwsim.timed_chunks([(3_500_000, encode_frame(Cmd.QUERY_STATUS, 3))]))
+    sim = fwsim.run_harness(tmp_path, 4_000_000, eeprom=IMU_ONLY, extra=[
+        "--icm", "--icm-addr", hex(addr), "--icm-accel", "1,2,3",
+        "--uart0-timed", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin")])
+    groups = fwsim.group_messages(fwsim.decode(CB, sim).messages)
+    name, values = mode2_values(groups[1])
+    assert name == "accelerometer"
+    for v, w in zip(values, (1, 2, 3)):
+        assert abs(v - w) <= half_unit(w) + ACCEL_LSB
+    st = [f for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes()) if f.type == Cmd.STATUS]
+    assert len(st) == 1 and st[0].body["imu_ok"] == 1 and st[0].body["imu_addr"] == addr, st
