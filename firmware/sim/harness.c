@@ -22,6 +22,7 @@
  *     --irq-hold-at-us T --irq-hold-us D   drive PC0 (Mega pin 37) high from T for D µs: the test
  *                        build -DNPULSE_TEST_IRQ_HOLD holds interrupts off while it is high (a late
  *                        LED interrupt, issue 15.9)
+ *     --port-state X     at the end, print `harness: port X PORT=0x.. DDR=0x.. PIN=0x..` on stderr
  *     --port X           LED port letter (default A);  --leds N  LED pins 0..N-1 (default 4)
  *     --mcu NAME         default atmega2560;  --freq HZ  default 16000000
  *     --stack            sample the stack pointer every 32 cycles and report the deepest stack
@@ -513,6 +514,7 @@ static void usage(void) {
           "       [--uart0-out FILE] [--uart1-out FILE] [--feed-at-us N] [--uart0-pty PATH] [--uart1-pty PATH]\n"
           "       [--icm] [--icm-addr 0x68] [--icm-accel X,Y,Z] [--icm-gyro X,Y,Z] [--icm-mag X,Y,Z]\n"
           "       [--icm-off-at-us N] [--icm-on-at-us N] [--irq-hold-at-us T --irq-hold-us D]\n"
+          "       [--port-state X]\n"
           "       [--port A] [--leds 4] [--mcu atmega2560] [--freq 16000000] [--stack] [--quiet]\n");
   exit(1);
 }
@@ -525,6 +527,7 @@ int main(int argc, char **argv) {
   int cycles_col = 0, quiet = 0, n_leds = 4, icm = 0, stack = 0;
   char port = 'A';
   uint64_t icm_off_us = 0, icm_on_us = 0, hold_at_us = 0, hold_us = 0;
+  char port_state = 0;
   icm_model_init(&g_icm, 0x68);
   g_icm.accel[2] = 9.80665;
   for (int i = 1; i < argc; ++i) {
@@ -551,6 +554,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(a, "--icm-off-at-us")) icm_off_us = strtoull(ARG(), NULL, 0);
     else if (!strcmp(a, "--irq-hold-at-us")) hold_at_us = strtoull(ARG(), NULL, 0);
     else if (!strcmp(a, "--irq-hold-us")) hold_us = strtoull(ARG(), NULL, 0);
+    else if (!strcmp(a, "--port-state")) port_state = ARG()[0];
     else if (!strcmp(a, "--icm-on-at-us")) icm_on_us = strtoull(ARG(), NULL, 0);
     else if (!strcmp(a, "--port")) port = ARG()[0];
     else if (!strcmp(a, "--leds")) n_leds = atoi(ARG());
@@ -651,6 +655,14 @@ int main(int argc, char **argv) {
   }
   double wall = (double)(clock() - t0) / CLOCKS_PER_SEC;
   double real = (double)wall_ns() / 1e9;
+  if (port_state) {
+    avr_ioport_state_t ps;
+    if (avr_ioctl(avr, AVR_IOCTL_IOPORT_GETSTATE(port_state), &ps) == 0)
+      fprintf(stderr, "harness: port %c PORT=0x%02x DDR=0x%02x PIN=0x%02x\n", port_state, (unsigned)ps.port,
+              (unsigned)ps.ddr, (unsigned)ps.pin);
+    else
+      fprintf(stderr, "harness: no port %c\n", port_state);
+  }
   for (int i = 0; i < 2; ++i)
     if (g_uart[i].pty >= 0) {
       pty_write(&g_uart[i]); /* the last replies, if the pty takes them */

@@ -161,3 +161,22 @@ def test_imu_found_at_either_address(tmp_path, addr):
         assert abs(v - w) <= half_unit(w) + ACCEL_LSB
     st = [f for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes()) if f.type == Cmd.STATUS]
     assert len(st) == 1 and st[0].body["imu_ok"] == 1 and st[0].body["imu_addr"] == addr, st
+
+
+def test_i2c_internal_pullups_off(tmp_path):
+    """Issue 15.11: Wire.begin() turns on the AVR's internal pull-ups (to 5 V) on SDA/SCL (PD1/PD0);
+    the firmware turns them off again (the bus has external pull-ups to 3.3 V), and the IMU still
+    answers (STATUS imu_ok)."""
+    import re
+
+    from npulse.protocol.hostlink import Cmd, FrameReader, encode_frame
+
+    (tmp_path / "u0.bin").write_bytes(fwsim.timed_chunks([(400_000, encode_frame(Cmd.QUERY_STATUS, 4))]))
+    sim = fwsim.run_harness(tmp_path, 600_000, eeprom=IMU_ONLY, extra=[
+        "--icm", "--port-state", "D", "--uart0-timed", str(tmp_path / "u0.bin"),
+        "--uart0-out", str(tmp_path / "u0out.bin")])
+    m = re.search(r"harness: port D PORT=0x([0-9a-f]{2}) DDR=0x([0-9a-f]{2})", sim.stderr)
+    assert m, sim.stderr
+    assert int(m.group(1), 16) & 0x03 == 0, sim.stderr  # PORTD0/1 low: no internal pull-up
+    st = [f for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes()) if f.type == Cmd.STATUS]
+    assert len(st) == 1 and st[0].body["imu_ok"] == 1, st
