@@ -72,3 +72,33 @@ def test_decode_rejects_bad_digits(bad):
 
 def test_rounding_carries_into_exponent():
     assert str(float5.encode(9.996)) == "11001"  # 9.996 -> 1.00e1
+
+
+def _rule(x: float) -> str:
+    """SPEC's one rule on the exact binary value, in Fraction arithmetic: N = round(|x| / 10^(e-2)),
+    to nearest, ties to even (Fraction.__round__), carry 1000 -> 100 with e + 1."""
+    a = abs(Fraction(x))
+    e = len(str(a.numerator // a.denominator)) - 1 if a >= 1 else -len(str(a.denominator // a.numerator))
+    while a >= Fraction(10) ** (e + 1):
+        e += 1
+    while a < Fraction(10) ** e:
+        e -= 1
+    n = round(a / Fraction(10) ** (e - 2))
+    if n == 1000:
+        n, e = 100, e + 1
+    s = (1 if e >= 0 else 4) if x > 0 else (2 if e >= 0 else 3)
+    return f"{s}{n:03d}{abs(e)}"
+
+
+ties = st.builds(lambda n, e, s: s * (n + 0.5) * 10.0 ** e, st.integers(100, 998), st.integers(-2, 6),
+                 st.sampled_from([1, -1]))
+
+
+@given(st.one_of(representable.filter(lambda x: x != 0 and 1e-8 < abs(x) < 9e9), ties))
+def test_encode_is_the_spec_rule_on_the_exact_value(x):
+    assert str(float5.encode(x)) == _rule(x)
+
+
+def test_exact_ties_go_to_even():
+    assert str(float5.encode(1.125)) == "11120" and str(float5.encode(1.375)) == "11380"
+    assert str(float5.encode(9995.0)) == "11004" and str(float5.encode(-2.625)) == "22620"
