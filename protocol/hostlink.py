@@ -36,6 +36,7 @@ class Cmd(IntEnum):
     SET_TIMING = 0x05
     QUERY_STATUS = 0x06
     SEND_SYMBOLS = 0x07
+    SET_MAVLINK_SOURCE = 0x08
     ACK = 0x80
     STATUS = 0x81
 
@@ -58,10 +59,18 @@ BODIES = {
                            "online_period_ms" / Int16ul),
     Cmd.QUERY_STATUS: Struct(),
     Cmd.SEND_SYMBOLS: Struct("led_mask" / Byte, "count" / Byte, "symbols" / Array(this.count, Byte)),
+    # the flight controller the transmitter takes MAVLink values from: sysid 0 (with compid 0) =
+    # automatic, the first autopilot heartbeat; compid 0 = any component of sysid that is an autopilot
+    Cmd.SET_MAVLINK_SOURCE: Struct("sysid" / Byte, "compid" / Byte),
     Cmd.ACK: Struct("type" / Byte, "seq" / Byte, "result" / Byte),
     Cmd.STATUS: Struct("mode" / Byte, "scheme" / Byte, "fingerprint" / Int64ul, "frames_ok" / Int16ul,
                        "frames_rejected" / Int16ul, "mavlink_ok" / Int16ul, "mavlink_bad" / Int16ul,
-                       "queue" / Byte, "imu_ok" / Byte, "uptime_ms" / Int32ul, "transmissions" / Int16ul),
+                       "queue" / Byte, "imu_ok" / Byte, "uptime_ms" / Int32ul, "transmissions" / Int16ul,
+                       # MAVLink input (issue 15), appended; the same order as HostStatus in
+                       # firmware src/hostlink.h
+                       "mav_unknown" / Int16ul, "mav_bad_crc" / Int16ul, "mav_garbage" / Int16ul,
+                       "mav_overrun" / Int16ul, "mav_filtered" / Int16ul, "fc_stale" / Int16ul,
+                       "fc_sysid" / Byte, "fc_compid" / Byte, "fc_link" / Byte),
 }
 SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 

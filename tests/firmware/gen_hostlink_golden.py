@@ -119,7 +119,14 @@ def cases() -> list[tuple]:
         per_led(messages.mode2_values(CB, 1, [0.12, -9.81, 53000.0])))
     add("value3_tiny_saturates", Cmd.SEND_VALUE3, 42, dict(sensor=3, x=1e-12, y=2.0, z=-3.0), Result.OK,
         per_led(messages.mode2_values(CB, 3, [1e-12, 2.0, -3.0], saturate=True)))
-    add("value3_nan_y", Cmd.SEND_VALUE3, 43, dict(sensor=1, x=1.0, y=math.nan, z=1.0), Result.BAD_VALUE)
+    # a NaN component is unavailable: its LED stays dark (SPEC Sect. 3); inf is still a bad value
+    add("value3_nan_y", Cmd.SEND_VALUE3, 43, dict(sensor=1, x=1.0, y=math.nan, z=1.0), Result.OK,
+        per_led(messages.mode2_values(CB, 1, {"x": 1.0, "z": 1.0})))
+    add("value3_nan_xz", Cmd.SEND_VALUE3, 46, dict(sensor=5, x=math.nan, y=12.5, z=math.nan), Result.OK,
+        per_led(messages.mode2_values(CB, 5, {"y": 12.5})))
+    add("value3_all_nan", Cmd.SEND_VALUE3, 47, dict(sensor=1, x=math.nan, y=math.nan, z=math.nan),
+        Result.BAD_VALUE)
+    add("value3_inf_z", Cmd.SEND_VALUE3, 48, dict(sensor=1, x=1.0, y=math.nan, z=math.inf), Result.BAD_VALUE)
     add("value3_sensor_9", Cmd.SEND_VALUE3, 44, dict(sensor=9, x=1.0, y=1.0, z=1.0), Result.BAD_VALUE)
     add_raw("value3_long", bytes([4, 45, 1]) + f32(1.0) * 3 + b"\x00", Result.BAD_LENGTH)
     # SET_TIMING
@@ -142,6 +149,12 @@ def cases() -> list[tuple]:
                                                         transmission_gap_periods=202), Result.BAD_VALUE)
     add_raw("timing_short", bytes([5, 63]) + struct.pack("<HHBBBB", 2000, 1000, 5, 15, 50, 3) + b"\xb8",
             Result.BAD_LENGTH)
+    # SET_MAVLINK_SOURCE
+    add("mavlink_source_auto", Cmd.SET_MAVLINK_SOURCE, 64, dict(sysid=0, compid=0), Result.OK)
+    add("mavlink_source_1_1", Cmd.SET_MAVLINK_SOURCE, 65, dict(sysid=1, compid=1), Result.OK)
+    add("mavlink_source_sys_any_comp", Cmd.SET_MAVLINK_SOURCE, 66, dict(sysid=7, compid=0), Result.OK)
+    add("mavlink_source_comp_without_sys", Cmd.SET_MAVLINK_SOURCE, 67, dict(sysid=0, compid=1), Result.BAD_VALUE)
+    add_raw("mavlink_source_short", bytes([8, 68, 1]), Result.BAD_LENGTH)
     # QUERY_STATUS with a body
     add_raw("query_status_with_body", bytes([6, 70, 0]), Result.BAD_LENGTH)
     # SEND_SYMBOLS
@@ -184,7 +197,9 @@ def cases() -> list[tuple]:
 
 def status_golden() -> tuple[dict, bytes]:
     fields = dict(mode=1, scheme=1, fingerprint=int(CB.fingerprint, 16), frames_ok=0x1234, frames_rejected=0,
-                  mavlink_ok=65535, mavlink_bad=258, queue=3, imu_ok=1, uptime_ms=0x89ABCDEF, transmissions=7)
+                  mavlink_ok=65535, mavlink_bad=258, queue=3, imu_ok=1, uptime_ms=0x89ABCDEF, transmissions=7,
+                  mav_unknown=0x0102, mav_bad_crc=0x0304, mav_garbage=0x0506, mav_overrun=0x0708,
+                  mav_filtered=0x090A, fc_stale=0x0B0C, fc_sysid=0x0D, fc_compid=0x0E, fc_link=2)
     return fields, encode_frame(Cmd.STATUS, 0x5A, **fields)
 
 

@@ -10,6 +10,8 @@ void setup() {
 
 void loop() {
   while (Serial.available() > 0) npulse::board_host_byte((uint8_t)Serial.read());
+  // a full receive ring (SERIAL_RX_BUFFER_SIZE - 1 bytes) drops what comes next: count it
+  if (Serial1.available() >= SERIAL_RX_BUFFER_SIZE - 1) npulse::board_mavlink_overrun();
   while (Serial1.available() > 0) npulse::board_mavlink_byte((uint8_t)Serial1.read());
   npulse::board_loop(millis());
   // host-link replies (ACK, STATUS): only what fits in Serial's TX buffer, never waiting

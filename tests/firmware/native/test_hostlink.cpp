@@ -200,6 +200,15 @@ TEST(hostlink_encoder_matches_python) {
   s.imu_ok = (uint8_t)golden::kStatus_imu_ok;
   s.uptime_ms = (uint32_t)golden::kStatus_uptime_ms;
   s.transmissions = (uint16_t)golden::kStatus_transmissions;
+  s.mav_unknown = (uint16_t)golden::kStatus_mav_unknown;
+  s.mav_bad_crc = (uint16_t)golden::kStatus_mav_bad_crc;
+  s.mav_garbage = (uint16_t)golden::kStatus_mav_garbage;
+  s.mav_overrun = (uint16_t)golden::kStatus_mav_overrun;
+  s.mav_filtered = (uint16_t)golden::kStatus_mav_filtered;
+  s.fc_stale = (uint16_t)golden::kStatus_fc_stale;
+  s.fc_sysid = (uint8_t)golden::kStatus_fc_sysid;
+  s.fc_compid = (uint8_t)golden::kStatus_fc_compid;
+  s.fc_link = (uint8_t)golden::kStatus_fc_link;
   uint8_t body[hl::kStatusBody];
   hl_status_body(s, body);
   Bytes w = frame(hl::STATUS, golden::kStatusSeq, Bytes(body, body + sizeof body));
@@ -422,6 +431,10 @@ TEST(hostlink_status_fields) {
   CHECK_EQ(s.body[19], 0);                       // imu_ok (no IMU)
   CHECK_EQ(le(s.body, 20, 4), 1234u);            // uptime_ms
   CHECK_EQ(le(s.body, 24, 2), 0u);               // transmissions
+  for (int k = 26; k < 38; k += 2) CHECK_EQ(le(s.body, k, 2), 0u);  // no MAVLink input
+  CHECK_EQ(s.body[38], 0);                       // fc_sysid: not locked
+  CHECK_EQ(s.body[39], 0);                       // fc_compid
+  CHECK_EQ(s.body[40], LINK_UNKNOWN);            // fc_link (1234 ms after boot)
 }
 
 TEST(hostlink_commands_take_effect_in_order) {

@@ -15,14 +15,14 @@ std::vector<uint8_t> bytes(const mavlink_message_t& m) {
   uint16_t n = mavlink_msg_to_send_buffer(buf, &m);
   return std::vector<uint8_t>(buf, buf + n);
 }
-std::vector<uint8_t> heartbeat(uint8_t autopilot = 3) {
+std::vector<uint8_t> heartbeat(uint8_t autopilot = 3, uint8_t sys = 1, uint8_t comp = 1, uint8_t type = 2) {
   mavlink_message_t m;
-  mavlink_msg_heartbeat_pack(1, 1, &m, 2 /*quadrotor*/, autopilot, 0, 0, 4 /*active*/);
+  mavlink_msg_heartbeat_pack(sys, comp, &m, type /*2: quadrotor*/, autopilot, 0, 0, 4 /*active*/);
   return bytes(m);
 }
-std::vector<uint8_t> attitude(float r, float p, float y) {
+std::vector<uint8_t> attitude(float r, float p, float y, uint8_t sys = 1, uint8_t comp = 1) {
   mavlink_message_t m;
-  mavlink_msg_attitude_pack(1, 1, &m, 1234, r, p, y, 0, 0, 0);
+  mavlink_msg_attitude_pack(sys, comp, &m, 1234, r, p, y, 0, 0, 0);
   return bytes(m);
 }
 void feed(Telemetry& t, const std::vector<uint8_t>& b) {
@@ -36,6 +36,7 @@ void feed(App& a, const std::vector<uint8_t>& b) {
 TEST(telemetry_values_from_messages) {
   Telemetry t;
   t.init();
+  feed(t, heartbeat());  // locks onto system 1, component 1
   feed(t, attitude(0.1f, -0.2f, 3.0f));
   mavlink_message_t m;
   mavlink_msg_global_position_int_pack(1, 1, &m, 0, 0, 0, 123450, 45670, 0, 0, -250, 0);
@@ -56,7 +57,7 @@ TEST(telemetry_values_from_messages) {
   CHECK(std::fabs(v.accel[2] - 9.80665f) < 1e-4f);
   CHECK(std::fabs(v.gyro[2] + 0.03f) < 1e-6f);
   CHECK(std::fabs(v.mag[0] - 25.0f) < 1e-4f);
-  CHECK_EQ(t.frames(), 4u);
+  CHECK_EQ(t.frames(), 5u);
   // BATTERY_STATUS (id 0) takes over from SYS_STATUS: cells summed
   uint16_t cells[10] = {4100, 4050, 4000, UINT16_MAX, UINT16_MAX, UINT16_MAX, UINT16_MAX, UINT16_MAX,
                         UINT16_MAX, UINT16_MAX};
@@ -74,6 +75,7 @@ TEST(telemetry_values_from_messages) {
 TEST(telemetry_drops_bad_crc_and_garbage) {
   Telemetry t;
   t.init();
+  feed(t, heartbeat());
   std::vector<uint8_t> a = attitude(1.0f, 1.0f, 1.0f);
   a[a.size() - 1] ^= 0x55;  // CRC
   feed(t, a);
@@ -88,11 +90,11 @@ TEST(telemetry_drops_bad_crc_and_garbage) {
   feed(t, attitude(0.25f, 0.5f, 0.75f));  // still in sync
   CHECK(t.values().attitude_ok);
   CHECK(std::fabs(t.values().attitude[2] - 0.75f) < 1e-6f);
-  // an oversized frame (length 200 > 64) is broken off and counted, then resync
-  feed(t, {0xFD, 200, 0, 0, 0, 0, 0, 0, 0});
+  // a header with an unknown incompat flag is broken off (one garbage count), then resync
+  feed(t, {0xFD, 9, 0x04});
   feed(t, attitude(0.1f, 0.1f, 0.1f));
   CHECK(std::fabs(t.values().attitude[0] - 0.1f) < 1e-6f);
-  CHECK(t.garbage() > 5u);
+  CHECK_EQ(t.garbage(), 6u);
   // random bytes never crash nor produce values from nothing
   Telemetry u;
   u.init();

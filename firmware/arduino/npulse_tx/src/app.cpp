@@ -50,7 +50,7 @@ void App::init(Scheduler* sched, ByteReader user_rd, const void* user_ctx, uint1
   host_.init();
   host_set_ = 0;
   now_ms_ = 0;
-  host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = host_tx_ = 0;
+  host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = host_tx_ = stale_ = unavail_ = 0;
 }
 
 void App::on_host_byte(uint8_t b) {
@@ -99,6 +99,15 @@ void App::host_status(HostStatus& s) const {
 #endif
   s.frames_ok = s.frames_rejected = 0;  // HostLink's
   s.queue = 0;
+  s.mav_unknown = (uint16_t)telemetry_.unknown();
+  s.mav_bad_crc = (uint16_t)telemetry_.bad_crc();
+  s.mav_garbage = (uint16_t)telemetry_.garbage();
+  s.mav_overrun = (uint16_t)telemetry_.overrun();
+  s.mav_filtered = (uint16_t)telemetry_.filtered();
+  s.fc_stale = (uint16_t)stale_;
+  s.fc_sysid = telemetry_.locked_sysid();
+  s.fc_compid = telemetry_.locked_compid();
+  s.fc_link = (uint8_t)telemetry_.link(now_ms_);
 }
 void App::on_mavlink_byte(uint8_t b) {
   ++mavlink_bytes_;
@@ -127,7 +136,7 @@ void App::next_slot() {
 bool App::build_online(Transmission& tx, uint32_t now_ms) {
   ImuReading r;
   bool imu_read = false;
-  for (uint8_t tries = 0; tries < 2 * S_COUNT; ++tries) {
+  for (uint8_t tries = 0; tries < 4 * S_COUNT; ++tries) {  // every slot and channel once, and a wrap
     const uint8_t s = slot_;
     const uint8_t src = slot_source(s);
     if (!(online_sources_ & src)) {
@@ -168,26 +177,35 @@ bool App::build_online(Transmission& tx, uint32_t now_ms) {
         return true;
       }
       const FcValues& fc = telemetry_.values();
-      bool have = s == S_ATT ? fc.attitude_ok : s == S_BAT ? fc.battery_ok : s == S_ALT ? fc.altitude_ok : fc.imu_ok;
-      if (!have) {
+      const FcGroup g = s == S_ATT ? FC_ATTITUDE : s == S_BAT ? FC_BATTERY : s == S_ALT ? FC_ALTITUDE : FC_IMU;
+      if (!telemetry_.received(g)) {
+        next_slot();
+        continue;
+      }
+      if (!telemetry_.fresh(g, now_ms)) {  // its message stopped: not sent
+        ++stale_;
         next_slot();
         continue;
       }
       v = s == S_ATT ? fc.attitude : s == S_BAT ? fc.battery : s == S_ALT ? fc.altitude
                      : s == S_FC_ACCEL ? fc.accel : s == S_FC_GYRO ? fc.gyro : fc.mag;
     }
-    ++readings_;
     if (online_mode_ == 2) {
-      build_mode2_value(tx, online_link_, kSlotSensor[s], v);
+      if (build_mode2_value(tx, online_link_, kSlotSensor[s], v) == FLOAT5_INVALID) {
+        ++unavail_;  // no axis available: nothing to send
+        next_slot();
+        continue;
+      }
       next_slot();
     } else {
-      if (build_mode1_value(tx, online_link_, kSlotSensor[s], (uint8_t)(chan_ + 1), v[chan_]) ==
-          FLOAT5_INVALID) {
-        uint8_t sym = s <= S_MAG ? (uint8_t)cb::SYM_MSG_IMU_FAULT : (uint8_t)cb::SYM_MSG_TELEMETRY_LINK_LOST;
-        build_predefined(tx, online_link_, 1, &sym, 1);
-      }
+      const uint8_t c = chan_;
       if (++chan_ >= 3) next_slot();
+      if (build_mode1_value(tx, online_link_, kSlotSensor[s], (uint8_t)(c + 1), v[c]) == FLOAT5_INVALID) {
+        ++unavail_;  // this channel is unavailable: the next one
+        continue;
+      }
     }
+    ++readings_;
     return true;
   }
   return false;

@@ -29,7 +29,11 @@ constexpr uint32_t kDefaultOnlinePeriodMs = 3000;
 //   SRC_FC      flight controller (MAVLink): attitude, battery, altitude ("Telemetry link lost"
 //               when no HEARTBEAT came for 3 s; nothing before the first 3 s after boot)
 //   SRC_FC_IMU  flight controller IMU (SCALED_IMU / SCALED_IMU2 / RAW_IMU): accel, gyro, mag
-// Slots without data (no magnetometer, a message never received) are skipped.
+// Slots without data (no magnetometer, a message never received) are skipped. Flight-controller
+// slots whose message is older than kValueMaxAgeMs are skipped and counted (stale_skipped).
+// Unavailable values (NaN: a MAVLink "unknown" sentinel, or not finite; SPEC Sect. 3): mode 2
+// leaves that axis's LED dark, mode 1 skips that channel; a reading with no value at all is
+// skipped (unavailable_skipped).
 enum OnlineSource : uint8_t { SRC_IMU = 1, SRC_FC = 2, SRC_FC_IMU = 4 };
 constexpr uint8_t kDefaultSources = SRC_IMU | SRC_FC;
 // An online reading is taken and handed over this long before its transmission is due, so that the
@@ -54,6 +58,7 @@ class App {
   // host().tx_*) and the flight controller (UART1, MAVLink). Main-loop context.
   void on_host_byte(uint8_t b);
   void on_mavlink_byte(uint8_t b);
+  void on_mavlink_overrun() { telemetry_.note_overrun(); }
   HostLink& host() { return host_; }
   const HostLink& host() const { return host_; }
   // ---- host commands (called by HostLink after validation) ----
@@ -61,6 +66,9 @@ class App {
   void host_set_mode(uint8_t mode, uint8_t scheme);
   // SET_TIMING: the link of what follows (script, online readings, host sends) and the online period.
   void host_set_timing(const LinkParams& lp, uint32_t online_period_ms);
+  // SET_MAVLINK_SOURCE: the system/component the flight-controller values come from (0, 0: the
+  // first autopilot heartbeat; Telemetry::set_source).
+  void host_set_mavlink_source(uint8_t sysid, uint8_t compid) { telemetry_.set_source(sysid, compid); }
   // STATUS fields the app knows (mode, scheme, fingerprint, MAVLink counters, IMU, uptime,
   // transmissions); HostLink fills in its own counters and queue.
   void host_status(HostStatus& s) const;
@@ -73,6 +81,8 @@ class App {
   uint32_t readings() const { return readings_; }
   uint32_t imu_faults_sent() const { return imu_faults_; }
   uint32_t link_lost_sent() const { return link_lost_; }
+  uint32_t stale_skipped() const { return stale_; }        // FC readings not sent: value too old
+  uint32_t unavailable_skipped() const { return unavail_; }  // readings with no value to send
   LinkParams link;  // current timing (base of everything that follows; SET_TIMING / SET_MODE)
 
  private:
@@ -94,7 +104,7 @@ class App {
   HostLink host_;
   uint8_t host_set_;
   uint32_t now_ms_;  // of the latest poll (host commands and STATUS uptime)
-  uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_, host_tx_;
+  uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_, host_tx_, stale_, unavail_;
 };
 
 }  // namespace npulse

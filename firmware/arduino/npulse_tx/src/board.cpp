@@ -132,6 +132,7 @@ void board_loop(uint32_t now_ms) {
 void board_host_byte(uint8_t b) { g_app.on_host_byte(b); }
 int board_host_tx() { return g_app.host().tx_available() ? g_app.host().tx_pop() : -1; }
 void board_mavlink_byte(uint8_t b) { g_app.on_mavlink_byte(b); }
+void board_mavlink_overrun() { g_app.on_mavlink_overrun(); }
 
 }  // namespace npulse
 #endif  // __AVR__

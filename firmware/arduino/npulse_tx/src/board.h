@@ -10,4 +10,6 @@ void board_host_byte(uint8_t b);     // a byte received on Serial (UART0, host l
 // (Serial.availableForWrite()), so that the main loop never waits for the UART.
 int board_host_tx();
 void board_mavlink_byte(uint8_t b);  // a byte received on Serial1 (UART1, MAVLink)
+// Serial1's receive buffer was found full: bytes may have been dropped (counted, STATUS mav_overrun).
+void board_mavlink_overrun();
 }  // namespace npulse

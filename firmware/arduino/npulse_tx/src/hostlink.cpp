@@ -97,7 +97,16 @@ void hl_status_body(const HostStatus& s, uint8_t out[hl::kStatusBody]) {
   *p++ = s.queue;
   *p++ = s.imu_ok;
   p = put32(p, s.uptime_ms);
-  put16(p, s.transmissions);
+  p = put16(p, s.transmissions);
+  p = put16(p, s.mav_unknown);
+  p = put16(p, s.mav_bad_crc);
+  p = put16(p, s.mav_garbage);
+  p = put16(p, s.mav_overrun);
+  p = put16(p, s.mav_filtered);
+  p = put16(p, s.fc_stale);
+  *p++ = s.fc_sysid;
+  *p++ = s.fc_compid;
+  *p++ = s.fc_link;
 }
 
 void HostLink::reply(uint8_t type, uint8_t seq, const uint8_t* body, uint8_t n) {
@@ -165,6 +174,7 @@ uint8_t body_len(uint8_t type) {
     case hl::SEND_VALUE3: return 13;
     case hl::SET_TIMING: return 10;
     case hl::QUERY_STATUS: return 0;
+    case hl::SET_MAVLINK_SOURCE: return 2;
     case hl::SEND_PREDEFINED:
     case hl::SEND_SYMBOLS: return 0xFF;
     default: return 0xFE;  // not a command
@@ -174,6 +184,7 @@ uint8_t body_len(uint8_t type) {
 uint16_t rd16(const uint8_t* p) { return (uint16_t)(p[0] | (p[1] << 8)); }
 
 bool finite_f32(const uint8_t* p) { return (p[3] & 0x7F) != 0x7F || (p[2] & 0x80) == 0; }
+bool nan_f32(const uint8_t* p) { return !finite_f32(p) && ((p[2] & 0x7F) | p[1] | p[0]) != 0; }
 
 bool is_sensor(uint8_t c) {
   switch (c) {
@@ -274,6 +285,12 @@ uint8_t HostLink::execute(uint8_t type, uint8_t seq, const uint8_t* body, uint8_
       h->link.scheme = scheme;
       return hl::OK;
     }
+    case hl::SET_MAVLINK_SOURCE: {
+      const uint8_t sysid = body[0], compid = body[1];
+      if (sysid == 0 && compid != 0) return hl::BAD_VALUE;
+      app.host_set_mavlink_source(sysid, compid);
+      return hl::OK;
+    }
     case hl::SET_TIMING: {
       const uint16_t tp = rd16(body), on = rd16(body + 2);
       const uint8_t b = body[4], g = body[5], gt = body[6], r = body[7];
@@ -313,8 +330,15 @@ uint8_t HostLink::execute(uint8_t type, uint8_t seq, const uint8_t* body, uint8_
       const uint8_t* v = body + (one ? 2 : 1);
       const uint8_t nv = one ? 1 : 3;
       if (!is_sensor(body[0]) || (one && !is_axis(body[1]))) return hl::BAD_VALUE;
-      for (uint8_t i = 0; i < nv; ++i)
+      uint8_t nan = 0;  // SEND_VALUE3: a NaN component is unavailable (its LED stays dark)
+      for (uint8_t i = 0; i < nv; ++i) {
+        if (!one && nan_f32(v + 4 * i)) {
+          ++nan;
+          continue;
+        }
         if (!finite_f32(v + 4 * i)) return hl::BAD_VALUE;
+      }
+      if (nan == nv) return hl::BAD_VALUE;  // nothing to send
       HostTx* h = enqueue_slot();
       if (!h) return hl::BUSY;
       h->type = type;
@@ -362,7 +386,7 @@ void host_tx_build(const HostTx& h, Transmission& tx) {
       break;
     case hl::SEND_VALUE3: {
       const float xyz[3] = {f32_at(h.data), f32_at(h.data + 4), f32_at(h.data + 8)};
-      build_mode2_value(tx, h.link, h.a, xyz);
+      build_mode2_value(tx, h.link, h.a, xyz);  // NaN components: dark LEDs
       break;
     }
     case hl::SEND_SYMBOLS:

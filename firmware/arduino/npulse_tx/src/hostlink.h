@@ -16,7 +16,9 @@
 //   - BAD_VALUE: SET_MODE mode not 1..3 or scheme not 0 (dynamic) / 1 (fixed) (2, ascii, is not
 //     implemented in the firmware); SEND_PREDEFINED mode not 1/2, mode 1 with count != 1, mode 2
 //     with count not 1..P, an index that is not a message symbol; SEND_VALUE1/3 with an unknown
-//     sensor or axis code or a NaN/inf value (out-of-range values saturate); SET_TIMING that is not
+//     sensor or axis code, a NaN/inf SEND_VALUE1 value, an inf SEND_VALUE3 component or three NaN
+//     ones (a NaN component is "unavailable": its LED stays dark, SPEC Sect. 3; out-of-range
+//     values saturate); SET_MAVLINK_SOURCE with sysid 0 and compid != 0; SET_TIMING that is not
 //     a valid link (t_on >= t_p, B < 1, G <= B, G_T <= G, R < 1, online period 0) or whose t_p or
 //     t_on is not a multiple of 100 µs (kTimeQuantumUs), or beyond link_params_valid's bounds;
 //     SEND_SYMBOLS with no symbol or more than kMaxSymbols (32), an LED mask of 0 or with bits
@@ -35,11 +37,11 @@ class App;
 namespace hl {
 enum Type : uint8_t {
   SET_MODE = 0x01, SEND_PREDEFINED = 0x02, SEND_VALUE1 = 0x03, SEND_VALUE3 = 0x04, SET_TIMING = 0x05,
-  QUERY_STATUS = 0x06, SEND_SYMBOLS = 0x07, ACK = 0x80, STATUS = 0x81,
+  QUERY_STATUS = 0x06, SEND_SYMBOLS = 0x07, SET_MAVLINK_SOURCE = 0x08, ACK = 0x80, STATUS = 0x81,
 };
 enum Result : uint8_t { OK = 0, BAD_LENGTH = 1, BAD_VALUE = 2, BUSY = 3, UNKNOWN_COMMAND = 4 };
 constexpr uint8_t kMaxPayload = 64;  // type + seq + body + CRC
-constexpr uint8_t kStatusBody = 26;
+constexpr uint8_t kStatusBody = 41;
 }  // namespace hl
 
 constexpr uint8_t kHostQueueLen = 4;
@@ -74,7 +76,7 @@ class CobsDecoder {
   bool started_;   // inside a frame (at least one byte since the last 0x00)
 };
 
-// STATUS body fields (SPEC Sect. 6).
+// STATUS body fields (SPEC Sect. 6), in wire order. Counters are u16, wrapping.
 struct HostStatus {
   uint8_t mode, scheme;
   uint64_t fingerprint;
@@ -82,6 +84,12 @@ struct HostStatus {
   uint8_t queue, imu_ok;
   uint32_t uptime_ms;
   uint16_t transmissions;
+  // MAVLink input (appended, issue 15): frames of messages outside the dialect, known frames with
+  // a wrong CRC, bytes outside frames, UART receive buffer found full, good frames from another
+  // system/component than the locked autopilot, readings not sent because their value was older
+  // than kValueMaxAgeMs; the locked autopilot (0, 0: none yet) and the link state (LinkState).
+  uint16_t mav_unknown, mav_bad_crc, mav_garbage, mav_overrun, mav_filtered, fc_stale;
+  uint8_t fc_sysid, fc_compid, fc_link;
 };
 // The STATUS body (hl::kStatusBody bytes, little-endian).
 void hl_status_body(const HostStatus& s, uint8_t out[hl::kStatusBody]);

@@ -26,15 +26,22 @@ Float5Status build_mode2_value(Transmission& tx, const LinkParams& link, uint8_t
                                const float xyz[3]) {
   static_assert(kLeds >= 4, "mode 2 needs 4 LEDs");
   Float5Status worst = FLOAT5_OK;
+  uint8_t sent = 0;
   tx_clear(tx, link);
   for (uint8_t k = 0; k < 3; ++k) {
     uint8_t digits[5];
     Float5Status st = float5_encode(xyz[k], digits);
+    if (st == FLOAT5_INVALID) continue;  // unavailable: this axis's LED stays dark
     if (st > worst) worst = st;
+    ++sent;
     uint8_t syms[6];
     syms[0] = digit_symbol((uint8_t)(k + 1));  // axis codes 1..3 = x, y, z
     float5_symbols(digits, syms + 1);
     tx_set_led(tx, k, syms, 6);
+  }
+  if (!sent) {  // nothing to send
+    tx_clear(tx, link);
+    return FLOAT5_INVALID;
   }
   uint8_t s = digit_symbol(sensor);
   tx_set_led(tx, 3, &s, 1);

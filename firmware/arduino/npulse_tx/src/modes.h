@@ -7,11 +7,14 @@
 
 namespace npulse {
 
-// Mode 1 value: `sensor axis S d d d e` on all LEDs. Returns the Float5 status (INVALID: tx untouched).
+// Mode 1 value: `sensor axis S d d d e` on all LEDs. Returns the Float5 status (INVALID: the value is
+// not finite, i.e. unavailable: tx untouched, nothing to send).
 Float5Status build_mode1_value(Transmission& tx, const LinkParams& link, uint8_t sensor, uint8_t axis,
                                float value);
-// Mode 2 value: LEDs 1..3 `axis S d d d e` for x, y, z; LED 4 `sensor`. Worst status of the three
-// (an INVALID component is sent as zero and reported).
+// Mode 2 value: LEDs 1..3 `axis S d d d e` for x, y, z; LED 4 `sensor`. Unavailable rule (SPEC
+// Sect. 3): a component that is not finite (NaN: unavailable, or +/-inf) is not sent, its LED stays
+// dark. Returns the worst status of the components sent; FLOAT5_INVALID when none is finite (tx
+// then holds nothing: do not submit it).
 Float5Status build_mode2_value(Transmission& tx, const LinkParams& link, uint8_t sensor,
                                const float xyz[3]);
 // Mode 3: LED k sends its LED-ID symbol.

@@ -152,8 +152,8 @@ ScriptStep Script::step(Transmission& tx, const LinkParams& base) {
         size = 14;
         if (pos_ + size > len_) break;
         float xyz[3] = {rdf(o + 2), rdf(o + 6), rdf(o + 10)};
-        build_mode2_value(tx, link, rd(o + 1), xyz);
-        produced = true;
+        produced = build_mode2_value(tx, link, rd(o + 1), xyz) != FLOAT5_INVALID;  // NaN axes: dark
+        if (!produced) ++errors_;
         break;
       }
       default:

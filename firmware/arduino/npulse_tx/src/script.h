@@ -13,8 +13,9 @@
 //   0x02 n sym*n                mode 1 / all LEDs: n symbol indices
 //   0x03 (n sym*n)*P            per LED: P lists
 //   0x04                        mode 3: LED IDs
-//   0x05 sensor axis f32        mode 1 value
-//   0x06 sensor f32 f32 f32     mode 2 value (x, y, z)
+//   0x05 sensor axis f32        mode 1 value (NaN / inf: skipped and counted in errors())
+//   0x06 sensor f32 f32 f32     mode 2 value (x, y, z; a NaN / inf axis: its LED dark, all three:
+//                               skipped and counted in errors())
 //   0x07 u32                    min_period_us for the following records (online scheme; 0 = none)
 //   0x08 r                      redundancy R for the following records (1..9)
 //   0x09 mode u32 src           online scheme from here on (the script ends): sensor readings in

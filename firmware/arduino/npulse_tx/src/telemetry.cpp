@@ -1,39 +1,52 @@
 #include "telemetry.h"
 
+#include <math.h>
 #include <string.h>
 
-// frames are parsed into our own buffer (mavlink_frame_char_buffer, no per-channel static buffers)
 #include "mavlink_fc.h"
 
 namespace npulse {
 
 namespace {
-mavlink_message_t g_rx;
-mavlink_status_t g_status;
 constexpr float kG = 9.80665f;
+constexpr uint8_t kAutopilotInvalid = 8;  // MAV_AUTOPILOT_INVALID: not a flight controller
+constexpr uint8_t kTypeGcs = 6;           // MAV_TYPE_GCS
+const float kNaN = NAN;
 }  // namespace
 
 void Telemetry::init() {
+  rx_.reset();
+  cfg_sys_ = cfg_comp_ = 0;
+  ok_ = unknown_ = bad_crc_ = garbage_ = overrun_ = filtered_ = heartbeats_ = 0;
+  now_ms_ = 0;
+  set_source(0, 0);
+}
+
+void Telemetry::set_source(uint8_t sysid, uint8_t compid) {
   memset(&v_, 0, sizeof v_);
-  memset(&g_rx, 0, sizeof g_rx);
-  memset(&g_status, 0, sizeof g_status);
-  hb_pending_ = hb_seen_ = have_bat_status_ = started_ = false;
-  last_hb_ms_ = start_ms_ = 0;
-  frames_ = bad_crc_ = garbage_ = ignored_ = heartbeats_ = 0;
+  memset(t_ms_, 0, sizeof t_ms_);
+  pending_ = seen_ = 0;
+  hb_pending_ = hb_seen_ = started_ = bat_status_pending_ = bat_status_seen_ = false;
+  last_hb_ms_ = start_ms_ = bat_status_ms_ = 0;
+  cfg_sys_ = sysid;
+  cfg_comp_ = sysid ? compid : 0;
+  lock_sys_ = lock_comp_ = 0;
+  if (cfg_sys_ && cfg_comp_) {  // fully configured: locked from the start
+    lock_sys_ = cfg_sys_;
+    lock_comp_ = cfg_comp_;
+  }
 }
 
 void Telemetry::on_byte(uint8_t c) {
-  const bool idle = g_status.parse_state <= MAVLINK_PARSE_STATE_IDLE;
-  uint8_t r = mavlink_frame_char_buffer(&g_rx, &g_status, c, nullptr, nullptr);
-  if (r == MAVLINK_FRAMING_OK) {
-    ++frames_;
-    handle();
-  } else if (r == MAVLINK_FRAMING_BAD_CRC || r == MAVLINK_FRAMING_BAD_SIGNATURE) {
-    ++bad_crc_;
-  } else if (idle && g_status.parse_state <= MAVLINK_PARSE_STATE_IDLE) {
-    ++garbage_;  // not a start byte
-  } else if (!idle && g_status.parse_state <= MAVLINK_PARSE_STATE_IDLE) {
-    ++garbage_;  // a frame broken off (bad length or flags)
+  switch (rx_.feed(c)) {
+    case MavFramer::FRAME_OK:
+      ++ok_;
+      handle(&rx_.msg());
+      break;
+    case MavFramer::FRAME_BAD_CRC: ++bad_crc_; break;
+    case MavFramer::FRAME_UNKNOWN: ++unknown_; break;
+    case MavFramer::GARBAGE: ++garbage_; break;
+    default: break;
   }
 }
 
@@ -51,52 +64,80 @@ static void imu_from(FcValues& v, int16_t ax, int16_t ay, int16_t az, int16_t gx
   v.imu_ok = true;
 }
 
-void Telemetry::handle() {
-  const mavlink_message_t* m = &g_rx;
+// current (cA, -1: unknown) and remaining (%, -1: unknown) as the battery's A and %
+static void battery_rest(float* b, int16_t ca, int8_t pct) {
+  b[1] = ca == -1 ? kNaN : ca / 100.0f;
+  b[2] = pct == -1 ? kNaN : (float)pct;
+}
+
+bool Telemetry::from_source(const mavlink_message_t* m) {
+  if (m->msgid == MAVLINK_MSG_ID_HEARTBEAT) {
+    const bool autopilot = mavlink_msg_heartbeat_get_autopilot(m) != kAutopilotInvalid &&
+                           mavlink_msg_heartbeat_get_type(m) != kTypeGcs;
+    if (!lock_sys_ && autopilot && (!cfg_sys_ || m->sysid == cfg_sys_)) {  // lock onto it
+      lock_sys_ = m->sysid;
+      lock_comp_ = m->compid;
+    }
+    if (lock_sys_ && m->sysid == lock_sys_ && m->compid == lock_comp_) return autopilot;
+    if (autopilot) ++filtered_;  // another vehicle's (or component's) autopilot heartbeat
+    return false;                // a GCS / camera / gimbal heartbeat: neither used nor filtered
+  }
+  if (lock_sys_ && m->sysid == lock_sys_ && m->compid == lock_comp_) return true;
+  ++filtered_;
+  return false;
+}
+
+void Telemetry::handle(const mavlink_message_t* m) {
+  if (!from_source(m)) return;
   switch (m->msgid) {
     case MAVLINK_MSG_ID_HEARTBEAT:
-      if (mavlink_msg_heartbeat_get_autopilot(m) != 8) {  // MAV_AUTOPILOT_INVALID: a GCS, not the FC
-        hb_pending_ = true;
-        ++heartbeats_;
-      }
+      hb_pending_ = true;
+      ++heartbeats_;
       break;
     case MAVLINK_MSG_ID_ATTITUDE:
       v_.attitude[0] = mavlink_msg_attitude_get_roll(m);
       v_.attitude[1] = mavlink_msg_attitude_get_pitch(m);
       v_.attitude[2] = mavlink_msg_attitude_get_yaw(m);
       v_.attitude_ok = true;
+      update(FC_ATTITUDE);
       break;
     case MAVLINK_MSG_ID_SYS_STATUS: {
-      if (have_bat_status_) break;
-      uint16_t mv = mavlink_msg_sys_status_get_voltage_battery(m);
-      int16_t ca = mavlink_msg_sys_status_get_current_battery(m);
-      int8_t pct = mavlink_msg_sys_status_get_battery_remaining(m);
-      if (mv == UINT16_MAX) break;
-      v_.battery[0] = mv / 1000.0f;
-      v_.battery[1] = ca < 0 ? 0.0f : ca / 100.0f;
-      v_.battery[2] = pct < 0 ? 0.0f : (float)pct;
+      // BATTERY_STATUS (id 0) wins while it is fresh
+      if (bat_status_seen_ && (uint32_t)(now_ms_ - bat_status_ms_) <= kValueMaxAgeMs) break;
+      if (bat_status_pending_) break;
+      const uint16_t mv = mavlink_msg_sys_status_get_voltage_battery(m);
+      const int16_t ca = mavlink_msg_sys_status_get_current_battery(m);
+      const int8_t pct = mavlink_msg_sys_status_get_battery_remaining(m);
+      if (mv == UINT16_MAX && ca == -1 && pct == -1) break;  // nothing known
+      v_.battery[0] = mv == UINT16_MAX ? kNaN : mv / 1000.0f;
+      battery_rest(v_.battery, ca, pct);
       v_.battery_ok = true;
+      update(FC_BATTERY);
       break;
     }
     case MAVLINK_MSG_ID_BATTERY_STATUS: {
       if (mavlink_msg_battery_status_get_id(m) != 0) break;
       uint16_t cells[10];
+      uint16_t ext[4];
       mavlink_msg_battery_status_get_voltages(m, cells);
+      mavlink_msg_battery_status_get_voltages_ext(m, ext);
       uint32_t mv = 0;
       bool any = false;
       for (uint8_t i = 0; i < 10; ++i)
-        if (cells[i] != UINT16_MAX) {
+        if (cells[i] != UINT16_MAX) {  // UINT16_MAX: no such cell / unknown
           mv += cells[i];
           any = true;
         }
-      if (!any) break;
-      int16_t ca = mavlink_msg_battery_status_get_current_battery(m);
-      int8_t pct = mavlink_msg_battery_status_get_battery_remaining(m);
-      v_.battery[0] = mv / 1000.0f;
-      v_.battery[1] = ca < 0 ? 0.0f : ca / 100.0f;
-      v_.battery[2] = pct < 0 ? 0.0f : (float)pct;
+      for (uint8_t i = 0; i < 4; ++i)
+        if (ext[i] != 0 && ext[i] != UINT16_MAX) mv += ext[i];  // 0: not supported
+      const int16_t ca = mavlink_msg_battery_status_get_current_battery(m);
+      const int8_t pct = mavlink_msg_battery_status_get_battery_remaining(m);
+      if (!any && ca == -1 && pct == -1) break;  // nothing known
+      v_.battery[0] = any ? mv / 1000.0f : kNaN;
+      battery_rest(v_.battery, ca, pct);
       v_.battery_ok = true;
-      have_bat_status_ = true;
+      bat_status_pending_ = true;
+      update(FC_BATTERY);
       break;
     }
     case MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
@@ -104,6 +145,7 @@ void Telemetry::handle() {
       v_.altitude[1] = mavlink_msg_global_position_int_get_alt(m) / 1000.0f;
       v_.altitude[2] = -mavlink_msg_global_position_int_get_vz(m) / 100.0f;
       v_.altitude_ok = true;
+      update(FC_ALTITUDE);
       break;
     case MAVLINK_MSG_ID_SCALED_IMU:
       imu_from(v_, mavlink_msg_scaled_imu_get_xacc(m), mavlink_msg_scaled_imu_get_yacc(m),
@@ -111,6 +153,7 @@ void Telemetry::handle() {
                mavlink_msg_scaled_imu_get_ygyro(m), mavlink_msg_scaled_imu_get_zgyro(m),
                mavlink_msg_scaled_imu_get_xmag(m), mavlink_msg_scaled_imu_get_ymag(m),
                mavlink_msg_scaled_imu_get_zmag(m));
+      update(FC_IMU);
       break;
     case MAVLINK_MSG_ID_SCALED_IMU2:
       imu_from(v_, mavlink_msg_scaled_imu2_get_xacc(m), mavlink_msg_scaled_imu2_get_yacc(m),
@@ -118,6 +161,7 @@ void Telemetry::handle() {
                mavlink_msg_scaled_imu2_get_ygyro(m), mavlink_msg_scaled_imu2_get_zgyro(m),
                mavlink_msg_scaled_imu2_get_xmag(m), mavlink_msg_scaled_imu2_get_ymag(m),
                mavlink_msg_scaled_imu2_get_zmag(m));
+      update(FC_IMU);
       break;
     case MAVLINK_MSG_ID_RAW_IMU:
       imu_from(v_, mavlink_msg_raw_imu_get_xacc(m), mavlink_msg_raw_imu_get_yacc(m),
@@ -125,14 +169,15 @@ void Telemetry::handle() {
                mavlink_msg_raw_imu_get_ygyro(m), mavlink_msg_raw_imu_get_zgyro(m),
                mavlink_msg_raw_imu_get_xmag(m), mavlink_msg_raw_imu_get_ymag(m),
                mavlink_msg_raw_imu_get_zmag(m));
+      update(FC_IMU);
       break;
     default:
-      ++ignored_;
       break;
   }
 }
 
 void Telemetry::poll(uint32_t now_ms) {
+  now_ms_ = now_ms;
   if (!started_) {
     started_ = true;
     start_ms_ = now_ms;
@@ -142,6 +187,20 @@ void Telemetry::poll(uint32_t now_ms) {
     hb_seen_ = true;
     last_hb_ms_ = now_ms;
   }
+  if (bat_status_pending_) {
+    bat_status_pending_ = false;
+    bat_status_seen_ = true;
+    bat_status_ms_ = now_ms;
+  }
+  for (uint8_t g = 0; g < FC_GROUPS; ++g)
+    if (pending_ & (1u << g)) t_ms_[g] = now_ms;
+  pending_ = 0;
+}
+
+bool Telemetry::fresh(FcGroup g, uint32_t now_ms) const {
+  if (!received(g)) return false;
+  if (pending_ & (1u << g)) return true;  // arrived since the last poll
+  return (uint32_t)(now_ms - t_ms_[g]) <= kValueMaxAgeMs;
 }
 
 LinkState Telemetry::link(uint32_t now_ms) const {

@@ -1,24 +1,46 @@
-// npulse transmitter: MAVLink 2 telemetry from the flight controller (Serial1). Pure C++: bytes in,
+// npulse transmitter: MAVLink telemetry from the flight controller (Serial1). Pure C++: bytes in,
 // values out; the MAVLink C headers (src/mavlink/, pymavlink mavgen, trimmed to the messages used)
-// stay inside telemetry.cpp.
+// stay inside telemetry.cpp and mavlink_rx.cpp. Rules: firmware/README.md "MAVLink input".
 //
-// Used: HEARTBEAT (link supervision: none for kLinkTimeoutMs -> link lost), ATTITUDE (roll, pitch,
-// yaw), SYS_STATUS and BATTERY_STATUS (voltage, current, remaining; BATTERY_STATUS id 0 preferred),
-// GLOBAL_POSITION_INT (relative altitude, MSL altitude, climb rate), SCALED_IMU / SCALED_IMU2 /
-// RAW_IMU (accel mG -> m/s^2, gyro mrad/s -> rad/s, mag mgauss -> µT; RAW_IMU taken with the same
-// units, as ArduPilot sends it). Frames with a bad CRC and bytes outside frames are dropped and
-// counted; other (valid) messages are ignored and counted.
+// Frames (src/mavlink_rx.h): every frame is walked to its end by its length (up to 255 payload
+// bytes); frames of messages outside the dialect are skipped unbuffered and counted as "unknown"
+// (their CRC cannot be checked), frames of known messages with a wrong CRC as "bad CRC", bytes
+// outside frames as garbage; "overrun" counts the times the UART's receive buffer was found full
+// (bytes may have been lost there; the board reports it, note_overrun()).
+//
+// Source filter: the values come from one system/component, the autopilot: by default the first
+// whose HEARTBEAT has a real autopilot type (autopilot != MAV_AUTOPILOT_INVALID, type != GCS),
+// or the one configured over the host link (set_source: sysid, compid; compid 0 = the first
+// autopilot heartbeat of that system). The lock holds until the next set_source (or a reboot).
+// Frames of used messages from any other system/component (and value frames before the lock) are
+// counted in filtered() and change nothing.
+//
+// Values: HEARTBEAT (link supervision: none from the locked autopilot for kLinkTimeoutMs -> link
+// lost), ATTITUDE (roll, pitch, yaw), SYS_STATUS and BATTERY_STATUS (voltage, current, remaining;
+// BATTERY_STATUS id 0 preferred while it is fresh), GLOBAL_POSITION_INT (relative altitude, MSL
+// altitude, climb rate), SCALED_IMU / SCALED_IMU2 / RAW_IMU (accel mG -> m/s^2, gyro mrad/s ->
+// rad/s, mag mgauss -> µT; RAW_IMU taken with the same units, as ArduPilot sends it).
+// A field whose MAVLink "unknown" sentinel is set (SYS_STATUS voltage_battery UINT16_MAX,
+// current_battery -1, battery_remaining -1; BATTERY_STATUS every cell UINT16_MAX (voltages_ext
+// cells 0 = not supported), current_battery -1, battery_remaining -1) is NaN: unavailable, never
+// sent as a number (SPEC Sect. 3 "Unavailable values"). A message whose used fields are all unknown
+// updates nothing. A group of values older than kValueMaxAgeMs (from its last message, stamped at
+// the next poll) is stale: fresh() is false and the app does not send it.
 #pragma once
 #include <stdint.h>
+#include "mavlink_rx.h"
 
 namespace npulse {
 
 constexpr uint32_t kLinkTimeoutMs = 3000;
+constexpr uint32_t kValueMaxAgeMs = 3000;  // a value older than this is not sent
+
+enum FcGroup : uint8_t { FC_ATTITUDE = 0, FC_BATTERY = 1, FC_ALTITUDE = 2, FC_IMU = 3, FC_GROUPS = 4 };
 
 struct FcValues {
-  bool attitude_ok, battery_ok, altitude_ok, imu_ok;
+  bool attitude_ok, battery_ok, altitude_ok, imu_ok;  // ever received (from the locked source)
   float attitude[3];  // roll, pitch, yaw (rad)
-  float battery[3];   // voltage (V), current (A), remaining (%)
+  float battery[3];   // voltage (V), current (A), remaining (%); NaN: unknown
   float altitude[3];  // relative (m), MSL (m), climb (m/s, up positive)
   float accel[3];     // m/s^2
   float gyro[3];      // rad/s
@@ -31,25 +53,46 @@ class Telemetry {
  public:
   void init();
   void on_byte(uint8_t c);
-  // Heartbeat bookkeeping with the time: call often (every main-loop pass).
+  // Time bookkeeping (heartbeats, value ages): call often (every main-loop pass).
   void poll(uint32_t now_ms);
-  // LINK_UNKNOWN during the first kLinkTimeoutMs after boot without any heartbeat; LINK_OK while
-  // heartbeats arrive at most kLinkTimeoutMs apart; LINK_LOST otherwise.
+  // LINK_UNKNOWN during the first kLinkTimeoutMs after boot (or set_source) without a heartbeat of
+  // the autopilot; LINK_OK while they arrive at most kLinkTimeoutMs apart; LINK_LOST otherwise.
   LinkState link(uint32_t now_ms) const;
   const FcValues& values() const { return v_; }
+  // The group has been received and its last message is at most kValueMaxAgeMs old.
+  bool fresh(FcGroup g, uint32_t now_ms) const;
+  bool received(FcGroup g) const { return (seen_ >> g) & 1; }
+  // Host link: lock onto (sysid, compid); sysid 0: automatic (the first autopilot heartbeat);
+  // compid 0: any component of sysid whose heartbeat is an autopilot's. Clears the values and
+  // restarts the link supervision.
+  void set_source(uint8_t sysid, uint8_t compid);
+  uint8_t locked_sysid() const { return lock_sys_; }   // 0: not locked yet
+  uint8_t locked_compid() const { return lock_comp_; }
+  uint8_t config_sysid() const { return cfg_sys_; }
+  uint8_t config_compid() const { return cfg_comp_; }
+  // The board found the UART receive buffer full (bytes may have been dropped there).
+  void note_overrun() { ++overrun_; }
 
-  uint32_t frames() const { return frames_; }          // valid frames (any message)
-  uint32_t bad_crc() const { return bad_crc_; }        // frames dropped for their CRC
-  uint32_t garbage() const { return garbage_; }        // bytes outside frames, broken frames
-  uint32_t ignored() const { return ignored_; }        // valid frames of messages not used
-  uint32_t heartbeats() const { return heartbeats_; }
+  uint32_t frames() const { return ok_; }            // frames of known messages, good CRC (any source)
+  uint32_t unknown() const { return unknown_; }      // complete frames of messages outside the dialect
+  uint32_t bad_crc() const { return bad_crc_; }      // frames of known messages with a wrong CRC
+  uint32_t garbage() const { return garbage_; }      // bytes outside frames, broken-off headers
+  uint32_t overrun() const { return overrun_; }      // UART receive buffer found full
+  uint32_t filtered() const { return filtered_; }    // good frames from other systems/components
+  uint32_t heartbeats() const { return heartbeats_; }  // of the locked autopilot
 
  private:
-  void handle();  // the frame just completed in the parser's buffer
+  void handle(const mavlink_message_t* m);  // a good frame of a known message
+  bool from_source(const mavlink_message_t* m);
+  void update(FcGroup g) { pending_ |= (uint8_t)(1u << g); seen_ |= (uint8_t)(1u << g); }
+  MavFramer rx_;
   FcValues v_;
-  bool hb_pending_, hb_seen_, have_bat_status_, started_;
-  uint32_t last_hb_ms_, start_ms_;
-  uint32_t frames_, bad_crc_, garbage_, ignored_, heartbeats_;
+  uint32_t t_ms_[FC_GROUPS];
+  uint8_t pending_, seen_;
+  bool hb_pending_, hb_seen_, started_, bat_status_pending_, bat_status_seen_;
+  uint8_t cfg_sys_, cfg_comp_, lock_sys_, lock_comp_;
+  uint32_t last_hb_ms_, start_ms_, now_ms_, bat_status_ms_;
+  uint32_t ok_, unknown_, bad_crc_, garbage_, overrun_, filtered_, heartbeats_;
 };
 
 }  // namespace npulse
