@@ -2,6 +2,7 @@
 #   make firmware               ELF + HEX (build/firmware/npulse_tx.{elf,hex}) and avr-size report
 #   make flash PORT=/dev/ttyACM0   upload with avrdude (wiring protocol, 115200, Arduino Mega 2560)
 #   make firmware-test-native   pure C++ logic, g++ -fsanitize=address,undefined, prints N passed, N failed
+#   make firmware-mavlink-replay   build/firmware-native/mavlink_replay FILE: MAVLink bytes through the firmware parser
 #   make simavr-harness         build/sim/npulse_harness (C, libsimavr)
 #   make firmware-toolchain     apt-get the AVR toolchain when avr-gcc is missing (tools/install_avr_toolchain.sh)
 #   make mavlink-headers        regenerate src/mavlink/ (pymavlink mavgen, trimmed common dialect)
@@ -64,7 +65,7 @@ FW_ELF       := $(FW_BUILD)/npulse_tx.elf
 FW_HEX       := $(FW_BUILD)/npulse_tx.hex
 
 .PHONY: firmware flash firmware-size firmware-test-native simavr-harness firmware-toolchain firmware-clean \
-        mavlink-headers
+        mavlink-headers firmware-mavlink-replay
 
 firmware: $(FW_HEX) firmware-size
 
@@ -134,6 +135,15 @@ $(FW_NATIVE)/run_tests: $(FW_NATIVE_TESTS) $(wildcard tests/firmware/native/*.h)
 
 firmware-test-native: $(FW_NATIVE)/run_tests
 	$(FW_NATIVE)/run_tests
+
+# MAVLink replay: a raw byte stream through the firmware's MAVLink input, counts as JSON
+# (tests/firmware/test_mavlink_replay.py compares them with pymavlink)
+FW_REPLAY := $(FW_NATIVE)/mavlink_replay
+$(FW_REPLAY): tests/firmware/replay/mavlink_replay.cpp $(FW_SRCS) $(FW_GEN_CPP) $(FW_HDRS)
+	@mkdir -p $(@D)
+	$(FW_HOST_CXX) $(FW_NATIVE_FLAGS) -o $@ $< $(FW_SRCS) $(FW_GEN_CPP)
+
+firmware-mavlink-replay: $(FW_REPLAY)
 
 # ---- simavr harness ----
 FW_HARNESS := $(FW_SIM_BUILD)/npulse_harness
