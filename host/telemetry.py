@@ -53,6 +53,18 @@ class Reading:
     value: float
 
 
+def _unknown(f: FieldMap, raw) -> bool:
+    """The MAVLink "unknown" sentinels of the mapped fields (common.xml ``invalid``): SYS_STATUS
+    voltage_battery UINT16_MAX, current_battery -1, battery_remaining -1; BATTERY_STATUS voltages[0]
+    UINT16_MAX, current_battery -1, battery_remaining -1. The firmware applies the same
+    (src/telemetry.h)."""
+    if f.field in ("voltages", "voltage_battery"):
+        return raw in (0xFFFF, -1)
+    if f.field in ("current_battery", "battery_remaining"):
+        return raw == -1
+    return False
+
+
 def readings(msg) -> Iterator[Reading]:
     """SI readings of one pymavlink message (nothing for types we do not map or unset fields)."""
     mtype = msg.get_type()
@@ -65,10 +77,8 @@ def readings(msg) -> Iterator[Reading]:
             raw = raw[0] if raw else None
         if raw is None:
             continue
-        if f.field in ("voltages", "voltage_battery") and raw in (0xFFFF, -1):
-            continue  # MAVLink's "unknown voltage"
-        if f.field.endswith("remaining") and raw == -1:
-            continue
+        if _unknown(f, raw):
+            continue  # the field's MAVLink "unknown" sentinel: no reading (SPEC Sect. 3)
         yield Reading(t, mtype, f.sensor, f.axis, float(raw) * f.scale)
 
 

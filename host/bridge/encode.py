@@ -2,10 +2,13 @@
 
 Both paths send the float32 value (``SourceValue.sent``): the host link carries f32, so the
 timeline written by ``--sim`` is the one a transmitter fed over the serial link would produce.
-Values beyond float5's range saturate (+/-9.99e9, or zero below 1e-9), as the firmware does.
+Values beyond float5's range saturate (+/-9.99e9, or zero below 1e-9), as the firmware does. A mode-2
+axis without a value is dark on both paths (SPEC Sect. 3 "Unavailable values").
 """
 
 from __future__ import annotations
+
+import math
 
 from npulse.protocol import float5, messages
 from npulse.protocol.codebook import Codebook
@@ -40,8 +43,9 @@ def command_for(cb: Codebook, p: Planned) -> tuple[Cmd, dict]:
         v = p.values[0]
         return Cmd.SEND_VALUE1, dict(sensor=cb.sensor(v.sensor).code, axis=cb.axis_code(v.axis), value=v.sent)
     if p.kind == "value2":
-        vals = {v.axis: v.sent for v in p.values}
-        return Cmd.SEND_VALUE3, dict(sensor=cb.sensor(p.sensor).code, x=vals["x"], y=vals["y"], z=vals["z"])
+        vals = {v.axis: v.sent for v in p.values}  # an axis without a value: NaN, its LED stays dark
+        return Cmd.SEND_VALUE3, dict(sensor=cb.sensor(p.sensor).code, x=vals.get("x", math.nan),
+                                     y=vals.get("y", math.nan), z=vals.get("z", math.nan))
     if p.kind == "predefined":
         sym = cb.message_by_text(p.text)
         if sym is None:  # spelled text: raw symbols on all LEDs

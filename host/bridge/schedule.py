@@ -12,8 +12,11 @@ Rules (decision, documented in the CLI help):
   skipped and counted (``slots_missed``): stale values are not sent in a burst.
 - Each slot sends one message: a pending event first (oldest first), else the next telemetry item
   in round-robin: mode 1 one channel (``sensor axis value``), mode 2 one sensor with its x, y, z.
-  Items without a value yet (mode 2: without all three axes) are passed over; a slot with nothing
-  to send is counted (``slots_empty``).
+  Unavailable values (SPEC Sect. 3, the firmware's rule too): a channel without a finite value
+  (none received, a MAVLink "unknown" sentinel, NaN/inf) is not sent: mode 1 passes the channel
+  over, mode 2 sends the sensor with that axis's LED dark (``Planned.values`` holds only the axes
+  sent; the host link carries NaN for the others) and passes over a sensor with no axis at all.
+  A slot with nothing to send is counted (``slots_empty``).
 - Latest value of a channel: among its allowed source messages, the first in ``FIELDS`` order whose
   value is at most ``stale_s`` old; if none is, the most recent one. Non-finite values are ignored
   and counted.
@@ -277,10 +280,12 @@ class Scheduler:
         sensor = item
         chans = [self.by_key.get((sensor, a), Channel(sensor, a, self._sources_of(sensor))) for a in AXES]
         first = [self._value(c, ts) for c in chans]
-        if any(v is None for v in first):
+        have = [v for v in first if v is not None]
+        if not have:
             return None
-        # prefer one message for all three axes (the one of the x value), where it is fresh
-        vals = tuple(self._value(c, ts, prefer=first[0].msg) for c in chans)
+        # prefer one message for all axes (the one of the first axis with a value), where it is fresh;
+        # axes without a value stay dark
+        vals = tuple(v for v in (self._value(c, ts, prefer=have[0].msg) for c in chans) if v is not None)
         return Planned(self.slot, ts, "value2", sensor, vals)
 
     def _sources_of(self, sensor: str) -> tuple[str, ...]:

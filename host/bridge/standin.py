@@ -12,7 +12,9 @@ match or the spec should say otherwise):
   counts the frames that decoded, whatever their result.
 - BAD_VALUE (2): SET_MODE mode not 1..3 (or a mode the codebook cannot send) or scheme not 0..2;
   SEND_PREDEFINED mode not 1/2, mode 1 with count != 1, mode 2 with count not 1..P, an index that
-  is not a ``message`` symbol; SEND_VALUE1/3 with an unknown sensor or axis code or a NaN/inf value;
+  is not a ``message`` symbol; SEND_VALUE1/3 with an unknown sensor or axis code, a NaN/inf
+  SEND_VALUE1 value, an inf SEND_VALUE3 component or three NaN ones (a NaN component is
+  "unavailable": its LED stays dark, SPEC Sect. 3); SET_MAVLINK_SOURCE with sysid 0, compid != 0;
   SET_TIMING that is not a valid link (t_on >= t_p, B < 1, G <= B, G_T <= G, R < 1); SEND_SYMBOLS
   with an empty or out-of-range LED mask or symbol index. Values beyond float5's range saturate.
 - BUSY (3): ``queue_max`` (default 4) transmissions are waiting or being sent. A transmission
@@ -23,7 +25,8 @@ match or the spec should say otherwise):
   retry whose ACK was lost: it is ACKed OK again but not sent twice (``duplicates``).
 - STATUS: mode, scheme, ``fingerprint = int(cb.fingerprint, 16)``, frames_ok/rejected (mod 2^16),
   mavlink_ok = mavlink_bad = 0 and imu_ok = 0 (no MAVLink input, no IMU), queue, uptime_ms,
-  transmissions (finished, mod 2^16).
+  transmissions (finished, mod 2^16); the MAVLink counters 0, fc_sysid/fc_compid 0 (not locked),
+  fc_link 0 (unknown). SET_MAVLINK_SOURCE is stored (``mavlink_source``), nothing else.
 
 Run ``python -m npulse.host.bridge.standin --link /tmp/npulse-tx`` to serve a pty whose slave path
 is symlinked at ``--link`` (for ``npulse bridge --serial /tmp/npulse-tx``).
@@ -49,7 +52,7 @@ from npulse.protocol.messages import Transmission
 from npulse.protocol.timeline import Timeline, build_timeline
 
 COMMANDS = {Cmd.SET_MODE, Cmd.SEND_PREDEFINED, Cmd.SEND_VALUE1, Cmd.SEND_VALUE3, Cmd.SET_TIMING, Cmd.QUERY_STATUS,
-            Cmd.SEND_SYMBOLS}
+            Cmd.SEND_SYMBOLS, Cmd.SET_MAVLINK_SOURCE}
 SCHEMES = {v: k for k, v in SCHEME_CODES.items()}
 _SENDS = {Cmd.SEND_PREDEFINED, Cmd.SEND_VALUE1, Cmd.SEND_VALUE3, Cmd.SEND_SYMBOLS}
 
@@ -82,6 +85,7 @@ class StandIn:
         self.t_start = clock()
         self.link = codebook.link
         self.mode = 2
+        self.mavlink_source = (0, 0)  # SET_MAVLINK_SOURCE (sysid, compid); 0, 0: automatic
         self.scheme = "dynamic"
         self.online_period_ms = 3000
         self.frames_ok = 0
@@ -181,6 +185,11 @@ class StandIn:
                 return self._queue(cmd, seq, body, messages.mode3_ids(cb), now, SCHEMES[body["scheme"]])
             self.mode, self.scheme = body["mode"], SCHEMES[body["scheme"]]
             return Result.OK
+        if cmd == Cmd.SET_MAVLINK_SOURCE:
+            if body["sysid"] == 0 and body["compid"] != 0:
+                raise _BadValue(f"compid {body['compid']} without a sysid")
+            self.mavlink_source = (body["sysid"], body["compid"])
+            return Result.OK
         if cmd == Cmd.SET_TIMING:
             try:
                 link = replace(self.link, pulse_period_us=body["pulse_period_us"], pulse_on_us=body["pulse_on_us"],
@@ -228,12 +237,14 @@ class StandIn:
             return messages.offline(cb, texts, mode)
         if cmd in (Cmd.SEND_VALUE1, Cmd.SEND_VALUE3):
             sensor = self._code([(s.code, s.name) for s in cb.sensors], body["sensor"], "sensor")
-            vals = [body["value"]] if cmd == Cmd.SEND_VALUE1 else [body["x"], body["y"], body["z"]]
-            if not all(math.isfinite(v) for v in vals):
-                raise _BadValue(f"non-finite value in {vals}")
             if cmd == Cmd.SEND_VALUE1:
+                if not math.isfinite(body["value"]):
+                    raise _BadValue(f"non-finite value {body['value']}")
                 axis = self._code(cb.axes, body["axis"], "axis")
-                return messages.mode1_value(cb, sensor, axis, vals[0], saturate=True)
+                return messages.mode1_value(cb, sensor, axis, body["value"], saturate=True)
+            vals = {a: body[a] for a in ("x", "y", "z") if not math.isnan(body[a])}  # NaN: dark LED
+            if not vals or not all(math.isfinite(v) for v in vals.values()):
+                raise _BadValue(f"no value or a non-finite one in {body}")
             return messages.mode2_values(cb, sensor, vals, saturate=True)
         if cmd == Cmd.SEND_SYMBOLS:
             mask, syms = body["led_mask"], list(body["symbols"])
@@ -272,7 +283,9 @@ class StandIn:
         return dict(mode=self.mode, scheme=SCHEME_CODES[self.scheme], fingerprint=int(self.cb.fingerprint, 16),
                     frames_ok=self.frames_ok & 0xFFFF, frames_rejected=self.frames_rejected & 0xFFFF, mavlink_ok=0,
                     mavlink_bad=0, queue=min(255, len(self.ends)), imu_ok=0,
-                    uptime_ms=int((now - self.t_start) * 1000) & 0xFFFFFFFF, transmissions=self.transmissions & 0xFFFF)
+                    uptime_ms=int((now - self.t_start) * 1000) & 0xFFFFFFFF, transmissions=self.transmissions & 0xFFFF,
+                    mav_unknown=0, mav_bad_crc=0, mav_garbage=0, mav_overrun=0, mav_filtered=0, fc_stale=0,
+                    fc_sysid=0, fc_compid=0, fc_link=0)
 
     def timeline(self) -> Timeline:
         """The LED timeline of everything accepted (with the last timing and scheme)."""

@@ -79,16 +79,20 @@ def test_mode1_round_robin_one_message_per_period():
     assert all(p.kind == "value1" for p in out)
 
 
-def test_mode2_needs_all_three_axes_and_skips_sensors_without_data():
+def test_mode2_unavailable_axes_dark_and_sensors_without_data_skipped():
+    """SPEC Sect. 3 "Unavailable values": a sensor with some axes sends them, the others dark; a
+    sensor without any value (gyro here) is passed over."""
     chans = parse_fields(CB, ["gyro", "attitude", "battery"])
     inputs = []
     for k in range(60):
         t = 0.1 * k
         inputs += att(t)
-        inputs.append(R(t, "SYS_STATUS", "battery", "x", 12.0))  # no y, z: battery never complete
+        inputs.append(R(t, "SYS_STATUS", "battery", "x", 12.0))  # no y, z (unknown current, remaining)
     out = schedule(inputs, chans, mode=2, period_s=1.0, events=NO_EVENTS, first_delay_s=0.5)
-    assert out and all(p.kind == "value2" and p.sensor == "attitude" for p in out)
+    assert out and all(p.kind == "value2" and p.sensor in ("attitude", "battery") for p in out)
+    assert [p.sensor for p in out[:4]] == ["attitude", "battery"] * 2
     assert [v.axis for v in out[0].values] == ["x", "y", "z"]
+    assert [v.axis for v in out[1].values] == ["x"]
 
 
 def test_source_priority_and_staleness():
