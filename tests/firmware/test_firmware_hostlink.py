@@ -101,7 +101,9 @@ def test_every_command_acknowledged_and_status(tmp_path):
         (raw_frame(bytes([Cmd.SET_MODE, 12, 1])), Cmd.SET_MODE, 12, Result.BAD_LENGTH),
         (raw_frame(bytes([0x42, 13, 1, 2])), 0x42, 13, Result.UNKNOWN_COMMAND),
         (encode_frame(Cmd.STATUS, 14, mode=1, scheme=0, fingerprint=0, frames_ok=0, frames_rejected=0, mavlink_ok=0,
-                      mavlink_bad=0, queue=0, imu_ok=0, uptime_ms=0, transmissions=0), Cmd.STATUS, 14,
+                      mavlink_bad=0, queue=0, imu_ok=0, uptime_ms=0, transmissions=0, mav_unknown=0, mav_bad_crc=0,
+                      mav_garbage=0, mav_overrun=0, mav_filtered=0, fc_stale=0, fc_sysid=0, fc_compid=0, fc_link=0),
+         Cmd.STATUS, 14,
          Result.UNKNOWN_COMMAND),
         (encode_frame(Cmd.SEND_SYMBOLS, 15, led_mask=0b1001, count=2, symbols=[IDX["O"], IDX["K"]]),
          Cmd.SEND_SYMBOLS, 15, Result.OK),
@@ -291,3 +293,23 @@ def test_hostlink_golden_header_up_to_date():
     r = subprocess.run([sys.executable, str(ROOT / "tests" / "firmware" / "gen_hostlink_golden.py"), "--check"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_send_value3_nan_axis_leaves_its_led_dark(tmp_path):
+    """SPEC Sect. 3 "Unavailable values" through the ELF: SEND_VALUE3 with y = NaN blinks x and z
+    and the sensor, LED 2 stays dark (the old firmware answered BAD_VALUE); the edges are the
+    Python timeline's for {x, z}; all three NaN is BAD_VALUE, inf is BAD_VALUE."""
+    cmds = [encode_frame(Cmd.SEND_VALUE3, 1, sensor=5, x=16.22, y=math.nan, z=-3.5),
+            encode_frame(Cmd.SEND_VALUE3, 2, sensor=5, x=math.nan, y=math.nan, z=math.nan),
+            encode_frame(Cmd.SEND_VALUE3, 3, sensor=5, x=1.0, y=math.inf, z=math.nan)]
+    tl = build_timeline(CB, [messages.mode2_values(CB, 5, {"x": 16.22, "z": -3.5})])
+    sim, frames, _ = run(tmp_path, tl.end_us + 100_000, timed=[(10_000, b"".join(cmds))])
+    assert acks(frames) == [(4, 1, 0), (4, 2, Result.BAD_VALUE), (4, 3, Result.BAD_VALUE)]
+    assert len(sim.per_led[1]) == 0
+    assert fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US) <= 2.0
+    groups = fwsim.group_messages(fwsim.decode(CB, sim).messages)
+    assert len(groups) == 1 and all(m.status == "ok" for m in groups[0])
+    by_led = {m.leds[0]: m.content for m in groups[0]}
+    assert sorted(by_led) == [0, 2, 3] and by_led[3].kind == "sensor" and by_led[3].sensor == "battery"
+    for led, w in ((0, 16.22), (2, -3.5)):
+        assert abs(by_led[led].value - w) <= half_unit(w) * (1 + 1e-6)

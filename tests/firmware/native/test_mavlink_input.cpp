@@ -305,7 +305,7 @@ TEST(app_stale_flight_controller_values_not_sent) {
   // heartbeats go on, ATTITUDE stopped at 3000: readings after 6000 skip it
   uint32_t t = 3000;
   int att_sent = 0;
-  for (int k = 0; k < 12; ++k) {
+  for (int k = 0; k < 20; ++k) {
     t += 500;
     feed(r.app, hb());
     tx = r.poll(t);
@@ -365,4 +365,29 @@ TEST(app_unavailable_values_mode1_skipped) {
   }
   CHECK_EQ(r.app.link_lost_sent(), 0u);
   CHECK(r.app.unavailable_skipped() >= 3u);
+}
+
+TEST(mavlink_false_start_in_garbage) {
+  // A 0xFE (MAVLink 1 start) in garbage, with a length byte of 200: the parser walks the frame it
+  // claims (6 + 200 + 2 bytes), counts it (unknown id here), and the frames it covered are lost;
+  // the first frame that starts after it parses again. The documented cost of walking frames by
+  // their length instead of buffering and rescanning them (firmware/README.md "MAVLink input").
+  Telemetry t;
+  t.init();
+  feed(t, hb());
+  Bytes s = {0x11, 0xFE, 200, 0x00, 0x01, 0x01, 0x99};  // garbage byte, then a false v1 header
+  const size_t false_end = 1 + 6 + 200 + 2;
+  std::vector<size_t> starts;
+  for (int k = 0; k < 20; ++k) {
+    starts.push_back(s.size());
+    Bytes a = att(0.01f * (float)k, 0.5f, 0.5f);  // 28 bytes each (zero rates truncated)
+    s.insert(s.end(), a.begin(), a.end());
+  }
+  feed(t, s);
+  CHECK_EQ(t.unknown(), 1u);
+  unsigned after = 0;
+  for (size_t st : starts) after += st >= false_end;
+  CHECK(after >= 5);
+  CHECK_EQ(t.frames(), 1u + after);  // the heartbeat and every frame that starts after the false one
+  CHECK(near(t.values().attitude[0], 0.19f));
 }
