@@ -1,6 +1,6 @@
 // npulse transmitter: MAVLink 1/2 frame parser for the flight-controller link (UART1). Pure C++.
 //
-// Rule (firmware/README.md "MAVLink input", protocol/SPEC.md Sect. 7):
+// Rule (firmware/README.md "MAVLink input"):
 //   - A frame starts at 0xFD (MAVLink 2) or 0xFE (MAVLink 1); any other byte between frames is
 //     garbage (counted). A MAVLink 2 header with incompat flags other than 0x01 (signed) is broken
 //     off (one garbage count) and scanning resumes with the next byte.
