@@ -157,3 +157,62 @@ def test_corrupted_real_log_counts_bad_crc_and_resyncs(tmp_path):
     assert got["bad_crc"] == flipped > 100
     assert got["frames"] == 9469 - flipped
     assert got["unknown"] == 35916 - 9469
+
+
+def _frames_strategy():
+    from hypothesis import strategies as st
+
+    mav = apm.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav.robust_parsing = True
+
+    def known(t):
+        kind, v = t
+        if kind == 0:
+            m = mav.attitude_encode(1, v, -v, v / 2, 0, 0, 0)
+        elif kind == 1:
+            m = mav.sys_status_encode(0, 0, 0, 0, 12000, -1, -1, 0, 0, 0, 0, 0, 0)
+        else:
+            m = mav.heartbeat_encode(2, 3, 0, 0, 4)
+        return ("ok", bytes(m.pack(mav)))
+
+    def unknown(t):
+        n, fill = t  # GPS_RAW_INT-like id 24 (not in the dialect) with any payload length
+        hdr = bytes([0xFD, n, 0, 0, 0, 1, 1, 24, 0, 0])
+        return ("unknown", hdr + bytes([fill]) * n + b"\x12\x34")
+
+    def bad(t):
+        _, b = known(t)
+        b = bytearray(b)
+        b[-1] ^= 0xFF
+        return ("bad_crc", bytes(b))
+
+    nostart = st.integers(0, 255).filter(lambda x: x not in (0xFD, 0xFE))
+    garbage = st.lists(nostart, min_size=1, max_size=30).map(lambda x: ("garbage", bytes(x)))
+    kt = st.tuples(st.integers(0, 2), st.floats(-3, 3, allow_nan=False))
+    item = st.one_of(kt.map(known), st.tuples(st.integers(0, 255), st.integers(0, 255)).map(unknown),
+                     kt.map(bad), garbage)
+    return st.lists(item, min_size=1, max_size=40)
+
+
+def test_fuzz_mixed_stream_counts_exactly(tmp_path):
+    """hypothesis: known frames, unknown frames of any length (0..255, their payload full of 0xFD
+    or anything), bad-CRC frames and garbage without start bytes, in any order: every item is
+    counted in its own counter, none swallows the next one."""
+    from hypothesis import given, settings, HealthCheck
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(_frames_strategy())
+    def check(items):
+        raw = b"".join(b for _, b in items)
+        got = replay(tmp_path, raw, 5)
+        want = Counter()
+        for kind, b in items:
+            want[kind] += len(b) if kind == "garbage" else 1
+        assert got["histogram_frames"] == want["ok"]
+        assert got["histogram_unknown"] == want["unknown"]
+        assert got["histogram_bad_crc"] == want["bad_crc"]
+        assert got["histogram_garbage"] == want["garbage"]
+        assert (got["frames"], got["unknown"], got["bad_crc"], got["garbage"]) == (
+            want["ok"], want["unknown"], want["bad_crc"], want["garbage"])
+
+    check()
