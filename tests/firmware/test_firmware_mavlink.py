@@ -196,3 +196,30 @@ def test_real_log_second_vehicle_status_and_unknown_battery(tmp_path):
     assert native["bad_crc"] == 0 and native["unknown"] > 500 and native["filtered"] >= 3 * 8
     assert (s["fc_sysid"], s["fc_compid"], s["fc_link"]) == (1, 1, 1)
     assert s["mav_overrun"] == 0
+
+
+def test_uart1_overrun_counted(tmp_path):
+    """A main loop slower than Serial1's receive ring (63 bytes = 11 ms at 57600 baud; a test build
+    that waits 15 ms per pass, -DNPULSE_SLOW_LOOP_US=15000) loses bytes: STATUS counts the passes
+    that found the ring full (mav_overrun) and the frames broken by the loss, apart from unknown
+    ones; the normal build on the same input counts no overrun."""
+    from npulse.protocol.hostlink import Cmd, FrameReader, encode_frame
+
+    fwsim.make("firmware", "FW_BUILD=build/firmware-slowloop", "FW_DEFINES=-DNPULSE_SLOW_LOOP_US=15000")
+    recs = tlog_records(ROOT / "tests" / "data" / "mavlink" / "ardusub_rov_real.tlog")
+    chunks = [(sec * 1_000_000 + 1000, b"".join(f for t, f in recs if (sec + 3) * 1e6 <= t < (sec + 4) * 1e6))
+              for sec in range(3)]
+    (tmp_path / "fc.bin").write_bytes(fwsim.timed_chunks(chunks))
+    (tmp_path / "u0.bin").write_bytes(fwsim.timed_chunks([(3_900_000, encode_frame(Cmd.QUERY_STATUS, 1))]))
+    got = {}
+    for name, elf in (("slow", ROOT / "build" / "firmware-slowloop" / "npulse_tx.elf"), ("normal", fwsim.ELF)):
+        sim = fwsim.run_harness(tmp_path, 4_200_000, eeprom=fwsim.script_bytes(b""), elf=elf,
+                                extra=["--uart1-timed", str(tmp_path / "fc.bin"), "--uart0-timed",
+                                       str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin")])
+        st = [f for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes()) if f.type == Cmd.STATUS]
+        assert len(st) == 1, sim.stderr
+        got[name] = st[0].body
+    assert got["normal"]["mav_overrun"] == 0 and got["normal"]["mav_bad_crc"] == 0
+    assert got["slow"]["mav_overrun"] > 10
+    assert got["slow"]["mavlink_ok"] < got["normal"]["mavlink_ok"]
+    assert got["slow"]["mav_bad_crc"] + got["slow"]["mav_garbage"] > 0  # frames broken by the loss

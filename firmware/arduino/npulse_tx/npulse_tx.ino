@@ -14,6 +14,9 @@ void loop() {
   if (Serial1.available() >= SERIAL_RX_BUFFER_SIZE - 1) npulse::board_mavlink_overrun();
   while (Serial1.available() > 0) npulse::board_mavlink_byte((uint8_t)Serial1.read());
   npulse::board_loop(millis());
+#ifdef NPULSE_SLOW_LOOP_US
+  delayMicroseconds(NPULSE_SLOW_LOOP_US);  // test builds only: a slow main loop (overrun test)
+#endif
   // host-link replies (ACK, STATUS): only what fits in Serial's TX buffer, never waiting
   for (int room = Serial.availableForWrite(); room > 0; --room) {
     int c = npulse::board_host_tx();
