@@ -4,6 +4,7 @@
 #include <cstring>
 #include <vector>
 #include "app.h"
+#include "hostlink.h"
 #include "mavlink_fc.h"
 #include "mavlink_rx.h"
 #include "modes.h"
@@ -390,4 +391,51 @@ TEST(mavlink_false_start_in_garbage) {
   CHECK(after >= 5);
   CHECK_EQ(t.frames(), 1u + after);  // the heartbeat and every frame that starts after the false one
   CHECK(near(t.values().attitude[0], 0.19f));
+}
+
+namespace {
+// A host-link frame (COBS, CRC) as the host sends it
+Bytes host_frame(uint8_t type, uint8_t seq, const Bytes& body) {
+  Bytes p = {type, seq};
+  p.insert(p.end(), body.begin(), body.end());
+  uint16_t crc = hl_crc16(p.data(), (uint8_t)p.size());
+  p.push_back((uint8_t)crc);
+  p.push_back((uint8_t)(crc >> 8));
+  uint8_t out[80];
+  uint8_t n = hl_cobs_encode(p.data(), (uint8_t)p.size(), out);
+  Bytes f(out, out + n);
+  f.push_back(0);
+  return f;
+}
+}  // namespace
+
+TEST(app_set_mavlink_source_over_the_host_link) {
+  FcRig r(2);
+  r.poll(0);
+  for (uint8_t c : host_frame(hl::SET_MAVLINK_SOURCE, 1, {2, 0})) r.app.on_host_byte(c);
+  feed(r.app, hb(3, 1, 1));
+  feed(r.app, att(0.1f, 0.1f, 0.1f, 1, 1));
+  feed(r.app, hb(3, 2, 1));
+  feed(r.app, att(1.5f, 1.5f, 1.5f, 2, 1));
+  CHECK_EQ(r.app.telemetry().locked_sysid(), 2u);
+  CHECK(near(r.app.telemetry().values().attitude[0], 1.5f));
+  for (uint8_t c : host_frame(hl::QUERY_STATUS, 2, {})) r.app.on_host_byte(c);
+  Bytes out;
+  while (r.app.host().tx_available()) out.push_back(r.app.host().tx_pop());
+  // ACK(SET_MAVLINK_SOURCE) then STATUS: decode the STATUS frame (the second) and read the tail
+  size_t end1 = 0;
+  while (end1 < out.size() && out[end1] != 0) ++end1;
+  Bytes enc(out.begin() + (long)end1 + 1, out.end());
+  Bytes dec;
+  for (size_t i = 0; i < enc.size() && enc[i] != 0;) {  // COBS decode
+    uint8_t code = enc[i++];
+    for (uint8_t k = 1; k < code && i < enc.size(); ++k) dec.push_back(enc[i++]);
+    if (code != 0xFF && i < enc.size() && enc[i] != 0) dec.push_back(0);
+  }
+  CHECK_EQ(dec.size(), 2u + hl::kStatusBody + 2u);
+  CHECK_EQ(dec[0], hl::STATUS);
+  const uint8_t* b = dec.data() + 2;
+  CHECK_EQ(b[38], 2u);  // fc_sysid
+  CHECK_EQ(b[39], 1u);  // fc_compid
+  CHECK_EQ(b[34] | (b[35] << 8), 2u);  // mav_filtered: vehicle 1's heartbeat and attitude
 }

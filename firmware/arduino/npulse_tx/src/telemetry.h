@@ -13,7 +13,8 @@
 // or the one configured over the host link (set_source: sysid, compid; compid 0 = the first
 // autopilot heartbeat of that system). The lock holds until the next set_source (or a reboot).
 // Frames of used messages from any other system/component (and value frames before the lock) are
-// counted in filtered() and change nothing.
+// counted in filtered() and change nothing; of the heartbeats only autopilot ones count there (a
+// GCS's, camera's or gimbal's heartbeat is neither used nor counted).
 //
 // Values: HEARTBEAT (link supervision: none from the locked autopilot for kLinkTimeoutMs -> link
 // lost), ATTITUDE (roll, pitch, yaw), SYS_STATUS and BATTERY_STATUS (voltage, current, remaining;
