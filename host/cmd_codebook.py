@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections import Counter
 
+from npulse.data import resolve
 from npulse.protocol import optimize as opt
 from npulse.protocol.codebook import load_codebook, parse_codebook
 
 from .corpus import load_corpus
-from .output import emit_json, ms
+from .output import check_output_file, emit_json, ms
 
 
 def register(sub) -> None:
@@ -29,7 +30,7 @@ def register(sub) -> None:
 
 
 def run_check(args) -> int:
-    cb = load_codebook(args.file)
+    cb = load_codebook(resolve("codebook", args.file))
     kinds = Counter(s.kind for s in cb.symbols)
     if args.json:
         emit_json({"file": args.file, "name": cb.name, "fingerprint": cb.fingerprint, "symbols": cb.N,
@@ -42,7 +43,8 @@ def run_check(args) -> int:
 
 
 def run_optimize(args) -> int:
-    cb = load_codebook(args.file)
+    check_output_file(args.output, "-o")
+    cb = load_codebook(resolve("codebook", args.file))
     corpus = load_corpus(cb, args.corpus, args.limit)
     new = opt.optimize(cb, corpus)
     text = opt.dump_codebook(new, header=(

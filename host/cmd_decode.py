@@ -10,17 +10,19 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
+from npulse.data import resolve
 from npulse.host.events.open import iter_events
 from npulse.protocol.codebook import load_codebook
 
-from .output import emit_json, ms
+from .output import emit_json, ms, warn
 from .receiver import Receiver, ReceiverConfig
 
 DETECTORS = ("grid", "dbscan", "pointnet")
 
 
 def add_receiver_args(p) -> None:
-    p.add_argument("--codebook", required=True, metavar="FILE")
+    p.add_argument("--codebook", required=True, metavar="FILE|NAME",
+                   help="codebook YAML, or the name of a shipped one (paper-90, hello)")
     p.add_argument("--detector", choices=DETECTORS, default="grid")
     p.add_argument("--scheme", choices=("dynamic", "fixed", "ascii", "optimized"), default="dynamic")
     p.add_argument("--beta", type=float, default=1.0, help="random downsampling factor for detection")
@@ -29,7 +31,7 @@ def add_receiver_args(p) -> None:
 
 
 def receiver_for(args, meta: dict) -> Receiver:
-    cb = load_codebook(args.codebook)
+    cb = load_codebook(resolve("codebook", args.codebook))
     cfg = ReceiverConfig(detector=args.detector, scheme=args.scheme, beta=args.beta, seed=args.seed,
                          leds=cb.link.leds)
     geom = meta.get("geometry")
@@ -57,6 +59,15 @@ def decode_file(args, on_message) -> Receiver:
     return rx
 
 
+def vote_text(m) -> str:
+    """How the message was voted, in words: ``3 of 3 copies agree`` (one LED), ``4 of 4 LEDs agree,
+    12 copies`` (a mode-1 vote across LEDs: ``agree`` counts LEDs there, ``copies`` all their copies)."""
+    if m.kind == "voted":
+        n = len(m.tracks)
+        return f"{m.agree} of {n} LED{'s' if n != 1 else ''} agree, {m.copies} copies"
+    return f"{m.agree} of {m.copies} cop{'ies' if m.copies != 1 else 'y'} agree"
+
+
 def run(args) -> int:
     def show(m) -> None:
         if args.json:
@@ -64,11 +75,11 @@ def run(args) -> int:
         else:
             who = f"track {m.track}" if m.kind == "led" else f"tracks {','.join(map(str, m.tracks))} (voted)"
             led = f" LED {m.led_id}" if m.led_id else ""
-            print(f"{ms(m.start_us):>12}  {who}{led}  {m.status:<10} {m.agree}/{m.copies}  {m.content.describe()}")
+            print(f"{ms(m.start_us):>12}  {who}{led}  {m.status:<10} {vote_text(m):<30} {m.text}")
 
     rx = decode_file(args, show)
     for w in rx.warnings:
-        print(f"npulse: warning: {w}", file=sys.stderr)
+        warn(w, args.command if hasattr(args, "command") else "decode")
     summary = {"summary": True, "file": args.file, "stats": rx.stats, "warnings": rx.warnings,
                "config": rx.cfg.to_dict(), "seed": args.seed, "fingerprint": rx.cb.fingerprint}
     if args.json:

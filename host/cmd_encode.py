@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from npulse.data import resolve
 from npulse.protocol import messages
 from npulse.protocol.codebook import Codebook, load_codebook
 from npulse.protocol.errors import EncodeError
@@ -9,12 +10,13 @@ from npulse.protocol.messages import Transmission
 from npulse.protocol.schemes import SCHEMES, effective
 from npulse.protocol.timeline import build_timeline
 
-from .output import emit_json, ms
+from .output import check_output_file, emit_json, ms
 
 
 def register(sub) -> None:
     p = sub.add_parser("encode", help="encode a message and show its symbols, pulses and duration")
-    p.add_argument("--codebook", required=True, metavar="FILE")
+    p.add_argument("--codebook", required=True, metavar="FILE|NAME",
+                   help="codebook YAML, or the name of a shipped one (paper-90, hello)")
     p.add_argument("--mode", type=int, choices=(1, 2, 3), required=True)
     p.add_argument("--sensor", metavar="NAME", help="sensor name or code (modes 1, 2)")
     p.add_argument("--axis", choices=("x", "y", "z"), help="axis (mode 1; mode 2 with one value)")
@@ -59,7 +61,8 @@ def _float(text: str) -> float:
 
 
 def run(args) -> int:
-    cb = load_codebook(args.codebook)
+    check_output_file(args.timeline, "--timeline")
+    cb = load_codebook(resolve("codebook", args.codebook))
     tr = transmission_from_args(cb, args)
     ecb, _ = effective(cb, args.scheme)
     tl = build_timeline(cb, [tr], args.scheme)

@@ -13,7 +13,16 @@ from dataclasses import replace
 from npulse.protocol.errors import NpulseError
 
 from . import evaluate as E
-from .output import emit_json
+from .output import check_output_file, emit_json
+
+
+def mean_std_json(ms):
+    """``{"mean": m, "std": s}`` for a (mean, std) pair (None stays None: not in the paper)."""
+    return None if ms is None else {"mean": ms[0], "std": ms[1]}
+
+
+def _json_row(row: dict) -> dict:
+    return {k: (mean_std_json(v) if k in ("SAR", "MAR", "paper_SAR", "paper_MAR") else v) for k, v in row.items()}
 
 
 def register(sub) -> None:
@@ -59,6 +68,9 @@ def run(args) -> int:
         raise NpulseError("--jobs must be >= 1")
     if not args.table1 and not args.scenarios:
         raise NpulseError("name at least one scenario (npulse simulate --list), or use --table1")
+    if args.markdown and not args.table1:
+        raise NpulseError("--markdown needs --table1")
+    check_output_file(args.markdown, "--markdown")  # before the run, not after it
     cmd = "npulse " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("npulse") else None
 
     def progress(r):
@@ -71,7 +83,8 @@ def run(args) -> int:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
             if args.json:
-                emit_json({"scenario": name, "seeds": list(range(args.seeds)), "SAR": sar, "MAR": mar,
+                emit_json({"scenario": name, "seeds": list(range(args.seeds)), "SAR": mean_std_json(sar),
+                           "MAR": mean_std_json(mar),
                            "detector": args.detector, "runs": [r.to_dict() for r in rs]})
             else:
                 print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   seeds 0..{args.seeds - 1}")
@@ -87,7 +100,7 @@ def run(args) -> int:
                      "meets_paper": bool(sar[0] >= row.paper_sar[0] and (row.paper_mar is None or mar[0] >= row.paper_mar[0])),
                      "runs": [r.to_dict() for r in rs]})
         if args.json:
-            emit_json(rows[-1])
+            emit_json(_json_row(rows[-1]))
         else:
             print(f"{row.label:<32} SAR {E.fmt_pm(sar):>16} (paper {E.fmt_pm(row.paper_sar)})   "
                   f"MAR {E.fmt_pm(mar):>16} (paper {E.fmt_pm(row.paper_mar)})")

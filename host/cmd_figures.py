@@ -9,12 +9,15 @@ from __future__ import annotations
 import csv
 import numpy as np
 
+from npulse.data import resolve
 from npulse.protocol import closed_forms as cf
 from npulse.protocol import messages
 from npulse.protocol.codebook import load_codebook
 from npulse.protocol.errors import NpulseError
 from npulse.protocol.generated import HelloCodec
 from npulse.protocol.timeline import build_timeline
+
+from .output import check_output_file
 
 FIGURES = ("fig3", "fig4", "fig7")
 
@@ -33,18 +36,15 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, default=2, help="fig7: seeds per distance (default 2)")
     p.add_argument("--duration", type=float, default=7.0, help="fig7: simulated seconds per run (default 7)")
     p.add_argument("--distances", default=None, help="fig7: comma-separated distances in m (default 2, 2.5, .., 15)")
+    p.add_argument("--data", metavar="FILE.csv", help="fig7: redraw from the numbers of an earlier --csv "
+                   "(distance_m,SAR,SAR_std,MAR,MAR_std) instead of simulating")
     p.set_defaults(func=run)
 
 
 def _pyplot():
-    try:
-        import matplotlib
+    from .extras import pyplot
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
-        raise NpulseError(f"figures need matplotlib: {exc}") from None
-    return plt
+    return pyplot("npulse figures")
 
 
 def fig4_table(t_p: int, B: int, f: float, q: float, n_max: int = 1000) -> dict[str, np.ndarray]:
@@ -53,18 +53,64 @@ def fig4_table(t_p: int, B: int, f: float, q: float, n_max: int = 1000) -> dict[
             "optimized_ms": cf.total_optimized_us(N, t_p, B, f, q) / 1000}
 
 
+def paper_fig7_bins() -> list[tuple[float, float, tuple[float, float], tuple[float, float] | None]]:
+    """The paper's outdoor accuracy by distance: its Table I rows (lo, hi, SAR, MAR), the only numbers
+    of its Fig. 7 in our copy of the text (the figure's own points are not legible there)."""
+    from npulse.host import evaluate as E
+
+    out = []
+    for row in E.TABLE1:
+        if row.scenarios[0].startswith("outdoor-d"):
+            ds = [float(s.removeprefix("outdoor-d")) for s in row.scenarios]
+            lo = min(ds)
+            hi = {2.0: 6.0, 6.0: 9.0, 9.0: 12.0}.get(lo, max(ds))
+            out.append((lo, hi, row.paper_sar, row.paper_mar))
+    return out
+
+
+def _read_fig7_csv(path: str):
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            r = list(csv.reader(fh))
+    except OSError as exc:
+        raise NpulseError(f"--data {path}: cannot read: {exc.strerror or exc}") from None
+    want = ["distance_m", "SAR", "SAR_std", "MAR", "MAR_std"]
+    if not r or r[0] != want:
+        raise NpulseError(f"{path}:1: expected the header {','.join(want)}")
+    cols = [[], [], [], [], []]
+    for i, line in enumerate(r[1:], start=2):
+        try:
+            vals = [float(v) for v in line]
+        except ValueError:
+            raise NpulseError(f"{path}:{i}: expected 5 numbers") from None
+        if len(vals) != 5:
+            raise NpulseError(f"{path}:{i}: expected 5 numbers, got {len(vals)}")
+        for c, v in zip(cols, vals):
+            c.append(v)
+    if not cols[0]:
+        raise NpulseError(f"{path}: no rows")
+    return cols
+
+
 def run(args) -> int:
+    check_output_file(args.output, "-o")
+    check_output_file(args.csv, "--csv")
+    if args.data and args.figure != "fig7":
+        raise NpulseError("--data is for fig7")
     plt = _pyplot()
     if args.figure == "fig4":
         table = fig4_table(args.t_p_us, args.b_periods * args.t_p_us, args.f, args.q)
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
         for ax, n_max in zip(axes, (1000, 50)):
             sel = table["N"] <= n_max
-            ax.plot(table["N"][sel], table["fixed_ms"][sel], "--", color="purple", label="fixed N-pulse")
-            ax.plot(table["N"][sel], table["dynamic_ms"][sel], "-", color="green", label="dynamic N-pulse")
-            ax.plot(table["N"][sel], table["optimized_ms"][sel], "-", color="orange", label="optimized dynamic N-pulse")
+            # the full range in seconds (fixed reaches N^2 t_p = 2000 s), the zoom in ms; plain ticks, no offset
+            k, unit = (1000.0, "s") if n_max > 100 else (1.0, "ms")
+            ax.plot(table["N"][sel], table["fixed_ms"][sel] / k, "--", color="purple", label="fixed N-pulse")
+            ax.plot(table["N"][sel], table["dynamic_ms"][sel] / k, "-", color="green", label="dynamic N-pulse")
+            ax.plot(table["N"][sel], table["optimized_ms"][sel] / k, "-", color="orange", label="optimized dynamic N-pulse")
+            ax.ticklabel_format(axis="y", style="plain", useOffset=False)
             ax.set_xlabel("number of symbols N")
-            ax.set_ylabel("total transmission time (ms)")
+            ax.set_ylabel(f"total transmission time ({unit})")
             ax.set_xlim(0, n_max)
             ax.grid(alpha=0.3)
         axes[0].set_title("N in [0, 1000]")
@@ -76,31 +122,55 @@ def run(args) -> int:
     elif args.figure == "fig7":
         from npulse.host import evaluate as E
 
-        dists = [2.0 + 0.5 * i for i in range(27)]
-        if args.distances:
-            try:
-                dists = [float(d) for d in args.distances.split(",")]
-            except ValueError:
-                raise NpulseError(f"--distances {args.distances!r}: expected numbers like 2,2.5,15") from None
-        sar, mar, sar_sd, mar_sd = [], [], [], []
-        for d in dists:
-            runs = [E.run_scenario(f"outdoor-d{d:g}", seed, args.duration) for seed in range(args.seeds)]
-            (a, sa), (b, sb) = E.mean_std([r.score.sar for r in runs]), E.mean_std([r.score.mar for r in runs])
-            sar.append(a), sar_sd.append(sa), mar.append(b), mar_sd.append(sb)
-            print(f"  d = {d:g} m: SAR {a:.2f} ± {sa:.2f} %, MAR {b:.2f} ± {sb:.2f} %")
-        fig, ax = plt.subplots(figsize=(8, 4))
-        ax.errorbar(dists, mar, yerr=mar_sd, color="purple", marker="o", ms=3, capsize=2, label="MAR")
-        ax.errorbar(dists, sar, yerr=sar_sd, color="green", marker="s", ms=3, capsize=2, label="SAR")
-        ax.set_xlabel("distance d (m)")
-        ax.set_ylabel("accuracy (%)")
-        ax.set_ylim(min(80.0, min(sar) - 5), 101)
-        ax.grid(alpha=0.3)
-        ax.legend()
-        ax.set_title(f"Fig. 7: outdoor-d* scenarios, seeds 0..{args.seeds - 1}, {args.duration:g} s each (simulated)")
+        if args.data:
+            dists, sar, sar_sd, mar, mar_sd = _read_fig7_csv(args.data)
+            what = f"from {args.data}"
+        else:
+            dists = [2.0 + 0.5 * i for i in range(27)]
+            if args.distances:
+                try:
+                    dists = [float(d) for d in args.distances.split(",")]
+                except ValueError:
+                    raise NpulseError(f"--distances {args.distances!r}: expected numbers like 2,2.5,15") from None
+            sar, mar, sar_sd, mar_sd = [], [], [], []
+            for d in dists:
+                runs = [E.run_scenario(f"outdoor-d{d:g}", seed, args.duration) for seed in range(args.seeds)]
+                (a, sa), (b, sb) = E.mean_std([r.score.sar for r in runs]), E.mean_std([r.score.mar for r in runs])
+                sar.append(a), sar_sd.append(sa), mar.append(b), mar_sd.append(sb)
+                print(f"  d = {d:g} m: SAR {a:.2f} ± {sa:.2f} %, MAR {b:.2f} ± {sb:.2f} %")
+            what = f"seeds 0..{args.seeds - 1}, {args.duration:g} s each"
+        # one panel per measure, so that SAR and MAR never hide each other; the paper's Table I outdoor
+        # rows (mean ± std over each distance bin) beside our simulated points
+        bins = paper_fig7_bins()
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        lows = []
+        for ax, name, ys, sds, colour, k in ((axes[0], "MAR", mar, mar_sd, "purple", 3), (axes[1], "SAR", sar, sar_sd,
+                                                                                          "green", 2)):
+            ax.errorbar(dists, ys, yerr=sds, color=colour, marker="o", ms=4, capsize=2, lw=1,
+                        label=f"{name}, ours (simulated)")
+            first = True
+            for lo, hi, psar, pmar in bins:
+                p = pmar if name == "MAR" else psar
+                if p is None:
+                    ax.text((lo + hi) / 2, 101.2, "paper: n/a", ha="center", fontsize=7, color="black")
+                    continue
+                ax.fill_between([lo, hi], p[0] - p[1], p[0] + p[1], color="black", alpha=0.12, lw=0)
+                ax.plot([lo, hi], [p[0], p[0]], color="black", lw=2, label=f"{name}, paper (Table I bins)" if first else None)
+                first = False
+                lows.append(p[0] - p[1])
+            lows += [y - s for y, s in zip(ys, sds)]
+            ax.set_ylabel(f"{name} (%)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, loc="lower left")
+        lo_y = min(80.0, min(lows) - 3)
+        for ax in axes:
+            ax.set_ylim(lo_y, 103)
+        axes[1].set_xlabel("distance d (m)")
+        axes[0].set_title(f"Fig. 7: accuracy vs distance, outdoor-d* scenarios ({what})", fontsize=10)
         rows = zip(dists, sar, sar_sd, mar, mar_sd)
         header = ("distance_m", "SAR", "SAR_std", "MAR", "MAR_std")
     else:
-        cb = load_codebook(args.codebook) if args.codebook else HelloCodec.codebook()
+        cb = load_codebook(resolve("codebook", args.codebook)) if args.codebook else HelloCodec.codebook()
         tr = messages.offline(cb, [args.message])
         fig, axes = plt.subplots(2, 1, figsize=(11, 4.5), sharex=True)
         rows, header = [], ("scheme", "edge", "t_ms", "level")

@@ -1,6 +1,7 @@
 """``npulse demo`` (``make demo``): the whole link on one machine, no hardware.
 
-Real ArduSub telemetry (tests/data/mavlink/ardusub_rov_real.tlog) -> the MAVLink bridge (one
+Real ArduSub telemetry (tests/data/mavlink/ardusub_rov_real.tlog, shipped in the wheel as
+``npulse.data``'s ``mavlink`` file) -> the MAVLink bridge (one
 mode-1 reading every 3 s) -> the transmitter: the firmware in the emulator (simavr) when the AVR
 toolchain is installed, else the protocol's timeline model -> the simulated event camera watching
 the UAV at 20 m (propellers, vibration, overcast sky) -> the receiver -> MAVLink out on loopback
@@ -24,8 +25,8 @@ from npulse.protocol.timeline import read_edges_csv
 
 from .output import ms
 
-ROOT = Path(__file__).resolve().parent.parent
-TLOG = ROOT / "tests" / "data" / "mavlink" / "ardusub_rov_real.tlog"
+TLOG_NAME = "ardusub_rov_real.tlog"
+BRIDGE_PERIOD_S = 3.0
 
 
 def register(sub) -> None:
@@ -81,18 +82,34 @@ def run(args) -> int:
 
     from . import fwemu
 
+    from npulse.data import data_file
+
+    from .errors import DemoError
+
+    if not (args.log_seconds >= BRIDGE_PERIOD_S):  # also NaN
+        raise DemoError(f"--log-seconds {args.log_seconds:g}: the bridge sends one reading every "
+                        f"{BRIDGE_PERIOD_S:g} s, so at least {BRIDGE_PERIOD_S:g} s of the log are needed")
+    if not (args.altitude > 0):
+        raise DemoError(f"--altitude {args.altitude:g}: must be > 0 m")
+    tlog = data_file("mavlink", TLOG_NAME)
     cb = Paper90Codec.codebook()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DemoError(f"-o {args.out}: cannot create the report folder: {exc.strerror or exc}") from None
     print(f"npulse demo — seed {args.seed}, codebook {cb.name} ({cb.fingerprint}), report in {out}/")
 
     # 1. air side: telemetry log -> bridge -> what the LEDs must send
-    bargs = build_parser().parse_args(["bridge", "--mavlink", str(TLOG), "--fast", "--mode", "1", "--period", "3",
-                                       "--duration", str(args.log_seconds), "--sim", str(out / "bridge"), "-q"])
-    print(f"[1/4] bridge: {TLOG.name}, first {args.log_seconds:g} s, one mode-1 reading every 3 s")
+    bargs = build_parser().parse_args(["bridge", "--mavlink", str(tlog), "--fast", "--mode", "1", "--period",
+                                       f"{BRIDGE_PERIOD_S:g}", "--duration", str(args.log_seconds),
+                                       "--sim", str(out / "bridge"), "-q"])
+    print(f"[1/4] bridge: {tlog.name}, first {args.log_seconds:g} s, one mode-1 reading every {BRIDGE_PERIOD_S:g} s")
     bridge_run(bargs)
     sent = json.loads((out / "bridge" / "sent.json").read_text())
     trs = sent["transmissions"]
+    if not trs:
+        raise DemoError(f"the bridge sent nothing from the first {args.log_seconds:g} s of {tlog.name}")
     model_edges = read_edges_csv(out / "bridge" / "timeline.csv", leds=cb.link.leds)
 
     # 2. transmitter
@@ -173,10 +190,17 @@ def run(args) -> int:
                   f"{got.source if got else 'not decoded'}")
     print(f"\nSAR {sc.sar:.2f} %   MAR {sc.mar:.2f} %   ({sc.messages_ok}/{sc.messages_sent} messages, "
           f"{sc.symbols_ok}/{sc.symbols_sent} symbols); MAVLink: {len(items)} published, {heard} heard back "
-          f"on loopback; receiver warnings: {len(rx.warnings)}")
-    _report(out, args, source, sc, rows, truth, msgs, n_events, heard, len(items))
+          f"on loopback; {_warnings_line(rx.warnings)}")
+    _report(out, args, source, sc, rows, truth, msgs, n_events, heard, len(items), rx.warnings)
     print(f"report: {out / 'report.md'}")
     return 0
+
+
+def _warnings_line(warnings: list[str]) -> str:
+    """``receiver warnings: none`` or ``receiver warnings (2): first; second``."""
+    if not warnings:
+        return "receiver warnings: none"
+    return f"receiver warnings ({len(warnings)}): " + "; ".join(warnings)
 
 
 def _group_by_start(copies):
@@ -211,12 +235,33 @@ def _drain(conn) -> int:
     return n
 
 
-def _report(out: Path, args, source, sc, rows, truth, msgs, n_events, heard, published) -> None:
-    import matplotlib
+def _report(out: Path, args, source, sc, rows, truth, msgs, n_events, heard, published, warnings=()) -> None:
+    from .extras import MissingExtraError, pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    try:
+        plt = pyplot("the demo's report plots")
+    except MissingExtraError as exc:
+        print(f"npulse demo: warning: plots skipped: {exc}", file=sys.stderr)
+        plt = None
+    if plt is not None:
+        _plots(out, plt, rows, truth, msgs)
+    lines = [f"# npulse demo report", "", f"- seed {args.seed}, UAV at {args.altitude:g} m, "
+             f"{truth['duration_us'] / 1e6:.1f} s simulated, {n_events:,} events",
+             f"- transmitter: {source}", f"- SAR {sc.sar:.2f} %, MAR {sc.mar:.2f} % "
+             f"({sc.messages_ok}/{sc.messages_sent} messages)",
+             f"- MAVLink out {args.mavlink_out}: {published} items published, {heard} heard back",
+             f"- {_warnings_line(list(warnings))}", "",
+             "| t (s) | field | original | sent (float5) | decoded |", "|---|---|---|---|---|"]
+    for r in rows:
+        t = f"{r['t_s']:.1f}" if r["t_s"] is not None else "?"
+        lines.append(f"| {t} | {r['name']} | {r['original']} | {r['expected']} | {r['decoded']} |")
+    if plt is not None:
+        lines += ["", "![values](values.png)", "", "![LEDs](leds.png)"]
+    lines += [""]
+    (out / "report.md").write_text("\n".join(lines))
 
+
+def _plots(out: Path, plt, rows, truth, msgs) -> None:
     fig, ax = plt.subplots(figsize=(8, 3.5))
     ok = [r for r in rows if r["t_s"] is not None and r["original"] is not None]
     ax.plot([r["t_s"] for r in ok], [r["original"] for r in ok], "o", label="original (MAVLink)")
@@ -246,14 +291,3 @@ def _report(out: Path, args, source, sc, rows, truth, msgs, n_events, heard, pub
     fig.tight_layout()
     fig.savefig(out / "leds.png", dpi=110)
     plt.close(fig)
-    lines = [f"# npulse demo report", "", f"- seed {args.seed}, UAV at {args.altitude:g} m, "
-             f"{truth['duration_us'] / 1e6:.1f} s simulated, {n_events:,} events",
-             f"- transmitter: {source}", f"- SAR {sc.sar:.2f} %, MAR {sc.mar:.2f} % "
-             f"({sc.messages_ok}/{sc.messages_sent} messages)",
-             f"- MAVLink out {args.mavlink_out}: {published} items published, {heard} heard back", "",
-             "| t (s) | field | original | sent (float5) | decoded |", "|---|---|---|---|---|"]
-    for r in rows:
-        t = f"{r['t_s']:.1f}" if r["t_s"] is not None else "?"
-        lines.append(f"| {t} | {r['name']} | {r['original']} | {r['expected']} | {r['decoded']} |")
-    lines += ["", "![values](values.png)", "", "![LEDs](leds.png)", ""]
-    (out / "report.md").write_text("\n".join(lines))

@@ -35,6 +35,8 @@ class FirmwareEmulatorError(NpulseError):
 
 def toolchain_missing() -> str | None:
     """Why the firmware cannot be built and emulated here (None: it can)."""
+    if not (ROOT / "Makefile").is_file() or not (ROOT / "firmware" / "firmware.mk").is_file():
+        return "the firmware sources are not here (an installed npulse; run from a checkout)"
     for tool in ("make", "avr-gcc", "avr-g++", "avr-size", "cc", "pkg-config"):
         if shutil.which(tool) is None:
             return f"{tool} not found (run tools/install_avr_toolchain.sh)"

@@ -46,7 +46,7 @@ def test_short_lab_scenario_is_decoded():
 def test_eval_cli_json():
     out = npulse("eval", "outdoor-d3", "--seeds", "1", "--duration", "2", "--json").stdout
     row = json.loads(out.splitlines()[0])
-    assert row["scenario"] == "outdoor-d3" and row["seeds"] == [0] and row["MAR"][0] == 100.0
+    assert row["scenario"] == "outdoor-d3" and row["seeds"] == [0] and row["MAR"] == {"mean": 100.0, "std": 0.0}
 
 
 def test_eval_jobs_do_not_change_results():

@@ -18,6 +18,7 @@ import math
 import sys
 import time
 
+from npulse.data import resolve
 from npulse.protocol.codebook import load_codebook
 from npulse.protocol.generated import Paper90Codec
 
@@ -48,7 +49,7 @@ def register(sub) -> None:
     p.add_argument("--fast", action="store_true", help="replay a .tlog as fast as possible (stream time kept)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S seconds of stream time")
-    p.add_argument("--codebook", metavar="FILE", help="codebook YAML (default: the built-in paper-90)")
+    p.add_argument("--codebook", metavar="FILE|NAME", help="codebook YAML or a shipped name (paper-90, hello; default: paper-90)")
     p.add_argument("--scheme", choices=("dynamic", "fixed", "ascii"), default="dynamic")
     p.add_argument("--low-battery-v", type=float, default=None, metavar="V",
                    help="send 'Low battery' below this voltage (default: off)")
@@ -74,7 +75,7 @@ def register(sub) -> None:
 
 
 def _warn(text: str) -> None:
-    print(f"npulse: warning: {text}", file=sys.stderr, flush=True)
+    print(f"npulse bridge: warning: {text}", file=sys.stderr, flush=True)
 
 
 class _Printer:
@@ -102,7 +103,7 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    cb = load_codebook(args.codebook) if args.codebook else Paper90Codec.codebook()
+    cb = load_codebook(resolve("codebook", args.codebook)) if args.codebook else Paper90Codec.codebook()
     if not (args.period > 0 and math.isfinite(args.period)):
         raise BridgeError(f"--period must be > 0, got {args.period}")
     if args.queue < 1 or args.retries < 0:
@@ -154,7 +155,7 @@ def _run(args) -> int:
                 _warn(f"{sender.summary()['queued']} commands still queued after --drain {args.drain:g} s")
     except KeyboardInterrupt:
         status = 130
-        print("npulse: interrupted", file=sys.stderr)
+        print("npulse bridge: interrupted", file=sys.stderr)
     finally:
         source.close()
         if sender is not None:

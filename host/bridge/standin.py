@@ -40,6 +40,7 @@ from collections import deque
 from dataclasses import dataclass, replace
 from typing import Callable
 
+from npulse.data import resolve
 from npulse.protocol import messages
 from npulse.protocol.codebook import Codebook, Link
 from npulse.protocol.errors import EncodeError, NpulseError
@@ -376,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeline", metavar="CSV", help="on exit, write the LED timeline of what was accepted")
     p.add_argument("--queue", type=int, default=4, help="transmissions it holds before answering BUSY")
     args = p.parse_args(argv)
-    cb = load_codebook(args.codebook) if args.codebook else Paper90Codec.codebook()
+    cb = load_codebook(resolve("codebook", args.codebook)) if args.codebook else Paper90Codec.codebook()
     from .signals import stop_on_signals
 
     with stop_on_signals():

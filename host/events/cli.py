@@ -36,7 +36,9 @@ def run_info(args: argparse.Namespace) -> int:
         s = summarize(args.file, fmt=getattr(args, "format", None),
                       strict=getattr(args, "strict", False))
     except EventFileError as e:
-        print(f"npulse info: {e}", file=sys.stderr)
+        from npulse.host.output import error_line
+
+        error_line(str(e), "info")
         return 1
     if getattr(args, "json", False):
         print(json.dumps(s, indent=2))

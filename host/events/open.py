@@ -5,7 +5,9 @@ versions refused), a ``%`` header naming an encoding (``% evt 3.0`` / ``% format
 ``% evt 2.0`` / ``EVT2`` -> evt2, others refused), a ``%`` header of a DAT file (``% Data file
 containing ...`` or ``% Version``, or the ``.dat`` extension), then the extension (``.csv``,
 ``.npy``, ``.dat``) or a CSV header line. A ``.raw`` file whose header names no encoding is
-refused: EVT 2.0 and 3.0 cannot be told apart reliably; pass ``fmt=``.
+refused: EVT 2.0 and 3.0 cannot be told apart reliably; pass ``fmt=`` (CLI: ``--format``).
+A forced ``fmt`` that contradicts what the file says of itself (its magic bytes, or the encoding
+its ``%`` header names) is refused at once with ``UnsupportedFormatError``.
 """
 
 from __future__ import annotations
@@ -50,6 +52,25 @@ def _readers(fmt: str):
 
 def detect_format(path) -> str:
     """Name of the format of ``path`` (one of FORMATS); raise UnsupportedFormatError otherwise."""
+    return _detect(path)[0]
+
+
+_NAMES = {"evt3": "EVT 3.0", "evt2": "EVT 2.0", "npy": "NPY", "hdf5": "HDF5", "aedat4": "AEDAT 4"}
+
+
+def _check_forced(path, fmt: str) -> None:
+    """A forced ``fmt`` must not contradict the file's own magic bytes or header encoding."""
+    try:
+        found, certain = _detect(path)
+    except EventFileError:
+        return  # nothing certain to contradict: the reader reports what is wrong
+    if certain and found != fmt:
+        raise UnsupportedFormatError(os.fspath(path), 0, f"the file says it is {_NAMES.get(found, found)} "
+                                     f"but the format given is {fmt!r} (--format / fmt=); drop it to detect")
+
+
+def _detect(path) -> tuple[str, bool]:
+    """(format, certain): certain when the magic bytes or the header's encoding say so."""
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
     try:
@@ -58,43 +79,46 @@ def detect_format(path) -> str:
             if not head:
                 raise UnsupportedFormatError(path, 0, "empty file")
             if head.startswith(b"\x93NUMPY"):
-                return "npy"
+                return "npy", True
             if head.startswith(b"\x89HDF\r\n\x1a\n"):
-                return "hdf5"
+                return "hdf5", True
             if head.startswith(b"#!AER-DAT"):
-                return "aedat4"
+                return "aedat4", True
             if head.startswith(b"%"):
                 f.seek(0)
                 h = rawheader.read_header(f, path)
                 enc = rawheader.encoding(h)
                 if enc in ("evt3", "evt2"):
-                    return enc
+                    return enc, True
                 if enc is not None:
                     raise UnsupportedFormatError(path, 0, f"RAW encoding {enc!r} not supported "
                                                  "(EVT 2.0 and EVT 3.0 are)")
                 if ext == ".dat" or h.get("Data") is not None or h.get("Version") is not None:
-                    return "dat"
+                    return "dat", False
                 if ext == ".raw":
                     raise UnsupportedFormatError(
-                        path, 0, "RAW header names no encoding (% evt / % format); pass fmt=")
+                        path, 0, "RAW header names no encoding (% evt / % format); give the format: "
+                        "--format evt3 or --format evt2 (Python: fmt='evt3')")
     except OSError as e:
         raise EventFileError(path, 0, f"cannot open: {e.strerror or e}") from None
     if ext == ".raw":
         raise UnsupportedFormatError(path, 0, "RAW file without a % header naming its encoding; "
-                                     "pass fmt='evt3' or fmt='evt2'")
+                                     "give the format: --format evt3 or --format evt2 (Python: fmt='evt3')")
     if ext in (".csv", ".npy", ".dat"):
-        return ext[1:]
+        return ext[1:], False
     if ext == ".aedat4":
-        return "aedat4"
+        return "aedat4", False
     first = head.split(b"\n", 1)[0].decode("utf-8", errors="replace").lower()
     names = {c.strip() for c in first.split(",")}
     if {"x", "y"} <= names and names & {"t", "ts", "timestamp"}:
-        return "csv"
+        return "csv", False
     raise UnsupportedFormatError(path, 0, "unrecognised event file format")
 
 
 def read_events(path, fmt: str | None = None, strict: bool = False) -> tuple[np.ndarray, dict]:
     """Read a whole event file: ``(events of EVENT_DTYPE, meta)``; ``fmt`` overrides detection."""
+    if fmt is not None:
+        _check_forced(path, fmt)
     read, _ = _readers(fmt or detect_format(path))
     return read(path, strict=strict)
 
@@ -102,6 +126,8 @@ def read_events(path, fmt: str | None = None, strict: bool = False) -> tuple[np.
 def iter_events(path, chunk_events: int = DEFAULT_CHUNK_EVENTS, fmt: str | None = None,
                 strict: bool = False) -> EventStream:
     """Stream an event file: an EventStream (iterator of chunks, with ``.meta``)."""
+    if fmt is not None:
+        _check_forced(path, fmt)
     _, it = _readers(fmt or detect_format(path))
     return it(path, chunk_events=chunk_events, strict=strict)
 
@@ -113,7 +139,8 @@ def write_events(path, events: np.ndarray, fmt: str | None = None,
     if fmt is None:
         fmt = _EXT_WRITE.get(os.path.splitext(path_s)[1].lower())
         if fmt is None:
-            raise ValueError(f"cannot tell the format to write from {path_s!r}; pass fmt=")
+            raise ValueError(f"cannot tell the format to write from {path_s!r}; use a .raw/.npy/.csv/.dat name "
+                             "or give fmt=")
     if fmt == "evt3":
         from .evt3write import write_evt3
         write_evt3(path_s, events, geometry=geometry)

@@ -16,7 +16,7 @@ import numpy as np
 
 from npulse.host.cmd_decode import add_receiver_args, receiver_for
 from npulse.host.events.open import iter_events
-from npulse.host.output import emit_json
+from npulse.host.output import emit_json, warn
 
 from npulse.host.bridge.signals import stop_on_signals
 
@@ -47,6 +47,24 @@ def _slices(chunk: np.ndarray):
     edges = np.arange((int(t[0]) // SLICE_US + 1) * SLICE_US, int(t[-1]) + 1, SLICE_US)
     cuts = np.searchsorted(t, edges, side="left")
     return [p for p in np.split(chunk, cuts) if p.size]
+
+
+def summary_text(s: dict) -> str:
+    """The summary in words: ``summary: 5 values, 1 text from 24 decoded messages (3 not ok skipped)
+    -> udpout:127.0.0.1:14550 (sysid 42): 5 NAMED_VALUE_FLOAT, 1 STATUSTEXT, 9 HEARTBEAT, 0 send errors``."""
+    n_msgs = int(s["receiver"].get("messages", 0)) if s["receiver"] else 0
+    line = (f"summary: {s['values']} value{'s' if s['values'] != 1 else ''}, {s['texts']} text"
+            f"{'s' if s['texts'] != 1 else ''} from {n_msgs} decoded message{'s' if n_msgs != 1 else ''}")
+    not_ok = sum(v for k, v in s["relay"].items() if k.startswith("not_ok_"))
+    if not_ok:
+        line += f" ({not_ok} not ok, not published)"
+    if s["mavlink"] is not None:
+        m = s["mavlink"]
+        line += (f" -> {s['mavlink_out']} (sysid {s['sysid']}): {m['named_value_float']} NAMED_VALUE_FLOAT, "
+                 f"{m['statustext']} STATUSTEXT, {m['heartbeats']} HEARTBEAT, {m['send_errors']} send errors")
+    if s["interrupted"]:
+        line += "; interrupted"
+    return line
 
 
 def run(args) -> int:
@@ -101,13 +119,13 @@ def _run(args) -> int:
                 show(it)
     except KeyboardInterrupt:
         status = 130
-        print("npulse: interrupted", file=sys.stderr)
+        print("npulse receive: interrupted", file=sys.stderr)
     finally:
         if pub is not None:
             pub.close()
     if rx is not None:
         for w in rx.warnings:
-            print(f"npulse: warning: {w}", file=sys.stderr)
+            warn(w, "receive")
     summary = {"summary": True, "file": args.file, "published": len(items),
                "values": sum(i.kind == "value" for i in items), "texts": sum(i.kind == "text" for i in items),
                "relay": dict(relay.stats) if relay else {}, "receiver": rx.stats if rx else {},
@@ -116,7 +134,5 @@ def _run(args) -> int:
     if args.json:
         emit_json(summary)
     else:
-        out = f" -> {args.mavlink_out} (sysid {args.sysid}): {pub.stats}" if pub else ""
-        print(f"summary: {summary['values']} values, {summary['texts']} texts from "
-              f"{(rx.stats['messages'] if rx else 0)} decoded messages{out}")
+        print(summary_text(summary))
     return status

@@ -38,8 +38,9 @@ class CameraModel:
                 "height": self.height, "source": self.source}
 
     def project(self, R: np.ndarray, t: np.ndarray, pts: np.ndarray) -> np.ndarray:
-        import cv2
+        from npulse.host.extras import require
 
+        cv2 = require("cv2", "npulse pose")
         rvec, _ = cv2.Rodrigues(np.asarray(R, dtype=np.float64))
         uv, _ = cv2.projectPoints(np.asarray(pts, dtype=np.float64).reshape(-1, 1, 3), rvec,
                                   np.asarray(t, dtype=np.float64).reshape(3, 1), self.K, self.dist)

@@ -14,13 +14,16 @@ from __future__ import annotations
 import json
 import sys
 
+from npulse.data import resolve
+
 from .errors import PoseError
 
 
 def register(sub) -> None:
     p = sub.add_parser("pose", help="3D pose over time from a mode-3 recording (LED IDs + PnP)")
     p.add_argument("file", help="event file (mode 3)")
-    p.add_argument("--layout", required=True, metavar="FILE", help="LED layout YAML (codebooks/layouts/)")
+    p.add_argument("--layout", required=True, metavar="FILE|NAME",
+                   help="LED layout YAML, or a shipped one by name: uav-kite, lab-panel (codebooks/layouts/)")
     p.add_argument("--camera", metavar="FILE", help="camera intrinsics JSON/YAML or a simulator truth JSON")
     p.add_argument("--codebook", metavar="FILE", help="codebook (default: the built-in paper-90)")
     p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
@@ -33,17 +36,24 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from npulse.host.output import emit_json
+    from npulse.host.output import emit_json, warn
 
     from .camera import load_camera, truth_next_to
     from .estimate import check_inputs, estimate, observations_from_file, summary
     from .layout import load_layout
 
-    layout = load_layout(args.layout)
+    from npulse.host.extras import require
+    from npulse.host.output import check_output_file
+
+    require("cv2", "npulse pose")  # before decoding the whole file
+    if args.plot:
+        require("matplotlib", "npulse pose --plot")
+        check_output_file(args.plot, "--plot")
+    layout = load_layout(resolve("layout", args.layout))
     if args.codebook:
         from npulse.protocol.codebook import load_codebook
 
-        cb = load_codebook(args.codebook)
+        cb = load_codebook(resolve("codebook", args.codebook))
     else:
         from npulse.protocol.generated import Paper90Codec
 
@@ -65,7 +75,7 @@ def run(args) -> int:
         truth = None
     obs, rx, meta = observations_from_file(args.file, cb, args.detector, args.fmt)
     for w in rx.warnings:
-        print(f"npulse: warning: {w}", file=sys.stderr)
+        warn(w, "pose")
     if not obs.by_id:
         raise PoseError(f"{args.file}: no LED ID was decoded (is it a mode-3 recording? "
                         f"{rx.stats['messages']} messages, {len(obs.skipped)} kinds skipped: {obs.skipped})")

@@ -21,14 +21,13 @@ from .layout import Layout, load_layout
 from .solve import angles_deg
 from .track import Observations
 
-DEFAULT_LAYOUT = {"uav": "codebooks/layouts/uav-kite.yaml", "panel": "codebooks/layouts/lab-panel.yaml"}
+DEFAULT_LAYOUT = {"uav": "uav-kite", "panel": "lab-panel"}  # shipped layouts (npulse.data)
 
 
 def _layout_for(truth: dict) -> Layout:
-    from pathlib import Path
+    from npulse.data import data_file
 
-    root = Path(__file__).resolve().parents[2]
-    return load_layout(root / DEFAULT_LAYOUT[truth["rig"]["kind"]])
+    return load_layout(data_file("layout", DEFAULT_LAYOUT[truth["rig"]["kind"]]))
 
 
 def _truth_at(truth: dict, t_us: np.ndarray):

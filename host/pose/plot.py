@@ -18,10 +18,9 @@ COLOURS = ("tab:red", "tab:green", "tab:blue", "tab:orange", "tab:purple", "tab:
 
 def plot_pose_track(poses: list[Pose], layout: Layout, path, title: str = "", snapshots: int = 6,
                     truth: dict | None = None) -> None:
-    import matplotlib
+    from npulse.host.extras import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot("npulse pose --plot")
 
     good = [p for p in poses if p.status in GOOD]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.2), gridspec_kw={"width_ratios": [1.1, 1]})

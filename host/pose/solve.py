@@ -103,8 +103,9 @@ def solve(layout: Layout, ids, img_pts, cam: CameraModel, t_us: int = 0, prev: P
           tilt_tol_rel: float = 0.01) -> Pose:
     """One pose from identified LEDs (ids, (n, 2) px). ``prev``: the last good pose, for continuity
     (use only a recent one)."""
-    import cv2
+    from npulse.host.extras import require
 
+    cv2 = require("cv2", "npulse pose")
     ids = tuple(int(i) for i in ids)
     if len(ids) < 3:
         return Pose(t_us, "too-few", ids, reason=f"{len(ids)} identified LED(s), a pose needs 3")

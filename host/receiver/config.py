@@ -7,6 +7,15 @@ from dataclasses import asdict, dataclass, field
 
 @dataclass(frozen=True)
 class ReceiverConfig:
+    """Every parameter of ``Receiver``, with the values used for the paper's Table I as defaults.
+
+    Times in µs, distances in pixels (of the sensor: ``width`` x ``height``). Groups: the time grid
+    (``step_us``, ``detect_window_us``), the filters (refractory, band-pass ``highpass_*``,
+    neighbour, hot pixels, ``beta`` downsampling with ``seed``), detection (``detector`` grid /
+    dbscan / pointnet, ``tau``, cluster limits), tracking (gate, timeouts, locking, the rigid-body
+    ``kite_*`` rule), edges and decoding (``scheme``). Frozen: use ``dataclasses.replace``.
+    """
+
     width: int = 1280
     height: int = 720
     # time grid: every stage runs once per step; detection uses the last detect_window_us

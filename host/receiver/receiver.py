@@ -59,6 +59,12 @@ class Message:
     reason: str | None = None
     position_us: int | None = None
 
+    @property
+    def text(self) -> str:
+        """The decoded content in words, as in the JSON's ``text`` (``gyroscope x +2.58e-01``,
+        ``"Low battery"``); the same for ok and not-ok messages (see ``status``)."""
+        return self.content.describe()
+
     def to_dict(self) -> dict:
         c = self.content
         d = {"t_us": self.t_us, "start_us": self.start_us, "end_us": self.end_us, "kind": self.kind,
@@ -74,6 +80,18 @@ class Message:
 
 
 class Receiver:
+    """The streaming ground-station decoder: events in, decoded messages out.
+
+    ``Receiver(codebook, config).feed(events)`` takes event chunks in time order and returns the
+    messages completed by them; ``flush()`` ends the stream and returns the rest. Every stage runs
+    on a fixed grid of event time (``config.step_us``), so chunked and whole feeding give identical
+    messages. ``events``: npulse's ``EVENT_DTYPE`` (x, y, t int64 µs, p) or any structured array
+    ``as_events`` converts (fields in any order, e.g. Metavision's (x, y, p, t) or tonic's
+    (t, x, y, p); aliases ``ts``/``timestamp``, ``polarity``). Bad input is counted, not raised
+    (``stats``: out of view, late, unsorted) and each kind gives one line in ``warnings``. Every
+    decoded copy is reported; a message that is not certain has ``status`` other than ``"ok"``.
+    """
+
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
         cfg = config or ReceiverConfig()
         if cfg.detector not in DETECTORS:
@@ -130,9 +148,16 @@ class Receiver:
 
     # -- public API ------------------------------------------------------------------------
     def feed(self, events: np.ndarray) -> list[Message]:
-        """Add events (EVENT_DTYPE); returns the messages completed by them."""
+        """Add events (EVENT_DTYPE, or a structured array ``as_events`` converts); returns the
+        messages completed by them. ReceiverError when the array cannot be converted."""
         if events.dtype != EVENT_DTYPE:
-            raise ReceiverError(f"events must have npulse's event dtype, got {events.dtype}")
+            from npulse.host.events.dtype import ConversionError, as_events
+
+            try:
+                events = as_events(np.asarray(events))
+            except ConversionError as exc:
+                raise ReceiverError(f"events must have npulse's event dtype or fields x, y, t, p: {exc} "
+                                    f"(dtype {events.dtype})") from None
         if events.size == 0:
             return []
         self.stats["events"] += int(events.size)

@@ -63,19 +63,20 @@ FIXED = {"background_cd": 0.01, "halo_fraction": 0.3, "halo_r_px": 2.0, "core_si
 
 
 def reference_path() -> Path:
-    """Where the reference CSV is: $NPULSE_REFERENCE_DIR, else ../shared/data/reference, else the
-    copy in tests/data/reference of a checkout."""
+    """Where the reference CSV is: in $NPULSE_REFERENCE_DIR when set, else the copy shipped with
+    npulse (``npulse.data``: tests/data/reference of a checkout, npulse/data/reference of a wheel)."""
+    from npulse.data import DataFileError, data_file
+
     env = os.environ.get("NPULSE_REFERENCE_DIR")
-    cands = [Path(env)] if env else []
-    here = Path(__file__).resolve()
-    for up in here.parents:
-        cands.append(up / "shared" / "data" / "reference")
-        cands.append(up.parent / "shared" / "data" / "reference")
-    cands.append(here.parents[2] / "tests" / "data" / "reference")
-    for c in cands:
-        if (c / REFERENCE_CSV).is_file():
-            return c / REFERENCE_CSV
-    raise CalibrationDataError(f"cannot find {REFERENCE_CSV} (set NPULSE_REFERENCE_DIR or pass path=)")
+    if env:
+        p = Path(env) / REFERENCE_CSV
+        if p.is_file():
+            return p
+        raise CalibrationDataError(f"NPULSE_REFERENCE_DIR={env}: no {REFERENCE_CSV} there")
+    try:
+        return data_file("reference", REFERENCE_CSV)
+    except DataFileError:
+        raise CalibrationDataError(f"cannot find {REFERENCE_CSV} (set NPULSE_REFERENCE_DIR or pass --reference CSV)") from None
 
 
 @dataclass(frozen=True)

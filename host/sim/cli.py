@@ -35,7 +35,7 @@ def register(sub) -> None:
     c.add_argument("--report", action="store_true", help="print the side-by-side table (the default)")
     c.add_argument("--json", action="store_true", help="print the report as JSON")
     c.add_argument("--markdown", metavar="FILE", help="also write the report as a Markdown table")
-    c.add_argument("--reference", metavar="CSV", help="the reference CSV (default: shared/data/reference)")
+    c.add_argument("--reference", metavar="CSV", help="the reference CSV (default: the copy shipped with npulse, tests/data/reference)")
     c.add_argument("--quick", action="store_true", help="60 rows only (rotation 0 at 1, 2, 3, 5 m; 45 at 2 m)")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--fit", action="store_true", help="re-fit the global constants first (slow)")
