@@ -36,8 +36,20 @@ def _u(buf: bytes, fmt: str, off: int):
     return struct.unpack_from(fmt, buf, off)[0]
 
 
+class HeaderFault(ValueError):
+    """A fault in the IOHeader at byte ``at`` of the header."""
+
+    def __init__(self, message: str, at: int = 0):
+        super().__init__(message)
+        self.at = at
+
+
 def _io_header(buf: bytes) -> tuple[int, int]:
-    """(compression, dataTablePosition) from an IOHeader flatbuffer (-1 when absent)."""
+    """(compression, dataTablePosition) from an IOHeader flatbuffer (-1 when absent), after checking
+    the whole header as ``aedat`` will read it: the infoNode string (field 2) in range, valid UTF-8
+    and well-formed XML. ``aedat`` itself aborts the process (a Rust panic across the FFI boundary,
+    SIGABRT) on a description that is not UTF-8, so a bad header must never reach it.
+    ValueError naming what is wrong."""
     table = _u(buf, "<I", 0)
     vtable = table - _u(buf, "<i", table)
     vsize = _u(buf, "<H", vtable)
@@ -51,6 +63,24 @@ def _io_header(buf: bytes) -> tuple[int, int]:
     compression = _u(buf, "<i", table + o) if o else 0
     o = field(1)
     dtp = _u(buf, "<q", table + o) if o else -1
+    o = field(2)
+    if not o:
+        raise ValueError("no stream description (infoNode)")
+    s_at = table + o + _u(buf, "<I", table + o)
+    n = _u(buf, "<I", s_at)
+    if s_at + 4 + n > len(buf):
+        raise ValueError(f"stream description of {n} bytes runs past the header")
+    raw = bytes(buf[s_at + 4: s_at + 4 + n])
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise HeaderFault("stream description is not UTF-8", s_at + 4 + e.start) from None
+    import xml.etree.ElementTree as ET
+
+    try:
+        ET.fromstring(text)
+    except ET.ParseError as e:
+        raise ValueError(f"stream description is not well-formed XML ({e})") from None
     return compression, dtp
 
 
@@ -72,7 +102,9 @@ def _walk(path: str):
         try:
             compression, dtp = _io_header(f.read(hsize))
         except (ValueError, struct.error) as e:
-            raise CorruptFileError(path, start, f"bad AEDAT 4 IOHeader: {e}") from None
+            raise CorruptFileError(path, start + getattr(e, "at", 0), f"bad AEDAT 4 IOHeader: {e}") from None
+        if compression not in (0, 1, 2, 3, 4):  # none, LZ4, LZ4 high, Zstd, Zstd high
+            raise CorruptFileError(path, start, f"bad AEDAT 4 IOHeader: unknown compression {compression}")
         pos = start + hsize
         end = dtp if pos <= dtp <= size else size
         packets = []

@@ -54,6 +54,7 @@ def summarize(path, fmt: str | None = None, strict: bool = False,
         "skipped": dict(meta["skipped"]),
         "anomalies": dict(meta["anomalies"]),
         "first_anomaly_offset": meta["first_anomaly_offset"],
+        "first_out_of_geometry": meta.get("first_out_of_geometry"),
     }
 
 
@@ -86,5 +87,8 @@ def format_summary(s: dict) -> str:
     anom = _counts(s["anomalies"])
     if s["first_anomaly_offset"] is not None:
         anom += f" (first at byte {s['first_anomaly_offset']:,})"
+    f = s.get("first_out_of_geometry")
+    if f is not None:
+        anom += f"; first event outside the geometry: #{f['event']:,} at ({f['x']}, {f['y']})"
     lines.append(f"anomalies:    {anom}")
     return "\n".join(lines)

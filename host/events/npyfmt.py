@@ -3,7 +3,8 @@
 Any structured dtype with fields x, y, t, p (or the aliases in dtype.py) is converted by the rules
 of ``dtype.as_events``. The header is parsed without unpickling (object arrays are refused). The
 data are read in blocks, so streaming needs no more memory than one chunk. A file shorter than its
-header announces raises TruncatedFileError at the first missing record.
+header announces raises TruncatedFileError at the first missing record; a negative record count in
+the header's shape, e.g. ``(-1,)``, raises CorruptFileError.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ def _open(path):
             raise UnsupportedFormatError(path, 0, f"NPY array is not structured (dtype {dtype})")
         if len(shape) != 1:
             raise UnsupportedFormatError(path, 0, f"NPY array must be 1-D, not shape {shape}")
+        if not isinstance(shape[0], int) or shape[0] < 0:
+            raise CorruptFileError(path, 0, f"bad NPY header: negative record count in shape {shape}")
         if dtype.itemsize == 0:
             raise UnsupportedFormatError(path, 0, "NPY dtype of zero size")
         try:

@@ -22,6 +22,38 @@ DEFAULT_CHUNK_EVENTS = 1 << 20
 MIN_CHUNK_EVENTS = 16
 
 
+def count_out_of_geometry(meta: dict, chunk: np.ndarray, first_index: int) -> None:
+    """Events outside the file's stated geometry (x >= width or y >= height; not for an inferred
+    geometry) are kept and counted as the anomaly ``out_of_geometry``; ``meta['first_out_of_geometry']``
+    names the first (event index, x, y). Byte offsets are the format readers' business: when no other
+    anomaly has set ``first_anomaly_offset``, it is set to the start of the data (``data_offset``), so
+    that ``strict`` mode stops."""
+    g = meta.get("geometry")
+    if not g or meta.get("geometry_source") in (None, "inferred") or not len(chunk):
+        return
+    bad = (chunk["x"] >= g[0]) | (chunk["y"] >= g[1])
+    n = int(np.count_nonzero(bad))
+    if not n:
+        return
+    meta["anomalies"]["out_of_geometry"] = meta["anomalies"].get("out_of_geometry", 0) + n
+    if meta.get("first_out_of_geometry") is None:
+        i = int(np.flatnonzero(bad)[0])
+        meta["first_out_of_geometry"] = {"event": first_index + i, "x": int(chunk["x"][i]),
+                                         "y": int(chunk["y"][i])}
+    if meta["first_anomaly_offset"] is None:
+        meta["first_anomaly_offset"] = int(meta.get("data_offset") or 0)
+
+
+def _strict_message(meta: dict) -> str:
+    names = [f"{k}={v}" for k, v in meta["anomalies"].items() if v]
+    msg = "anomaly in strict mode: " + ", ".join(names)
+    f = meta.get("first_out_of_geometry")
+    if f is not None:
+        msg += f" (first event outside the {meta['geometry'][0]}x{meta['geometry'][1]} geometry: #{f['event']} at " \
+               f"({f['x']}, {f['y']}))"
+    return msg
+
+
 def check_chunk_events(chunk_events: int) -> int:
     chunk_events = int(chunk_events)
     if chunk_events < MIN_CHUNK_EVENTS:
@@ -63,6 +95,8 @@ class EventStream:
             self.close()
             raise
         assert chunk.dtype == EVENT_DTYPE
+        count_out_of_geometry(self.meta, chunk, self.meta["n_events"])
+        self._check_strict()
         self.meta["n_events"] += len(chunk)
         if self._infer:
             self._max_x = max(self._max_x, int(chunk["x"].max()))
@@ -71,9 +105,7 @@ class EventStream:
 
     def _check_strict(self) -> None:
         if self._strict and self.meta["first_anomaly_offset"] is not None:
-            names = [f"{k}={v}" for k, v in self.meta["anomalies"].items() if v]
-            raise CorruptFileError(self.meta["path"], self.meta["first_anomaly_offset"],
-                                   "anomaly in strict mode: " + ", ".join(names))
+            raise CorruptFileError(self.meta["path"], self.meta["first_anomaly_offset"], _strict_message(self.meta))
 
     def _finish(self) -> None:
         self._done = True
@@ -107,11 +139,11 @@ class EventStream:
 
 
 def finish_whole(meta: dict, events: np.ndarray, strict: bool) -> tuple[np.ndarray, dict]:
-    """Shared tail of whole-file readers: strict check, n_events, inferred geometry."""
+    """Shared tail of whole-file readers: out-of-geometry count, strict check, n_events, inferred
+    geometry."""
+    count_out_of_geometry(meta, events, 0)
     if strict and meta["first_anomaly_offset"] is not None:
-        names = [f"{k}={v}" for k, v in meta["anomalies"].items() if v]
-        raise CorruptFileError(meta["path"], meta["first_anomaly_offset"],
-                               "anomaly in strict mode: " + ", ".join(names))
+        raise CorruptFileError(meta["path"], meta["first_anomaly_offset"], _strict_message(meta))
     meta["n_events"] = int(len(events))
     meta["complete"] = True
     if meta["geometry"] is None and len(events):
