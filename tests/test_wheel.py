@@ -115,6 +115,10 @@ def test_demo_from_another_folder(wheel_env):
     assert "ardusub_rov_real.tlog" in proc.stdout and "MAR 100.00 %" in proc.stdout
     # the firmware sources are not in the wheel: the demo says why it uses the timeline model
     assert "firmware sources are not here" in proc.stdout
+    # the warnings are named, not just counted
+    import re
+
+    assert re.search(r"receiver warnings: none|receiver warnings \(\d+\): \w", proc.stdout), proc.stdout[-800:]
     assert (w["work"] / "report" / "report.md").is_file() and (w["work"] / "report" / "values.png").is_file()
 
 
