@@ -36,7 +36,8 @@ def register(sub) -> None:
                        description=__doc__.split("\n\n", 2)[2] if __doc__ else None)
     p.add_argument("--mavlink", required=True, metavar="URL",
                    help="pymavlink connection string: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, "
-                        "/dev/ttyACM0:57600, or a .tlog file (replayed in real time; --fast: at once)")
+                        "/dev/ttyACM0:57600, or a log file: MAVLink .tlog, ArduPilot dataflash .BIN, PX4 ULog "
+                        ".ulg (replayed in real time; --fast: at once)")
     p.add_argument("--mavlink-baud", type=int, default=None, metavar="BAUD", help="baud of a serial MAVLink device")
     p.add_argument("--fields", nargs="+", metavar="F",
                    help="what to send: sensors (attitude gyro accel mag battery altitude), SENSOR.CHANNEL "
@@ -160,6 +161,10 @@ def _run(args) -> int:
         source.close()
         if sender is not None:
             sender.close()
+    if source.replay and source.stats["readings"] == 0 and status != 130:
+        kind = source.stats.get("kind", "MAVLink telemetry")
+        _warn(f"{args.mavlink}: the {kind} log yielded no field the bridge maps "
+              f"({source.stats['messages']} messages read; see host/telemetry.py, host/bridge/autopilot.py)")
     summary = {"summary": True, "source": args.mavlink, "mavlink": dict(source.stats),
                "mavlink_receive_errors": source.receive_errors, "schedule": sched.stats.to_dict(),
                "sent": len(planned), "interrupted": status == 130}

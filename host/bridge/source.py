@@ -1,4 +1,5 @@
-"""MAVLink input for the bridge: any pymavlink connection string, or a .tlog replayed.
+"""MAVLink input for the bridge: any pymavlink connection string, or a log replayed (a .tlog here;
+ArduPilot dataflash .BIN and PX4 ULog .ulg files in ``autopilot.py``; other files are refused).
 
 URL forms: ``udpin:0.0.0.0:14550`` / ``udp:HOST:PORT`` (listen), ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
 ``tcpin:...``, a serial device ``/dev/ttyACM0`` with ``--mavlink-baud`` or written ``/dev/ttyACM0:57600``
@@ -86,8 +87,17 @@ class MavlinkSource:
         self._jump: float | None = None
 
     @classmethod
-    def open(cls, url: str, fast: bool = False, baud: int | None = None, speed: float = 1.0) -> "MavlinkSource":
+    def open(cls, url: str, fast: bool = False, baud: int | None = None, speed: float = 1.0):
+        """A source for ``url``. A log file is told by its bytes (``autopilot.sniff``): a MAVLink
+        telemetry log is read here, an ArduPilot dataflash (.BIN) or PX4 ULog (.ulg) by
+        ``autopilot.AutopilotLogSource``; any other file is refused with LogFormatError."""
         replay = is_log_file(url)
+        if replay:
+            from .autopilot import AutopilotLogSource, sniff
+
+            kind = sniff(url)
+            if kind != "mavlink":
+                return AutopilotLogSource(url, kind, fast, speed)
         return cls(open_mavlink(url, baud), replay, fast, speed)
 
     @property
