@@ -9,6 +9,7 @@ out as predefined messages when they happen (see ``schedule.py`` for the exact r
 ``--serial`` drives a transmitter over the host link (``link.py``: ACKs, retries, reconnect, a
 bounded queue); ``--sim`` writes the LED timeline and a JSON of what was sent (``simout.py``).
 Ctrl-C stops cleanly: the counters are printed (and the ``--sim`` files written), exit code 130.
+Once the source is open ``npulse bridge: ready: reading URL`` goes to stderr (wait for it, not a time).
 """
 
 from __future__ import annotations
@@ -129,7 +130,10 @@ def _run(args) -> int:
               f"{args.mode}, {what}, every {args.period:g} s, {args.scheme})", flush=True)
     status = 0
     t_start = None
+    # readiness line (stderr, every mode): the source is open and Ctrl-C now stops cleanly; a test or a
+    # supervisor waits for it instead of sleeping
     try:
+        print(f"npulse bridge: ready: reading {args.mavlink}", file=sys.stderr, flush=True)
         while True:
             inputs = source.poll(timeout=0.02)
             if not source.replay:

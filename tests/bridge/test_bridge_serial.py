@@ -248,9 +248,10 @@ def test_sigint_stops_cleanly_with_summary(tmp_path):
     p = subprocess.Popen([sys.executable, "-c", code, "bridge", "--mavlink", f"udpin:127.0.0.1:{port}",
                           "--sim", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(1.5)
+        first = p.stderr.readline()  # blocks until the bridge says it is ready (imports take seconds on a busy box)
+        assert first.startswith("npulse bridge: ready: reading udpin:"), first
         p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=10)
+        out, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
