@@ -79,7 +79,7 @@ def run(args) -> int:
 
     rx = decode_file(args, show)
     for w in rx.warnings:
-        warn(w, args.command if hasattr(args, "command") else "decode")
+        warn(w, "decode")
     summary = {"summary": True, "file": args.file, "stats": rx.stats, "warnings": rx.warnings,
                "config": rx.cfg.to_dict(), "seed": args.seed, "fingerprint": rx.cb.fingerprint}
     if args.json:
