@@ -133,3 +133,33 @@ def test_fig7_shows_the_papers_numbers_and_redraws_from_csv(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "npulse", "figures", "fig7", "-o", png, "--data", csv],
                           capture_output=True, text=True)
     assert proc.returncode == 1 and f"{csv}:1: expected the header" in proc.stderr
+
+
+def test_fig4_axes_name_their_units(tmp_path, monkeypatch):
+    """The full-range panel is in seconds with plain ticks (no "1e6" offset over a ms axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from npulse.host.cli import build_parser
+
+    figs = []
+    monkeypatch.setattr(plt, "close", lambda fig=None: figs.append(fig))
+    args = build_parser().parse_args(["figures", "fig4", "-o", str(tmp_path / "f4.png")])
+    assert args.func(args) == 0
+    (fig,) = figs
+    fig.canvas.draw()
+    left, right = fig.axes
+    assert left.get_ylabel() == "total transmission time (s)" and right.get_ylabel() == "total transmission time (ms)"
+    assert left.yaxis.get_offset_text().get_text() == "" and right.yaxis.get_offset_text().get_text() == ""
+    top = max(line.get_ydata().max() for line in left.get_lines())
+    assert top == pytest.approx(2000.0)  # fixed N-pulse, N = 1000: N^2 t_p = 2000 s
+    plt.close(fig)
+
+
+def test_receiver_and_config_are_documented():
+    from npulse.host.receiver import Receiver, ReceiverConfig
+
+    assert "feed(events)" in Receiver.__doc__ and "Metavision" in Receiver.__doc__
+    assert "Times in µs" in ReceiverConfig.__doc__
