@@ -26,8 +26,8 @@ def count_out_of_geometry(meta: dict, chunk: np.ndarray, first_index: int) -> No
     """Events outside the file's stated geometry (x >= width or y >= height; not for an inferred
     geometry) are kept and counted as the anomaly ``out_of_geometry``; ``meta['first_out_of_geometry']``
     names the first (event index, x, y). Byte offsets are the format readers' business: when no other
-    anomaly has set ``first_anomaly_offset``, it is set to the start of the data (``data_offset``), so
-    that ``strict`` mode stops."""
+    anomaly has set ``first_anomaly_offset`` by the end of the file, it is set to the start of the data
+    (``data_offset``; ``_settle_offset``), the same whole and streamed; ``strict`` stops at once."""
     g = meta.get("geometry")
     if not g or meta.get("geometry_source") in (None, "inferred") or not len(chunk):
         return
@@ -40,8 +40,20 @@ def count_out_of_geometry(meta: dict, chunk: np.ndarray, first_index: int) -> No
         i = int(np.flatnonzero(bad)[0])
         meta["first_out_of_geometry"] = {"event": first_index + i, "x": int(chunk["x"][i]),
                                          "y": int(chunk["y"][i])}
-    if meta["first_anomaly_offset"] is None:
+
+
+def _settle_offset(meta: dict) -> None:
+    if meta["first_anomaly_offset"] is None and meta["anomalies"].get("out_of_geometry"):
         meta["first_anomaly_offset"] = int(meta.get("data_offset") or 0)
+
+
+def _strict_fault(meta: dict) -> bool:
+    return meta["first_anomaly_offset"] is not None or bool(meta["anomalies"].get("out_of_geometry"))
+
+
+def _strict_offset(meta: dict) -> int:
+    off = meta["first_anomaly_offset"]
+    return int(meta.get("data_offset") or 0) if off is None else off
 
 
 def _strict_message(meta: dict) -> str:
@@ -104,10 +116,11 @@ class EventStream:
         return chunk
 
     def _check_strict(self) -> None:
-        if self._strict and self.meta["first_anomaly_offset"] is not None:
-            raise CorruptFileError(self.meta["path"], self.meta["first_anomaly_offset"], _strict_message(self.meta))
+        if self._strict and _strict_fault(self.meta):
+            raise CorruptFileError(self.meta["path"], _strict_offset(self.meta), _strict_message(self.meta))
 
     def _finish(self) -> None:
+        _settle_offset(self.meta)
         self._done = True
         self.meta["complete"] = True
         if self._infer and self._max_x >= 0:
@@ -142,8 +155,9 @@ def finish_whole(meta: dict, events: np.ndarray, strict: bool) -> tuple[np.ndarr
     """Shared tail of whole-file readers: out-of-geometry count, strict check, n_events, inferred
     geometry."""
     count_out_of_geometry(meta, events, 0)
-    if strict and meta["first_anomaly_offset"] is not None:
-        raise CorruptFileError(meta["path"], meta["first_anomaly_offset"], _strict_message(meta))
+    if strict and _strict_fault(meta):
+        raise CorruptFileError(meta["path"], _strict_offset(meta), _strict_message(meta))
+    _settle_offset(meta)
     meta["n_events"] = int(len(events))
     meta["complete"] = True
     if meta["geometry"] is None and len(events):

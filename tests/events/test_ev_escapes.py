@@ -152,3 +152,22 @@ def test_format_hints_name_the_cli_flag(tmp_path):
     p.write_bytes(np.array([TH(0), TL(1)], dtype="<u2").tobytes())
     proc = _npulse("info", p)
     assert proc.returncode == 1 and "--format evt3" in proc.stderr and "npulse info: error:" in proc.stderr
+
+
+def test_out_of_geometry_offset_is_the_same_whole_and_streamed(tmp_path):
+    p = _evt3_with_stray(tmp_path)
+    _, whole = read_events(p)
+    with iter_events(p, chunk_events=16) as s:
+        s.read_all()
+        streamed = s.meta
+    assert whole["first_anomaly_offset"] == streamed["first_anomaly_offset"] == whole["data_offset"]
+    # with a reader anomaly (an unknown word) later in the file, that one's offset is the first anomaly's
+    words = np.array([TH(0), TL(5), Y(1037), X(850, 0), TL(6), 0x1000, TL(7), Y(3), X(4, 1)], dtype="<u2")
+    q = tmp_path / "both.raw"
+    q.write_bytes(EVT3_HEADER + words.tobytes())
+    _, w2 = read_events(q)
+    with iter_events(q, chunk_events=16) as s:
+        s.read_all()
+        s2 = s.meta
+    assert w2["first_anomaly_offset"] == s2["first_anomaly_offset"] == len(EVT3_HEADER) + 10
+    assert w2["anomalies"]["out_of_geometry"] == s2["anomalies"]["out_of_geometry"] == 1
