@@ -163,3 +163,20 @@ def test_receiver_and_config_are_documented():
 
     assert "feed(events)" in Receiver.__doc__ and "Metavision" in Receiver.__doc__
     assert "Times in µs" in ReceiverConfig.__doc__
+
+
+def test_demo_report_without_matplotlib_skips_the_plots(tmp_path, monkeypatch, capsys):
+    import sys
+    from types import SimpleNamespace
+
+    from npulse.host.demo import _report
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    args = SimpleNamespace(seed=1, altitude=20.0, mavlink_out="udpout:127.0.0.1:1")
+    sc = SimpleNamespace(sar=100.0, mar=100.0, messages_ok=1, messages_sent=1)
+    rows = [{"t_s": 0.0, "name": "ATT_ROLL", "original": -0.0376, "expected": -0.0376, "decoded": -0.0376}]
+    _report(tmp_path, args, "model", sc, rows, {"duration_us": 3_000_000}, [], 10, 1, 1, ["a warning"])
+    md = (tmp_path / "report.md").read_text()
+    assert "ATT_ROLL" in md and "receiver warnings (1): a warning" in md and "values.png" not in md
+    err = capsys.readouterr().err
+    assert "npulse demo: warning: plots skipped" in err and "pip install 'npulse[plots]'" in err
