@@ -9,6 +9,7 @@ out as predefined messages when they happen (see ``schedule.py`` for the exact r
 ``--serial`` drives a transmitter over the host link (``link.py``: ACKs, retries, reconnect, a
 bounded queue); ``--sim`` writes the LED timeline and a JSON of what was sent (``simout.py``).
 Ctrl-C stops cleanly: the counters are printed (and the ``--sim`` files written), exit code 130.
+Once the source is open ``npulse bridge: ready: reading URL`` goes to stderr (wait for it, not a time).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import math
 import sys
 import time
 
+from npulse.data import resolve
 from npulse.protocol.codebook import load_codebook
 from npulse.protocol.generated import Paper90Codec
 
@@ -35,7 +37,8 @@ def register(sub) -> None:
                        description=__doc__.split("\n\n", 2)[2] if __doc__ else None)
     p.add_argument("--mavlink", required=True, metavar="URL",
                    help="pymavlink connection string: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, "
-                        "/dev/ttyACM0:57600, or a .tlog file (replayed in real time; --fast: at once)")
+                        "/dev/ttyACM0:57600, or a log file: MAVLink .tlog, ArduPilot dataflash .BIN, PX4 ULog "
+                        ".ulg (replayed in real time; --fast: at once)")
     p.add_argument("--mavlink-baud", type=int, default=None, metavar="BAUD", help="baud of a serial MAVLink device")
     p.add_argument("--fields", nargs="+", metavar="F",
                    help="what to send: sensors (attitude gyro accel mag battery altitude), SENSOR.CHANNEL "
@@ -48,7 +51,7 @@ def register(sub) -> None:
     p.add_argument("--fast", action="store_true", help="replay a .tlog as fast as possible (stream time kept)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S seconds of stream time")
-    p.add_argument("--codebook", metavar="FILE", help="codebook YAML (default: the built-in paper-90)")
+    p.add_argument("--codebook", metavar="FILE|NAME", help="codebook YAML or a shipped name (paper-90, hello; default: paper-90)")
     p.add_argument("--scheme", choices=("dynamic", "fixed", "ascii"), default="dynamic")
     p.add_argument("--low-battery-v", type=float, default=None, metavar="V",
                    help="send 'Low battery' below this voltage (default: off)")
@@ -74,7 +77,7 @@ def register(sub) -> None:
 
 
 def _warn(text: str) -> None:
-    print(f"npulse: warning: {text}", file=sys.stderr, flush=True)
+    print(f"npulse bridge: warning: {text}", file=sys.stderr, flush=True)
 
 
 class _Printer:
@@ -102,7 +105,7 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    cb = load_codebook(args.codebook) if args.codebook else Paper90Codec.codebook()
+    cb = load_codebook(resolve("codebook", args.codebook)) if args.codebook else Paper90Codec.codebook()
     if not (args.period > 0 and math.isfinite(args.period)):
         raise BridgeError(f"--period must be > 0, got {args.period}")
     if args.queue < 1 or args.retries < 0:
@@ -127,7 +130,10 @@ def _run(args) -> int:
               f"{args.mode}, {what}, every {args.period:g} s, {args.scheme})", flush=True)
     status = 0
     t_start = None
+    # readiness line (stderr, every mode): the source is open and Ctrl-C now stops cleanly; a test or a
+    # supervisor waits for it instead of sleeping
     try:
+        print(f"npulse bridge: ready: reading {args.mavlink}", file=sys.stderr, flush=True)
         while True:
             inputs = source.poll(timeout=0.02)
             if not source.replay:
@@ -154,11 +160,15 @@ def _run(args) -> int:
                 _warn(f"{sender.summary()['queued']} commands still queued after --drain {args.drain:g} s")
     except KeyboardInterrupt:
         status = 130
-        print("npulse: interrupted", file=sys.stderr)
+        print("npulse bridge: interrupted", file=sys.stderr)
     finally:
         source.close()
         if sender is not None:
             sender.close()
+    if source.replay and source.stats["readings"] == 0 and status != 130:
+        kind = source.stats.get("kind", "MAVLink telemetry")
+        _warn(f"{args.mavlink}: the {kind} log yielded no field the bridge maps "
+              f"({source.stats['messages']} messages read; see host/telemetry.py, host/bridge/autopilot.py)")
     summary = {"summary": True, "source": args.mavlink, "mavlink": dict(source.stats),
                "mavlink_receive_errors": source.receive_errors, "schedule": sched.stats.to_dict(),
                "sent": len(planned), "interrupted": status == 130}
