@@ -9,6 +9,7 @@ as a warning, and dropped. Buffered events out of time order are sorted (counted
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -74,6 +75,8 @@ class Message:
 
 
 class Receiver:
+    SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
+
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
         cfg = config or ReceiverConfig()
         if cfg.detector not in DETECTORS:
@@ -124,9 +127,11 @@ class Receiver:
         self.step = None  # index of the next step to process
         self.voting: list[Message] = []
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
-                      "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0, "messages": 0}
+                      "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0, "messages": 0}
         self.warnings: list[str] = []
         self._warned: set[str] = set()
+        self._quiet = 0  # empty steps processed in a row
+        self._moved = False  # the last step moved a track outside tracking (settle): run the next one
 
     # -- public API ------------------------------------------------------------------------
     def feed(self, events: np.ndarray) -> list[Message]:
@@ -164,6 +169,8 @@ class Receiver:
         last = int(self.chunks[-1][1][-1])
         out: list[Message] = []
         while (self.step + 1) * self.cfg.step_us <= last:
+            if self._skip_idle() and (self.step + 1) * self.cfg.step_us > last:
+                break
             out += self._run_step(final=False)
         return out
 
@@ -173,6 +180,7 @@ class Receiver:
         if self.step is None:
             return out
         while self.chunks:
+            self._skip_idle()
             out += self._run_step(final=False)
         now = (self.step) * self.cfg.step_us
         for tid, dec in self.decoders.items():
@@ -199,6 +207,56 @@ class Receiver:
             return np.zeros(0, dtype=EVENT_DTYPE)
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
+    # -- time follows events -----------------------------------------------------------------
+    def _skip_idle(self) -> bool:
+        """Jump over empty steps in which nothing can change; returns whether it jumped.
+
+        An empty step changes nothing once the detection window holds no events (``n_hist`` empty
+        steps in a row), except at the deadlines that the timeouts set: a track ends (``alive``), a
+        track's lock expires (it then settles), a decoder's dark reaches the copy or transmission
+        gap threshold, a vote group is held long enough. The receiver goes straight to the first of
+        those, or to the step of the next buffered event, whichever is sooner: an hour of silence
+        costs a handful of steps, not 720,000. The hot-pixel census of the periods skipped runs at
+        the step jumped to (counts do not change while no events come). Skipped steps count in
+        ``stats['steps']`` (the grid steps covered); ``stats['steps_run']`` counts those processed."""
+        if not self.SKIP_IDLE or self._quiet < self.n_hist or self._moved or not self.chunks:
+            return False
+        S = self.cfg.step_us
+        k_event = int(self.chunks[0][1][0]) // S
+        if k_event <= self.step:
+            return False
+        target = min(k_event, self._wake_step())
+        if target <= self.step:
+            return False
+        self.stats["steps"] += target - self.step
+        self.step = target
+        return True
+
+    def _wake_step(self) -> int:
+        """The first step (>= ``self.step``) at which an empty step could change the state."""
+        S, h = self.cfg.step_us, self.cfg.step_us // 2
+        cand = []
+
+        def after_mid(y):  # first step whose middle (end - S/2) is later than y
+            return (int(y) + h) // S
+
+        def end_reaches(x):  # first step whose end is at or after x
+            return math.ceil(x / S) - 1
+
+        tk = self.tracker
+        for tr in tk.tracks:
+            limit = tk.timeout if tr.last_good_us is not None else tk.tentative_timeout
+            cand.append(after_mid(tr.last_seen_us + limit))
+            if tr.last_good_us is not None:
+                cand.append(after_mid(tr.last_good_us + tk.lock_us))
+        for dec in self.decoders.values():
+            if dec.times and len(dec.times) % 2 == 0:
+                cand += [end_reaches(dec.times[-1] + dec.thr_msg), end_reaches(dec.times[-1] + dec.thr_tx)]
+        hold = 2 * S
+        cand += [end_reaches(m.t_us + hold) for m in self.voting]
+        future = [c for c in cand if c >= self.step]
+        return min(future) if future else 2**62
+
     def _run_step(self, final: bool) -> list[Message]:
         cfg = self.cfg
         ev = self._take_step_events()
@@ -206,6 +264,8 @@ class Receiver:
         k = self.step
         self.step += 1
         self.stats["steps"] += 1
+        self.stats["steps_run"] += 1
+        self._quiet = self._quiet + 1 if ev.size == 0 else 0
         self.hot.tick(end - cfg.step_us)
         self.stats["hot_pixels"] = self.hot.masked_total
         keep_raw, keep_det, outside = filter_events(ev, self.pixels, cfg, self.hot)
@@ -366,6 +426,7 @@ class Receiver:
             tr_idx = np.zeros(0, dtype=np.int64)
             t_edge = tr_idx
         residuals, still = [], []
+        moved = False
         for tr in tracks:
             st = self.pulse_state[self.track_row[tr.id]]
             if st[S_GOOD] > -(2**61):
@@ -381,8 +442,9 @@ class Receiver:
             elif locked:
                 still.append(tr)
             elif tr.last_good_us is not None:
-                self.tracker.settle(tr, mid)
+                moved |= self.tracker.settle(tr, mid)
         self.tracker.share(residuals, still, cfg.kite_gain, cfg.kite_px, mid)
+        self._moved = moved
         row_to_tid = {row: tid for tid, row in self.track_row.items()}
         if tr_idx.size:
             order = np.argsort(tr_idx, kind="stable")

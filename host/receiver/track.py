@@ -170,13 +170,16 @@ class Tracker:
                 tr.vx += gain * self.b * float((res[near, 2] * rate[near]).mean())
                 tr.vy += gain * self.b * float((res[near, 3] * rate[near]).mean())
 
-    def settle(self, tr: Track, t_us: int) -> None:
+    def settle(self, tr: Track, t_us: int) -> bool:
         """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its
-        LED has been dark too long for its velocity (its own, or its body's) to mean anything."""
+        LED has been dark too long for its velocity (its own, or its body's) to mean anything.
+        Returns whether it moved the track."""
         if tr.vx or tr.vy:
             tr.x, tr.y = tr.predict(t_us)
             tr.vx = tr.vy = 0.0
             tr.t_us = t_us
+            return True
+        return False
 
     def _alpha_beta(self, tr: Track, x: float, y: float, t_us: int, pred, max_dt_us: int) -> None:
         """Position towards the measurement (x, y) at ``t_us`` with gain a; velocity by b x the
