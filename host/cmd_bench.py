@@ -35,6 +35,8 @@ def register(sub) -> None:
     p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
     p.add_argument("--keep", metavar="FILE.raw", help="keep the simulated EVT 3.0 file here")
     p.add_argument("--evt3-events", type=int, default=5_000_000, help="events for the EVT 3.0 decode bench")
+    p.add_argument("--stages", action="store_true", help="also time each stage of the receiver and print its "
+                   "share of the receiver's time (adds a little timing overhead)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -42,7 +44,7 @@ def register(sub) -> None:
 class _TimedReceiver(Receiver):
     """The receiver, with the wall time of each step recorded."""
 
-    def _run_step(self, final):
+    def _run_step(self, final=False):
         a = time.perf_counter()
         out = super()._run_step(final)
         self.step_times.append(time.perf_counter() - a)
@@ -70,11 +72,20 @@ def run(args) -> int:
     Receiver(cb, ReceiverConfig(detector=args.detector)).feed(warm)
     rx = _TimedReceiver(cb, ReceiverConfig(detector=args.detector, scheme=truth["scheme"]))
     rx.step_times = []
+    if args.stages:
+        rx.profile()
     msgs = []
     t0 = time.perf_counter()
     n = 0
+    read_s = 0.0
     with iter_events(path) as st:
-        for chunk in st:
+        it = iter(st)
+        while True:
+            a = time.perf_counter()
+            chunk = next(it, None)
+            read_s += time.perf_counter() - a
+            if chunk is None:
+                break
             n += chunk.size
             msgs += rx.feed(chunk)
     msgs += rx.flush()
@@ -94,7 +105,15 @@ def run(args) -> int:
         "step_wall_us": {"p50": float(np.percentile(steps, 50)), "p99": float(np.percentile(steps, 99)),
                          "max": float(steps.max())},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "steps": rx.stats["steps"], "steps_run": rx.stats["steps_run"],
+        "read_s": read_s, "ratio_end_to_end_vs_evt3_kernel": n / wall / 1e6 / evt3["kernel_mev_s"],
     }
+    if args.stages:
+        rx_s = sum(rx.stage_s.values())
+        report["stages_s"] = dict(rx.stage_s)
+        report["stages_share"] = {k: v / wall for k, v in rx.stage_s.items()}
+        report["stages_share"]["read"] = read_s / wall
+        report["stages_share"]["other"] = max(0.0, 1.0 - (rx_s + read_s) / wall)
     if tmpdir is not None:
         tmpdir.cleanup()
     if n != n_file:
@@ -116,4 +135,10 @@ def run(args) -> int:
     s = report["step_wall_us"]
     print(f"receiver step ({rx.cfg.step_us / 1000:g} ms of stream) wall time: p50 {s['p50'] / 1000:.2f} ms, "
           f"p99 {s['p99'] / 1000:.2f} ms, max {s['max'] / 1000:.2f} ms; peak RSS {report['peak_rss_mb']:.0f} MB")
+    print(f"end to end / EVT 3.0 decode kernel, same run: {report['ratio_end_to_end_vs_evt3_kernel']:.3f}x")
+    if args.stages:
+        print("share of the end-to-end wall time per stage:")
+        for k, v in sorted(report["stages_share"].items(), key=lambda kv: -kv[1]):
+            extra = f" ({report['stages_s'][k]:.2f} s)" if k in report["stages_s"] else ""
+            print(f"  {k:<8} {100 * v:5.1f} %{extra}")
     return 0

@@ -67,6 +67,15 @@ def test_bench_cli_runs():
     assert rep["latency_stream_us"]["max"] <= rep["latency_bound_us"]
 
 
+def test_bench_stages_shares():
+    """``--stages``: every stage of the pipeline timed, the shares of the wall time sum to one."""
+    rep = json.loads(npulse("bench", "--scenario", "indoor-dark", "--duration", "0.5", "--evt3-events", "100000",
+                            "--stages", "--json").stdout)
+    share = rep["stages_share"]
+    assert set(share) == {"filter", "detect", "track", "pulses", "decode", "vote", "read", "other"}
+    assert all(v >= 0 for v in share.values()) and abs(sum(share.values()) - 1.0) < 1e-6
+
+
 def test_eval_rejects_unknown_scenario():
     proc = npulse("eval", "no-such-scenario", "--seeds", "1", check=False)
     assert proc.returncode == 1 and "indoor-dark" in proc.stderr

@@ -29,7 +29,7 @@ import numpy as np
 
 from scipy.spatial import cKDTree
 
-from npulse.host.receiver.detect import Cluster
+from npulse.host.receiver.detect import Cluster, register_detector
 
 from .errors import WeightsError
 from .features import N_FEATURES, PointSet, denormalise, refine, window_points
@@ -261,3 +261,18 @@ def _dedupe(clusters: list[Cluster], width: int, height: int, min_px: float = 1.
             continue
         out.append(c)
     return out
+
+
+class _WindowDetector:
+    """The receiver's view of the model: clusters from the detection window's events."""
+
+    def __init__(self, model: PointNetDetector, width: int, height: int):
+        self.model, self.width, self.height = model, width, height
+
+    def detect(self, hist, cells, window_events):
+        w = window_events
+        return self.model.detect(w["x"], w["y"], w["t"], self.width, self.height)
+
+
+register_detector("pointnet", lambda cfg, w, h: _WindowDetector(PointNetDetector.load(cfg.detector_weights), w, h),
+                  needs_events=True)

@@ -1,8 +1,103 @@
-"""Receiver parameters. Times in µs, distances in pixels."""
+"""Receiver parameters. Times in µs, distances in pixels.
+
+``ReceiverConfig`` is flat (every field can be set by name, ``dataclasses.replace`` works); each
+stage of the pipeline reads only its own frozen slice of it — ``cfg.filter``, ``cfg.detect``,
+``cfg.track``, ``cfg.pulses``, ``cfg.vote`` — and the values derived from the codebook's link
+timing are resolved once, by ``cfg.resolve(link)``, with the rule of each beside it.
+"""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, fields, replace
+
+from npulse.protocol.codebook import Link as LinkParams
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Hot-pixel / refractory filters, and the detection band-pass (host/receiver/filters.py)."""
+
+    refractory_us: int
+    highpass_us: int | None
+    highpass_min_us: int | None
+    neighbour_us: int
+    hot_pixel_period_us: int
+    hot_pixel_ratio: float
+    hot_pixel_min: int
+    beta: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class DetectConfig:
+    """Sliding histogram + a registered detector (host/receiver/detect.py)."""
+
+    detector: str
+    detector_weights: str | None
+    window_us: int
+    bin_px: int
+    tau: int
+    min_cluster_events: int
+    dbscan_eps_px: float
+    dbscan_min_samples: int
+    max_clusters: int
+    max_cluster_radius_px: float | None
+    leds: int
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Tracking (host/receiver/track.py); every constant of the tracker is here."""
+
+    gate_px: float = 10.0
+    timeout_us: int = 10_000_000
+    tentative_timeout_us: int = 100_000
+    lock_us: int = 250_000
+    position_gain: float = 0.6
+    velocity_gain: float = 0.3
+    kite_gain: float = 1.0
+    kite_px: float = 150.0
+    history_every_us: int = 10_000
+    merge_px: float = 4.0
+    reacquire_after_us: int = 200_000
+    follow_max_dt_us: int = 50_000
+    correct_max_dt_us: int = 200_000
+
+
+@dataclass(frozen=True)
+class PulseConfig:
+    """Edge extraction per track (host/receiver/pulses.py)."""
+
+    radius_px: float
+    radius_max_px: float
+    burst_us: int
+    burst_min: int
+    burst_offset_ratio: float
+    burst_offset_min_px: float
+    burst_strong_min: int
+    guard_us: int | None
+    good_pulse_tolerance: float
+
+
+@dataclass(frozen=True)
+class VoteConfig:
+    """Copies -> message status, and the vote across LEDs (host/receiver/vote.py)."""
+
+    min_agree: int
+    hold_steps: int
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """The values derived from the link timing, each by the rule beside it (``ReceiverConfig.resolve``)."""
+
+    link: LinkParams  # the codebook's link, with the config's jitter tolerance when it sets one
+    highpass_us: int  # 1.5 x the scheme's shortest interval: min(t_on, t_off), or t_p for ascii
+    highpass_min_us: int  # 0.5 x min(t_on, t_off)
+    guard_us: int  # 0.3 x min(t_on, t_off)
+    good_us: int  # good_pulse_tolerance x t_on
+    n_hist: int  # steps in the detection window: max(1, detect_window_us // step_us)
+    hold_us: int  # a vote group is closed this long after its last member: hold_steps x step_us
 
 
 @dataclass(frozen=True)
@@ -24,7 +119,7 @@ class ReceiverConfig:
     beta: float = 1.0  # detection keeps each event with probability 1 / beta (random downsampling)
     seed: int = 0
     # detection
-    detector: str = "grid"  # grid | dbscan | pointnet
+    detector: str = "grid"  # grid | dbscan | pointnet (host/receiver/detect.py: the registry)
     detector_weights: str | None = None  # pointnet: weights file (None: the committed model)
     bin_px: int = 2  # histogram cell size for the grid detector
     tau: int = 3  # histogram threshold (events per cell in the detection window)
@@ -46,6 +141,11 @@ class ReceiverConfig:
     # tracks within kite_px of it that pulsed (host/receiver/track.py; 0: off)
     kite_gain: float = 1.0
     kite_px: float = 150.0
+    history_every_us: int = 10_000  # a track's position history: at most one entry per this
+    merge_px: float = 4.0  # two tracks closer than this are one LED
+    reacquire_after_us: int = 200_000  # a track re-found by a cluster after this long unseen jumps to it
+    follow_max_dt_us: int = 50_000  # a LED's own bursts update its velocity only across gaps shorter than this
+    correct_max_dt_us: int = 200_000  # ... and clusters across gaps shorter than this
     # pulse extraction
     radius_px: float = 5.0  # pixels around a track whose events are its LED's (at least ...)
     radius_max_px: float = 8.0  # ... and at most: a LED is a few pixels; more only gathers clutter
@@ -61,6 +161,48 @@ class ReceiverConfig:
     jitter_tolerance: float | None = 0.45
     scheme: str = "dynamic"
     min_agree: int = 2  # a message is "ok" when at least this many of its R copies agree (else incomplete)
+    vote_hold_steps: int = 2  # mode 1: a group of messages is voted this many steps after its last member
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    # -- the stages' slices ------------------------------------------------------------------
+    def _slice(self, cls, **renamed):
+        names = {f.name for f in fields(cls)} - set(renamed)
+        return cls(**{n: getattr(self, n) for n in names}, **{k: getattr(self, v) for k, v in renamed.items()})
+
+    @property
+    def filter(self) -> FilterConfig:
+        return self._slice(FilterConfig)
+
+    @property
+    def detect(self) -> DetectConfig:
+        return self._slice(DetectConfig, window_us="detect_window_us")
+
+    @property
+    def track(self) -> TrackConfig:
+        return self._slice(TrackConfig, timeout_us="track_timeout_us")
+
+    @property
+    def pulses(self) -> PulseConfig:
+        return self._slice(PulseConfig)
+
+    @property
+    def vote(self) -> VoteConfig:
+        return self._slice(VoteConfig, hold_steps="vote_hold_steps")
+
+    def resolve(self, link: LinkParams) -> Resolved:
+        """Every derived value, once (the rules: ``Resolved``'s fields)."""
+        if self.jitter_tolerance is not None:
+            link = replace(link, jitter_tolerance=self.jitter_tolerance)
+        shortest = min(link.t_on, link.t_off)
+        band = link.t_p if self.scheme == "ascii" else shortest
+        return Resolved(
+            link=link,
+            highpass_us=int(1.5 * band) if self.highpass_us is None else self.highpass_us,
+            highpass_min_us=int(0.5 * shortest) if self.highpass_min_us is None else self.highpass_min_us,
+            guard_us=int(0.3 * shortest) if self.guard_us is None else self.guard_us,
+            good_us=int(self.good_pulse_tolerance * link.t_on),
+            n_hist=max(1, self.detect_window_us // self.step_us),
+            hold_us=self.vote_hold_steps * self.step_us,
+        )

@@ -3,6 +3,7 @@ then clustering — a grid / connected-components path, or DBSCAN as in the pape
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,3 +150,107 @@ def detect_dbscan(H: np.ndarray, bin_px: int, tau: int, min_events: int, eps_px:
     keep = lab >= 0
     return _clusters_from_cells(ys[keep], xs[keep], H[ys[keep], xs[keep]].astype(float), lab[keep] + 1,
                                 int(lab.max()) + 1 if keep.any() else 0, bin_px, min_events)
+
+
+# -- the detector registry ---------------------------------------------------------------------
+# A detector factory takes (DetectConfig, width, height) and returns a Detector: ``detect(hist, cells,
+# window_events) -> list[Cluster]`` on the sliding histogram (``hist``, its possibly non-zero cells)
+# or on the window's events. Modules outside the receiver register theirs on import; PLUGINS names
+# the module that registers a detector the receiver does not import itself (no import loop: the
+# receiver never imports them by name in code).
+DETECTORS: dict = {}
+PLUGINS = {"pointnet": "npulse.host.learn.detector"}
+
+
+class DetectorError(ValueError):
+    pass
+
+
+def register_detector(name: str, factory, needs_events: bool = False) -> None:
+    """Make ``name`` selectable as ``ReceiverConfig.detector``; ``needs_events``: it reads the
+    window's events (else only the histogram)."""
+    DETECTORS[name] = (factory, needs_events)
+
+
+def detector_names() -> tuple[str, ...]:
+    return tuple(sorted(set(DETECTORS) | set(PLUGINS)))
+
+
+def make_detector(cfg, width: int, height: int):
+    """(detector, needs_events) for ``cfg.detector`` (a DetectConfig)."""
+    if cfg.detector not in DETECTORS and cfg.detector in PLUGINS:
+        import importlib
+
+        try:
+            importlib.import_module(PLUGINS[cfg.detector])
+        except ImportError as exc:
+            raise DetectorError(f"the {cfg.detector} detector is not available: {exc}") from None
+    if cfg.detector not in DETECTORS:
+        raise DetectorError(f"unknown detector {cfg.detector!r} ({', '.join(detector_names())})")
+    factory, needs_events = DETECTORS[cfg.detector]
+    return factory(cfg, width, height), needs_events
+
+
+@dataclass(frozen=True)
+class GridDetector:
+    cfg: object
+
+    def detect(self, hist, cells, window_events=None):
+        c = self.cfg
+        return detect_grid(hist, c.bin_px, c.tau, c.min_cluster_events, cells=cells)
+
+
+@dataclass(frozen=True)
+class DbscanDetector:
+    cfg: object
+
+    def detect(self, hist, cells, window_events=None):
+        c = self.cfg
+        return detect_dbscan(hist, c.bin_px, c.tau, c.min_cluster_events, c.dbscan_eps_px, c.dbscan_min_samples,
+                             cells=cells)
+
+
+register_detector("grid", lambda cfg, w, h: GridDetector(cfg))
+register_detector("dbscan", lambda cfg, w, h: DbscanDetector(cfg))
+
+
+class DetectStage:
+    """Stage 2: a sparse sliding histogram over the detection window (per step only the touched
+    cells are added, and subtracted when the step leaves the window), then the registered detector,
+    then the LED-sized clusters, heaviest first, at most ``max_clusters``.
+
+    ``run(det) -> (clusters, over_P)``: ``over_P`` when more candidates than P were found."""
+
+    def __init__(self, cfg, width: int, height: int, n_hist: int):
+        self.cfg, self.n_hist = cfg, n_hist
+        self.detector, self.needs_events = make_detector(cfg, width, height)
+        w, h = -(-width // cfg.bin_px), -(-height // cfg.bin_px)
+        self.hist = np.zeros((h, w), dtype=np.int32)
+        self.steps: deque = deque()  # (cells, counts) of each step in the window
+        self.window: deque = deque()  # the window's events (detectors that read them)
+
+    def run(self, det: np.ndarray) -> tuple[list[Cluster], bool]:
+        cfg = self.cfg
+        flat = self.hist.reshape(-1)
+        w = self.hist.shape[1]
+        k = (det["y"].astype(np.int64) // cfg.bin_px) * w + det["x"].astype(np.int64) // cfg.bin_px
+        cells, counts = np.unique(k, return_counts=True)
+        flat[cells] += counts.astype(np.int32)
+        self.steps.append((cells, counts))
+        if len(self.steps) > self.n_hist:
+            old_cells, old_counts = self.steps.popleft()
+            flat[old_cells] -= old_counts.astype(np.int32)
+        live = np.unique(np.concatenate([c for c, _ in self.steps]))
+        if live.size == 0:
+            return [], False
+        win = None
+        if self.needs_events:
+            self.window.append(det)
+            if len(self.window) > self.n_hist:
+                self.window.popleft()
+            win = np.concatenate(self.window)
+        clusters = self.detector.detect(self.hist, live, win)
+        over = len(clusters) > cfg.leds
+        clusters = led_sized(clusters, cfg.max_cluster_radius_px)
+        clusters.sort(key=lambda c: -c.weight)
+        return clusters[: cfg.max_clusters], over

@@ -140,3 +140,26 @@ class HotPixelCensus:
         self.mask |= hot.ravel()
         self.masked_total = int(self.mask.sum())
         self.state.rows[:, 3] = 0
+
+
+class FilterStage:
+    """Stage 1 of the pipeline: per step, the hot-pixel census, the filters, and the optional
+    random downsampling (by ``beta``, seeded by (seed, step index)) of what detection sees.
+
+    ``run(ev, k, t_start) -> (keep_raw, det, outside)``: the mask of events kept for decoding,
+    the events for detection, and the count of events outside the sensor."""
+
+    def __init__(self, cfg, width: int, height: int):
+        self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
+        self.pixels = PixelState(width, height)
+        self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
+
+    def run(self, ev: np.ndarray, k: int, t_start: int):
+        self.hot.tick(t_start)
+        keep_raw, keep_det, outside = filter_events(ev, self.pixels, self.cfg, self.hot)
+        det = ev[keep_det]
+        cfg = self.cfg
+        if cfg.beta > 1.0 and det.size:
+            rng = np.random.default_rng([cfg.seed, k])
+            det = det[rng.random(det.size) < 1.0 / cfg.beta]
+        return keep_raw, det, outside

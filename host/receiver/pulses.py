@@ -20,6 +20,9 @@ chunking does not change the result.
 
 from __future__ import annotations
 
+from collections import deque
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
@@ -34,6 +37,40 @@ NSTATE = 22  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepte
 # S_OSX, S_OSY, S_OSN: sums of x, y and count of the events of accepted strong (off-centre) bursts
 
 
+BLOCK_SHIFT = 3  # the coarse table marks blocks of BLOCK_PX x BLOCK_PX pixels that hold a track's disc
+BLOCK_PX = 1 << BLOCK_SHIFT
+
+# the kernel's parameter record (``PulseParams.kernel_params``): int64, by these indices
+P_WIDTH, P_COARSE_W, P_BURST_US, P_BURST_MIN, P_STRONG_MIN, P_T_ON, P_T_P, P_GUARD_US, P_GOOD_US = range(9)
+NPARAM = 9
+
+
+@dataclass(frozen=True)
+class PulseParams:
+    """What the edge kernel needs, resolved (µs, px)."""
+
+    width: int  # sensor width: labels are indexed y * width + x
+    burst_us: int
+    burst_min: int
+    strong_min: int
+    t_on: int
+    t_p: int
+    guard_us: int
+    good_us: int
+
+    @property
+    def coarse_w(self) -> int:
+        """Blocks per row of the coarse table."""
+        return -(-self.width // BLOCK_PX)
+
+    def kernel_params(self) -> np.ndarray:
+        prm = np.zeros(NPARAM, dtype=np.int64)
+        prm[P_WIDTH], prm[P_COARSE_W] = self.width, self.coarse_w
+        prm[P_BURST_US], prm[P_BURST_MIN], prm[P_STRONG_MIN] = self.burst_us, self.burst_min, self.strong_min
+        prm[P_T_ON], prm[P_T_P], prm[P_GUARD_US], prm[P_GOOD_US] = self.t_on, self.t_p, self.guard_us, self.good_us
+        return prm
+
+
 def new_state(n_tracks: int) -> np.ndarray:
     st = np.zeros((n_tracks, NSTATE), dtype=np.int64)
     st[:, S_CAND_T] = -(2**62)
@@ -45,84 +82,86 @@ def new_state(n_tracks: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, offset2, burst_us, burst_min, t_on, t_p,
-             guard_us, good_us, strong_min, out_track, out_t, out_level):
+def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_track, out_t, out_level):
+    width, coarse_w = prm[P_WIDTH], prm[P_COARSE_W]
+    burst_us, burst_min, strong_min = prm[P_BURST_US], prm[P_BURST_MIN], prm[P_STRONG_MIN]
+    t_on, t_p, guard_us, good_us = prm[P_T_ON], prm[P_T_P], prm[P_GUARD_US], prm[P_GOOD_US]
     n_out = 0
     for i in range(t.size):
         if not keep[i]:
             continue
         xi = np.int64(x[i])
         yi = np.int64(y[i])
-        if not coarse[(yi >> 3) * coarse_w + (xi >> 3)]:
-            continue  # no track disc in this 8 x 8 block (a small table that stays in cache)
+        if not coarse[(yi >> BLOCK_SHIFT) * coarse_w + (xi >> BLOCK_SHIFT)]:
+            continue  # no track disc in this block of BLOCK_PX x BLOCK_PX (a small table that stays in cache)
         k = label[yi * width + xi]
         if k < 0:
             continue
         ti = t[i]
         pol = 1 if p[i] > 0 else 0
-        since = ti - state[k, 4]
+        since = ti - state[k, S_LAST_EDGE]
         centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]  # on the LED's own pixels
-        if pol == state[k, 0] and since < t_p - guard_us:
+        if pol == state[k, S_LEVEL] and since < t_p - guard_us:
             if since <= burst_us:
-                state[k, 5] += 1  # size of the burst that made the current edge
+                state[k, S_BURST_N] += 1  # size of the burst that made the current edge
                 if centred:
-                    state[k, 7] += xi
-                    state[k, 8] += yi
-                    state[k, 9] += 1
+                    state[k, S_SX] += xi
+                    state[k, S_SY] += yi
+                    state[k, S_SN] += 1
             continue
-        if pol != state[k, 0] and since < guard_us:
+        if pol != state[k, S_LEVEL] and since < guard_us:
             continue  # late events of the previous transition, still arriving after this edge
-        if state[k, 2] != pol or ti - state[k, 1] > burst_us:
-            state[k, 1] = ti
-            state[k, 2] = pol
-            state[k, 3] = 1
-            state[k, 10] = xi
-            state[k, 11] = yi
-            state[k, 15] = 0
-            state[k, 17] = 0
-            state[k, 18] = 0
+        if state[k, S_CAND_POL] != pol or ti - state[k, S_CAND_T] > burst_us:
+            state[k, S_CAND_T] = ti
+            state[k, S_CAND_POL] = pol
+            state[k, S_CAND_N] = 1
+            state[k, S_CSX] = xi
+            state[k, S_CSY] = yi
+            state[k, S_CN] = 0
+            state[k, S_CCX] = 0
+            state[k, S_CCY] = 0
         else:
-            state[k, 3] += 1
-            state[k, 10] += xi
-            state[k, 11] += yi
-        quarter = state[k, 6] // 64  # a quarter of the mean burst size (mean kept x16)
+            state[k, S_CAND_N] += 1
+            state[k, S_CSX] += xi
+            state[k, S_CSY] += yi
+        quarter = state[k, S_MEAN16] // 64  # a quarter of the mean burst size (mean kept x16)
         need = min(max(quarter, burst_min), 16)
-        if pol == state[k, 0]:
+        if pol == state[k, S_LEVEL]:
             # a second burst of the current level means a missed edge only if it is a real burst,
             # not the slow decay that follows a transition
             need = max(3 * quarter, burst_min)
-        n = state[k, 3]
+        n = state[k, S_CAND_N]
         mid = need // 2 + 1  # the edge time is this event's: a stray event before the burst does not set it
         if n == mid:
-            state[k, 14] = ti
+            state[k, S_CAND_MID] = ti
         on_led = False
         if centred:
-            state[k, 15] += 1
-            state[k, 17] += xi
-            state[k, 18] += yi
-            if state[k, 15] == mid:
-                state[k, 16] = ti
-            on_led = state[k, 15] == need  # need events on the LED's own pixels: its burst
+            state[k, S_CN] += 1
+            state[k, S_CCX] += xi
+            state[k, S_CCY] += yi
+            if state[k, S_CN] == mid:
+                state[k, S_CMID] = ti
+            on_led = state[k, S_CN] == need  # need events on the LED's own pixels: its burst
         # a strong burst (three quarters of the LED's mean burst) counts wherever it lies in the disc:
         # the LED moved
-        strong = n == max(need + 1, (3 * state[k, 6]) // 64, strong_min)
+        strong = n == max(need + 1, (3 * state[k, S_MEAN16]) // 64, strong_min)
         if on_led or strong:
             if on_led:
-                state[k, 7] += state[k, 17]  # the accepted burst's events are the LED's own pixels
-                state[k, 8] += state[k, 18]
-                state[k, 9] += state[k, 15]
-                edge_t = state[k, 16]
+                state[k, S_SX] += state[k, S_CCX]  # the accepted burst's events are the LED's own pixels
+                state[k, S_SY] += state[k, S_CCY]
+                state[k, S_SN] += state[k, S_CN]
+                edge_t = state[k, S_CMID]
             else:
-                state[k, 19] += state[k, 10]  # a strong burst: kept apart (where the LED moved to)
-                state[k, 20] += state[k, 11]
-                state[k, 21] += n
-                edge_t = state[k, 14]
-            level = state[k, 0]
+                state[k, S_OSX] += state[k, S_CSX]  # a strong burst: kept apart (where the LED moved to)
+                state[k, S_OSY] += state[k, S_CSY]
+                state[k, S_OSN] += n
+                edge_t = state[k, S_CAND_MID]
+            level = state[k, S_LEVEL]
             if pol == level:
                 # the opposite edge was missed: insert it at its nominal place
-                fill = state[k, 4] + t_on if pol == 1 else edge_t - t_on
-                if fill <= state[k, 4]:
-                    fill = state[k, 4] + 1
+                fill = state[k, S_LAST_EDGE] + t_on if pol == 1 else edge_t - t_on
+                if fill <= state[k, S_LAST_EDGE]:
+                    fill = state[k, S_LAST_EDGE] + 1
                 if fill >= edge_t:
                     fill = edge_t - 1
                 out_track[n_out] = k
@@ -130,37 +169,145 @@ def _extract(x, y, t, p, keep, coarse, coarse_w, label, width, state, cx, cy, of
                 out_level[n_out] = 1 - pol
                 n_out += 1
                 if pol == 0:
-                    state[k, 12] = -(2**62)  # an inserted rise makes no good pulse
+                    state[k, S_RISE] = -(2**62)  # an inserted rise makes no good pulse
             if pol == 1:
-                state[k, 12] = edge_t
-            elif abs(edge_t - state[k, 12] - t_on) <= good_us:
-                state[k, 13] = edge_t
+                state[k, S_RISE] = edge_t
+            elif abs(edge_t - state[k, S_RISE] - t_on) <= good_us:
+                state[k, S_GOOD] = edge_t
             out_track[n_out] = k
             out_t[n_out] = edge_t
             out_level[n_out] = pol
             n_out += 1
-            if state[k, 5] > 0:  # fold the finished burst into the running mean (x16, weight 1/8)
-                state[k, 6] += (16 * state[k, 5] - state[k, 6]) // 8
-            state[k, 5] = state[k, 3]
-            state[k, 0] = pol
-            state[k, 4] = edge_t
+            if state[k, S_BURST_N] > 0:  # fold the finished burst into the running mean (x16, weight 1/8)
+                state[k, S_MEAN16] += (16 * state[k, S_BURST_N] - state[k, S_MEAN16]) // 8
+            state[k, S_BURST_N] = state[k, S_CAND_N]
+            state[k, S_LEVEL] = pol
+            state[k, S_LAST_EDGE] = edge_t
     return n_out
 
 
-def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, coarse_w: int, label: np.ndarray,
-                  width: int, state: np.ndarray, cx: np.ndarray, cy: np.ndarray, offset_px: np.ndarray,
-                  burst_us: int, burst_min: int, t_on: int, t_p: int, guard_us: int, good_us: int,
-                  strong_min: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: np.ndarray, state: np.ndarray,
+                  cx: np.ndarray, cy: np.ndarray, offset_px: np.ndarray, prm: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(track row, edge time, level) of every edge found in the kept events on labelled pixels;
-    ``coarse`` marks the 8 x 8 pixel blocks (``coarse_w`` per row) that hold any labelled pixel;
-    ``cx``, ``cy``, ``offset_px``: per state row, the track's centre and the radius around it of
-    the LED's own pixels (px). A good pulse (its time kept in ``S_GOOD``) is a rise and a fall,
-    both found from bursts, ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED."""
+    ``coarse`` marks the blocks of ``BLOCK_PX`` x ``BLOCK_PX`` pixels (``coarse_w`` per row) that
+    hold any labelled pixel; ``cx``, ``cy``, ``offset_px``: per state row, the track's centre and
+    the radius around it of the LED's own pixels (px); ``prm``: ``PulseParams.kernel_params()``. A
+    good pulse (its time kept in ``S_GOOD``) is a rise and a fall, both found from bursts,
+    ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED."""
     cap = 2 * int(keep.sum()) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
-    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, coarse, coarse_w, label, width, state, cx, cy,
-                 offset_px * offset_px, burst_us, burst_min, t_on, t_p, guard_us, good_us, strong_min, out_track,
-                 out_t, out_level)
+    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, coarse, label, state, cx, cy, offset_px * offset_px, prm,
+                 out_track, out_t, out_level)
     return out_track[:n], out_t[:n], out_level[:n]
+
+
+class PulseStage:
+    """Stage 4: each live track's disc is painted into a label image, and the kernel turns the kept
+    events on labelled pixels into that track's edges (``extract_edges``). A track born in this
+    step first reads the earlier steps of the detection window too: the events that made it be
+    detected hold its LED's first pulses. One state row per track (``rows``: track id -> row)."""
+
+    def __init__(self, cfg, prm: PulseParams, width: int, height: int, n_hist: int):
+        self.cfg, self.prm, self.width, self.height = cfg, prm, width, height
+        self.kparams = prm.kernel_params()
+        self.n_prev = max(1, n_hist - 1)
+        self.state = new_state(64)
+        # per state row: the track's centre and the radius of the LED's own pixels around it (px)
+        self.cx, self.cy, self.offset = np.zeros(64), np.zeros(64), np.zeros(64)
+        self.rows: dict[int, int] = {}
+        self.label = np.full(width * height, -1, dtype=np.int32)
+        self.coarse = np.zeros(prm.coarse_w * -(-height // BLOCK_PX), dtype=np.bool_)
+        self.prev: deque = deque()  # the (events, keep) of the steps in the detection window before this one
+
+    # -- rows --------------------------------------------------------------------------------
+    def full(self) -> bool:
+        return len(self.rows) >= self.state.shape[0]
+
+    def add_row(self, tid: int) -> int:
+        """A row for a new track (after ``compact`` when the table is full); grows the table when needed."""
+        row = len(self.rows)
+        if row >= self.state.shape[0]:
+            self.state = np.vstack([self.state, new_state(self.state.shape[0])])
+        self.rows[tid] = row
+        return row
+
+    def compact(self, keep: list[int]) -> None:
+        """Keep the rows of the tracks ``keep`` (in that order), forget the others."""
+        state = new_state(max(64, 2 * len(keep)))
+        for new_row, tid in enumerate(keep):
+            state[new_row] = self.state[self.rows[tid]]
+        self.state = state
+        self.rows = {tid: i for i, tid in enumerate(keep)}
+
+    # -- one step ----------------------------------------------------------------------------
+    def run(self, ev: np.ndarray, keep: np.ndarray, tracks: list, born: list, locked: dict, t_us: int):
+        """(rows, times, levels) of the edges of ``tracks`` in this step's events (and, for the
+        ``born`` ones, in the window's earlier steps); ``locked``: track id -> locked at ``t_us``."""
+        parts = []
+        if born and self.prev:
+            painted = self._paint(born, tracks, locked, t_us)
+            for pev, pkeep in self.prev:
+                if pev.size:
+                    parts.append(self._edges(pev, pkeep))
+            self._unpaint(painted)
+        painted = self._paint(tracks, tracks, locked, t_us)
+        if ev.size and painted:
+            parts.append(self._edges(ev, keep))
+        self._unpaint(painted)
+        self.prev.append((ev, keep))
+        if len(self.prev) > self.n_prev:
+            self.prev.popleft()
+        if not parts:
+            z = np.zeros(0, dtype=np.int64)
+            return z, z, np.zeros(0, dtype=np.int8)
+        if len(parts) == 1:
+            return parts[0]
+        return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+
+    def _edges(self, ev: np.ndarray, keep: np.ndarray):
+        return extract_edges(ev, keep, self.coarse, self.label, self.state, self.cx, self.cy, self.offset,
+                             self.kparams)
+
+    def _paint(self, tracks: list, others: list, locked: dict, t_us: int) -> list:
+        """Label the pixels of each track's disc with its state row; returns what to unpaint.
+
+        The radius comes from the track's blob, capped, and is at most 0.45 x the distance to any
+        other track — for a locked track, any other locked track: the clutter near a LED does not
+        shrink its disc. Locked tracks are painted last, so where discs overlap they own the pixels."""
+        cfg, W, H = self.cfg, self.width, self.height
+        painted = []
+        if self.cx.size < self.state.shape[0]:
+            n = self.state.shape[0]
+            self.cx, self.cy, self.offset = np.resize(self.cx, n), np.resize(self.cy, n), np.resize(self.offset, n)
+        xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
+        lock_mask = np.array([locked[tr.id] for tr in others], dtype=bool)
+        index = {tr.id: i for i, tr in enumerate(others)}
+        cw = self.prm.coarse_w
+        for tr in sorted(tracks, key=lambda tr: locked[tr.id]):
+            i = index[tr.id]
+            cx, cy = xy[i]
+            r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
+            near = lock_mask.copy() if locked[tr.id] else np.ones(len(others), dtype=bool)
+            near[i] = False
+            if near.any():
+                r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))
+            row = self.rows[tr.id]
+            self.cx[row], self.cy[row] = cx, cy
+            self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
+            ri = int(np.ceil(r))
+            ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
+            inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < W) & (ys < H)
+            idx = (ys[inside] * W + xs[inside]).astype(np.int64)
+            self.label[idx] = row
+            blocks = (ys[inside] >> BLOCK_SHIFT) * cw + (xs[inside] >> BLOCK_SHIFT)
+            self.coarse[blocks] = True
+            painted.append((idx, blocks))
+        return painted
+
+    def _unpaint(self, painted: list) -> None:
+        for idx, blocks in painted:
+            self.label[idx] = -1
+            self.coarse[blocks] = False

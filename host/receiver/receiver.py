@@ -1,77 +1,46 @@
-"""The streaming receiver: filter -> detect -> track -> extract edges -> decode -> messages.
+"""The streaming receiver, a pipeline of stages run once per step of ``config.step_us`` of event time:
 
-Every stage runs once per step of ``config.step_us`` of event time: step k holds the events with
-k * step <= t < (k + 1) * step and is processed as soon as an event at or after its end arrives
-(or at ``flush``). So feeding all events at once or in any chunks gives the same messages.
-Events older than the step being processed are late: counted (``stats['late_events']``), reported
-as a warning, and dropped. Buffered events out of time order are sorted (counted, warned).
+    filter (filters.FilterStage) -> detect (detect.DetectStage) -> track (track.Tracker)
+      -> pulses (pulses.PulseStage) -> decode (stream_decode.StreamDecoder per track) -> vote (vote.VoteStage)
+
+Step k holds the events with k * step <= t < (k + 1) * step and is processed as soon as an event at
+or after its end arrives (or at ``flush``). So feeding all events at once or in any chunks gives the
+same messages. Time follows events: an idle stretch is jumped over to the next deadline a timeout
+sets or the next event's step (``_skip_idle``). Events older than the step being processed are
+late: counted (``stats['late_events']``), reported as a warning, and dropped. Buffered events out
+of time order are sorted (counted, warned).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from bisect import bisect_right
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
 from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.protocol.codebook import Codebook
-from npulse.protocol.decoder import DecodedCopy, DecodedMessage, vote_across_leds
+from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
-from npulse.protocol.messages import Content
 
 from .config import ReceiverConfig
-from .detect import Cluster, detect_dbscan, detect_grid, led_sized
-from .filters import HotPixelCensus, PixelState, filter_events
-from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, extract_edges, new_state
+from .detect import DetectorError, DetectStage, detector_names
+from .filters import FilterStage
+from .message import Message
+from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, PulseParams, PulseStage
 from .stream_decode import StreamDecoder
 from .track import Track, Tracker
-
+from .vote import VoteStage
 
 DETECTORS = ("grid", "dbscan", "pointnet")
+STAGES = ("filter", "detect", "track", "pulses", "decode", "vote")
 
 
 class ReceiverError(NpulseError):
     pass
-
-
-@dataclass
-class Message:
-    """One decoded message of one track (``kind='led'``), or a mode-1 vote across tracks (``'voted'``)."""
-
-    t_us: int  # stream time at which the receiver emitted it
-    start_us: int
-    end_us: int
-    track: int | None
-    tracks: tuple[int, ...]
-    led_id: int | None
-    symbols: tuple[str | None, ...]
-    content: Content
-    status: str
-    copies: int
-    agree: int
-    copy_symbols: tuple[tuple[str | None, ...], ...] = ()
-    copy_starts: tuple[int, ...] = ()
-    position: tuple[float, float] | None = None  # the track's image position (px) at ``position_us``:
-    # the start of the last copy that carries the message (the track's history entry at or before it)
-    kind: str = "led"
-    reason: str | None = None
-    position_us: int | None = None
-
-    def to_dict(self) -> dict:
-        c = self.content
-        d = {"t_us": self.t_us, "start_us": self.start_us, "end_us": self.end_us, "kind": self.kind,
-             "track": self.track, "tracks": list(self.tracks), "led_id": self.led_id, "status": self.status,
-             "symbols": list(self.symbols), "copies": self.copies, "agree": self.agree,
-             "content": {k: v for k, v in vars(c).items() if v is not None}, "text": c.describe()}
-        if self.position is not None:
-            d["position"] = [round(self.position[0], 2), round(self.position[1], 2)]
-            d["position_us"] = self.position_us
-        if self.reason:
-            d["reason"] = self.reason
-        return d
 
 
 class Receiver:
@@ -79,59 +48,50 @@ class Receiver:
 
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
         cfg = config or ReceiverConfig()
-        if cfg.detector not in DETECTORS:
-            raise ReceiverError(f"unknown detector {cfg.detector!r} ({', '.join(DETECTORS)})")
-        self.learned = None
-        if cfg.detector == "pointnet":
-            try:
-                from npulse.host.learn.detector import PointNetDetector
-            except ImportError as exc:
-                raise ReceiverError(f"the pointnet detector is not available: {exc}") from None
-            self.learned = PointNetDetector.load(cfg.detector_weights)
-        self.det_window: deque[np.ndarray] = deque()
-        # the (events, keep) of the steps in the detection window before the current one
-        self.prev: deque[tuple[np.ndarray, np.ndarray]] = deque()
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
-        self.cfg = cfg
-        link = codebook.link
-        if cfg.jitter_tolerance is not None:
-            link = replace(link, jitter_tolerance=cfg.jitter_tolerance)
-        self.cb = replace(codebook, link=link)
-        if cfg.highpass_us is None:
-            shortest = link.t_p if cfg.scheme == "ascii" else min(link.t_on, link.t_off)
-            cfg = replace(cfg, highpass_us=int(1.5 * shortest))
-            self.cfg = cfg
-        if cfg.highpass_min_us is None:
-            cfg = replace(cfg, highpass_min_us=int(0.5 * min(link.t_on, link.t_off)))
-            self.cfg = cfg
-        self.guard_us = cfg.guard_us if cfg.guard_us is not None else int(0.3 * min(link.t_on, link.t_off))
-        self.pixels = PixelState(cfg.width, cfg.height)
-        self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
-        self.tracker = Tracker(cfg.gate_px, cfg.track_timeout_us, cfg.position_gain, cfg.velocity_gain,
-                               lock_us=cfg.lock_us, tentative_timeout_us=cfg.tentative_timeout_us)
-        self.good_us = int(cfg.good_pulse_tolerance * link.t_on)
-        self.hist_steps: deque[np.ndarray] = deque()
-        self.hist_sum = None
-        self.n_hist = max(1, cfg.detect_window_us // cfg.step_us)
-        self.pulse_state = new_state(64)
-        # per state row: the track's centre and the radius of the LED's own pixels around it (px)
-        self.cx, self.cy, self.offset = np.zeros(64), np.zeros(64), np.zeros(64)
-        self.track_row: dict[int, int] = {}
+        res = cfg.resolve(codebook.link)
+        self.res = res
+        # the config as run: the high-pass bounds resolved (reported in summaries)
+        self.cfg = cfg = replace(cfg, highpass_us=res.highpass_us, highpass_min_us=res.highpass_min_us)
+        self.cb = replace(codebook, link=res.link)
+        self.n_hist = res.n_hist
+        self.guard_us, self.good_us = res.guard_us, res.good_us
+        W, H = cfg.width, cfg.height
+        try:
+            self.detect = DetectStage(cfg.detect, W, H, res.n_hist)
+        except DetectorError as exc:
+            raise ReceiverError(str(exc)) from None
+        self.filter = FilterStage(cfg.filter, W, H)
+        self.tracker = Tracker(cfg.track)
+        pc = cfg.pulses
+        self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
+                                                 res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
-        self.label = np.full(cfg.width * cfg.height, -1, dtype=np.int32)
-        self.coarse_w = -(-cfg.width // 8)
-        self.coarse = np.zeros(self.coarse_w * -(-cfg.height // 8), dtype=np.bool_)
+        self.vote = VoteStage(self.cb, res.hold_us)
         self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
         self.step = None  # index of the next step to process
-        self.voting: list[Message] = []
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
-                      "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0, "messages": 0}
+                      "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
+                      "messages": 0}
         self.warnings: list[str] = []
         self._warned: set[str] = set()
         self._quiet = 0  # empty steps processed in a row
         self._moved = False  # the last step moved a track outside tracking (settle): run the next one
+        self.stage_s: dict[str, float] | None = None  # per-stage wall time (s) when profiling (``profile()``)
+
+    @property
+    def hot(self):
+        return self.filter.hot
+
+    @property
+    def pixels(self):
+        return self.filter.pixels
+
+    def profile(self) -> None:
+        """Record the wall time of each stage from now on (``stage_s``; ``npulse bench --stages``)."""
+        self.stage_s = {s: 0.0 for s in STAGES}
 
     # -- public API ------------------------------------------------------------------------
     def feed(self, events: np.ndarray) -> list[Message]:
@@ -171,7 +131,7 @@ class Receiver:
         while (self.step + 1) * self.cfg.step_us <= last:
             if self._skip_idle() and (self.step + 1) * self.cfg.step_us > last:
                 break
-            out += self._run_step(final=False)
+            out += self._run_step()
         return out
 
     def flush(self) -> list[Message]:
@@ -181,31 +141,12 @@ class Receiver:
             return out
         while self.chunks:
             self._skip_idle()
-            out += self._run_step(final=False)
-        now = (self.step) * self.cfg.step_us
+            out += self._run_step()
+        now = self.step * self.cfg.step_us
         for tid, dec in self.decoders.items():
             out += self._emit(tid, dec.poll(now, final=True), now)
-        out += self._vote(now, final=True)
+        out += self._count(self.vote.run(now, final=True))
         return out
-
-    # -- one step ----------------------------------------------------------------------------
-    def _take_step_events(self) -> np.ndarray:
-        """The buffered events of the current step (views where they lie in one chunk)."""
-        end = (self.step + 1) * self.cfg.step_us
-        parts = []
-        while self.chunks:
-            ev, t = self.chunks[0]
-            i = int(np.searchsorted(t, end, side="left"))
-            if i == t.size:
-                parts.append(ev)
-                self.chunks.popleft()
-                continue
-            parts.append(ev[:i])
-            self.chunks[0] = (ev[i:], t[i:])
-            break
-        if not parts:
-            return np.zeros(0, dtype=EVENT_DTYPE)
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     # -- time follows events -----------------------------------------------------------------
     def _skip_idle(self) -> bool:
@@ -250,185 +191,119 @@ class Receiver:
             if tr.last_good_us is not None:
                 cand.append(after_mid(tr.last_good_us + tk.lock_us))
         for dec in self.decoders.values():
-            if dec.times and len(dec.times) % 2 == 0:
-                cand += [end_reaches(dec.times[-1] + dec.thr_msg), end_reaches(dec.times[-1] + dec.thr_tx)]
-        hold = 2 * S
-        cand += [end_reaches(m.t_us + hold) for m in self.voting]
+            if dec.n and dec.n % 2 == 0:
+                cand += [end_reaches(dec.last + dec.thr_msg), end_reaches(dec.last + dec.thr_tx)]
+        cand += [end_reaches(t) for t in self.vote.deadlines()]
         future = [c for c in cand if c >= self.step]
         return min(future) if future else 2**62
 
-    def _run_step(self, final: bool) -> list[Message]:
-        cfg = self.cfg
+    # -- one step ----------------------------------------------------------------------------
+    def _take_step_events(self) -> np.ndarray:
+        """The buffered events of the current step (views where they lie in one chunk)."""
+        end = (self.step + 1) * self.cfg.step_us
+        parts = []
+        while self.chunks:
+            ev, t = self.chunks[0]
+            i = int(np.searchsorted(t, end, side="left"))
+            if i == t.size:
+                parts.append(ev)
+                self.chunks.popleft()
+                continue
+            parts.append(ev[:i])
+            self.chunks[0] = (ev[i:], t[i:])
+            break
+        if not parts:
+            return np.zeros(0, dtype=EVENT_DTYPE)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def _run_step(self, final: bool = False) -> list[Message]:
+        cfg, prof = self.cfg, self.stage_s
         ev = self._take_step_events()
         end = (self.step + 1) * cfg.step_us
+        mid = end - cfg.step_us // 2
         k = self.step
         self.step += 1
         self.stats["steps"] += 1
         self.stats["steps_run"] += 1
         self._quiet = self._quiet + 1 if ev.size == 0 else 0
-        self.hot.tick(end - cfg.step_us)
-        self.stats["hot_pixels"] = self.hot.masked_total
-        keep_raw, keep_det, outside = filter_events(ev, self.pixels, cfg, self.hot)
+        if prof is not None:
+            t0 = time.perf_counter()
+        # filter
+        keep_raw, det, outside = self.filter.run(ev, k, end - cfg.step_us)
+        self.stats["hot_pixels"] = self.filter.hot.masked_total
         if outside:
             self.stats["out_of_view"] += outside
             self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
-        det = ev[keep_det]
-        if cfg.beta > 1.0 and det.size:
-            rng = np.random.default_rng([cfg.seed, k])
-            det = det[rng.random(det.size) < 1.0 / cfg.beta]
         self.stats["kept_raw"] += int(keep_raw.sum())
         self.stats["kept_detect"] += int(det.size)
-        clusters = self._detect(det)
-        tracks = self.tracker.update(clusters, end - cfg.step_us // 2)
-        out = self._extract(ev, keep_raw, tracks, end)
-        out += self._vote(end, final=False)
-        return out
-
-    def _detect(self, det: np.ndarray) -> list[Cluster]:
-        """Sparse sliding histogram over the last ``detect_window_us``: per step only the touched
-        cells are added (and subtracted when the step leaves the window)."""
-        cfg = self.cfg
-        if self.hist_sum is None:
-            w, h = -(-cfg.width // cfg.bin_px), -(-cfg.height // cfg.bin_px)
-            self.hist_sum = np.zeros((h, w), dtype=np.int32)
-        flat = self.hist_sum.reshape(-1)
-        w = self.hist_sum.shape[1]
-        k = (det["y"].astype(np.int64) // cfg.bin_px) * w + det["x"].astype(np.int64) // cfg.bin_px
-        cells, counts = np.unique(k, return_counts=True)
-        flat[cells] += counts.astype(np.int32)
-        self.hist_steps.append((cells, counts))
-        if len(self.hist_steps) > self.n_hist:
-            old_cells, old_counts = self.hist_steps.popleft()
-            flat[old_cells] -= old_counts.astype(np.int32)
-        live = np.unique(np.concatenate([c for c, _ in self.hist_steps]))
-        if live.size == 0:
-            return []
-        if self.learned is not None:
-            self.det_window.append(det)
-            if len(self.det_window) > self.n_hist:
-                self.det_window.popleft()
-            win = np.concatenate(self.det_window)
-            clusters = self.learned.detect(win["x"], win["y"], win["t"], cfg.width, cfg.height)
-        elif cfg.detector == "grid":
-            clusters = detect_grid(self.hist_sum, cfg.bin_px, cfg.tau, cfg.min_cluster_events, cells=live)
-        else:
-            clusters = detect_dbscan(self.hist_sum, cfg.bin_px, cfg.tau, cfg.min_cluster_events,
-                                     cfg.dbscan_eps_px, cfg.dbscan_min_samples, cells=live)
-        if len(clusters) > cfg.leds:
+        if prof is not None:
+            t1 = time.perf_counter()
+            prof["filter"] += t1 - t0
+        # detect
+        clusters, over = self.detect.run(det)
+        if over:
             self.stats["clusters_over_P"] += 1
             self._warn("clusters", f"more LED candidates than P = {cfg.leds}; all are tracked, noise decodes "
                                    "as invalid")
-        clusters = led_sized(clusters, cfg.max_cluster_radius_px)
-        clusters.sort(key=lambda c: -c.weight)
-        return clusters[: cfg.max_clusters]
+        if prof is not None:
+            t2 = time.perf_counter()
+            prof["detect"] += t2 - t1
+        # track
+        tracks = self.tracker.update(clusters, mid)
+        for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
+            self._row(tr.id)
+            self.track_obj[tr.id] = tr
+        if prof is not None:
+            t3 = time.perf_counter()
+            prof["track"] += t3 - t2
+        # pulses
+        locked = {tr.id: self.tracker.locked(tr, mid) for tr in tracks}
+        born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]
+        rows, times, levels = self.pulses.run(ev, keep_raw, tracks, born, locked, mid)
+        if prof is not None:
+            t4 = time.perf_counter()
+            prof["pulses"] += t4 - t3
+        self._move_tracks(tracks, mid)  # the track stage's second half: LEDs followed by their own bursts
+        if prof is not None:
+            t5 = time.perf_counter()
+            prof["track"] += t5 - t4
+        # decode
+        out = self._decode(rows, times, levels, end)
+        if prof is not None:
+            t6 = time.perf_counter()
+            prof["decode"] += t6 - t5
+        # vote
+        out += self._count(self.vote.run(end, final=False))
+        if prof is not None:
+            prof["vote"] += time.perf_counter() - t6
+        return out
 
     def _row(self, tid: int) -> int:
-        row = self.track_row.get(tid)
+        row = self.pulses.rows.get(tid)
         if row is None:
-            row = len(self.track_row)
-            if row >= self.pulse_state.shape[0]:
+            if self.pulses.full():
                 self._compact()
-                row = len(self.track_row)
-                if row >= self.pulse_state.shape[0]:
-                    self.pulse_state = np.vstack([self.pulse_state, new_state(self.pulse_state.shape[0])])
-            self.track_row[tid] = row
+            row = self.pulses.add_row(tid)
             self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme)
         return row
 
     def _compact(self) -> None:
         """Forget state of tracks that no longer exist (bounded memory on long streams)."""
         live = {tr.id for tr in self.tracker.tracks}
-        keep = [(tid, row) for tid, row in self.track_row.items() if tid in live or self.decoders[tid].times]
-        state = new_state(max(64, 2 * len(keep)))
-        for new_row, (tid, row) in enumerate(keep):
-            state[new_row] = self.pulse_state[row]
-        self.pulse_state = state
-        self.track_row = {tid: i for i, (tid, _) in enumerate(keep)}
-        self.decoders = {tid: self.decoders[tid] for tid, _ in keep}
+        keep = [tid for tid in self.pulses.rows if tid in live or self.decoders[tid].pending]
+        self.pulses.compact(keep)
+        self.decoders = {tid: self.decoders[tid] for tid in keep}
         self.track_obj = {tid: t for tid, t in self.track_obj.items() if tid in self.decoders}
 
-    def _paint(self, tracks: list[Track], others: list[Track], t_us: int) -> list:
-        """Label the pixels of each track's disc with its state row; returns what to unpaint.
-
-        The radius comes from the track's blob, capped, and is at most 0.45 x the distance to any
-        other track — for a locked track, any other locked track: the clutter near a LED does not
-        shrink its disc. Locked tracks are painted last, so where discs overlap they own the pixels."""
-        cfg = self.cfg
-        painted = []
-        if self.cx.size < self.pulse_state.shape[0]:
-            n = self.pulse_state.shape[0]
-            self.cx, self.cy, self.offset = np.resize(self.cx, n), np.resize(self.cy, n), np.resize(self.offset, n)
-        locked = {tr.id: self.tracker.locked(tr, t_us) for tr in others}
-        xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
-        lock_mask = np.array([locked[tr.id] for tr in others], dtype=bool)
-        index = {tr.id: i for i, tr in enumerate(others)}
-        for tr in sorted(tracks, key=lambda tr: locked[tr.id]):
-            i = index[tr.id]
-            cx, cy = xy[i]
-            r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
-            near = lock_mask.copy() if locked[tr.id] else np.ones(len(others), dtype=bool)
-            near[i] = False
-            if near.any():
-                r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))
-            row = self.track_row[tr.id]
-            self.cx[row], self.cy[row] = cx, cy
-            self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
-            ri = int(np.ceil(r))
-            ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
-            inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < cfg.width) & (
-                ys < cfg.height)
-            idx = (ys[inside] * cfg.width + xs[inside]).astype(np.int64)
-            self.label[idx] = row
-            blocks = (ys[inside] >> 3) * self.coarse_w + (xs[inside] >> 3)
-            self.coarse[blocks] = True
-            painted.append((idx, blocks))
-        return painted
-
-    def _unpaint(self, painted: list) -> None:
-        for idx, blocks in painted:
-            self.label[idx] = -1
-            self.coarse[blocks] = False
-
-    def _edges(self, ev: np.ndarray, keep: np.ndarray):
-        cfg = self.cfg
-        return extract_edges(ev, keep, self.coarse, self.coarse_w, self.label, cfg.width, self.pulse_state,
-                             self.cx, self.cy, self.offset, cfg.burst_us, cfg.burst_min, self.cb.link.t_on,
-                             self.cb.link.t_p, self.guard_us, self.good_us, cfg.burst_strong_min)
-
-    def _extract(self, ev: np.ndarray, keep: np.ndarray, tracks: list[Track], end: int) -> list[Message]:
-        """Edges of every track from this step's events. A track born in this step first reads the
-        earlier steps of the detection window too: the events that made it be detected hold its
-        LED's first pulses."""
-        cfg = self.cfg
-        mid = end - cfg.step_us // 2
-        for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
-            self._row(tr.id)
-            self.track_obj[tr.id] = tr
-        parts = []
-        born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]
-        if born and self.prev:
-            painted = self._paint(born, tracks, mid)
-            for pev, pkeep in self.prev:
-                if pev.size:
-                    parts.append(self._edges(pev, pkeep))
-            self._unpaint(painted)
-        painted = self._paint(tracks, tracks, mid)
-        if ev.size and painted:
-            parts.append(self._edges(ev, keep))
-        self._unpaint(painted)
-        self.prev.append((ev, keep))
-        if len(self.prev) > max(1, self.n_hist - 1):
-            self.prev.popleft()
-        if parts:
-            tr_idx = np.concatenate([p[0] for p in parts])
-            t_edge = np.concatenate([p[1] for p in parts])
-        else:
-            tr_idx = np.zeros(0, dtype=np.int64)
-            t_edge = tr_idx
+    def _move_tracks(self, tracks: list[Track], mid: int) -> None:
+        """A locked track follows the centroid of its own burst events (its LED's pixels, else the
+        strong bursts where the LED moved to); one dark in this step moves with the LEDs of its body
+        that pulsed (``Tracker.share``); one no longer locked settles where its motion carried it."""
+        cfg, state, rows = self.cfg, self.pulses.state, self.pulses.rows
         residuals, still = [], []
         moved = False
         for tr in tracks:
-            st = self.pulse_state[self.track_row[tr.id]]
+            st = state[rows[tr.id]]
             if st[S_GOOD] > -(2**61):
                 tr.last_good_us = int(st[S_GOOD])
             locked = self.tracker.locked(tr, mid)
@@ -445,21 +320,27 @@ class Receiver:
                 moved |= self.tracker.settle(tr, mid)
         self.tracker.share(residuals, still, cfg.kite_gain, cfg.kite_px, mid)
         self._moved = moved
-        row_to_tid = {row: tid for tid, row in self.track_row.items()}
-        if tr_idx.size:
-            order = np.argsort(tr_idx, kind="stable")
-            tr_sorted, t_sorted = tr_idx[order], t_edge[order]
-            bounds = np.flatnonzero(np.diff(tr_sorted)) + 1
-            for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [tr_sorted.size]))):
-                self.decoders[row_to_tid[int(tr_sorted[a])]].add(t_sorted[a:b])
+
+    def _decode(self, rows: np.ndarray, times: np.ndarray, levels: np.ndarray, end: int) -> list[Message]:
+        """Each track's new edges to its decoder; what every decoder completes by ``end``."""
+        if rows.size:
+            row_to_tid = {row: tid for tid, row in self.pulses.rows.items()}
+            order = np.argsort(rows, kind="stable")
+            r_sorted, t_sorted, l_sorted = rows[order], times[order], levels[order]
+            bounds = np.flatnonzero(np.diff(r_sorted)) + 1
+            for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [r_sorted.size]))):
+                self.decoders[row_to_tid[int(r_sorted[a])]].add(t_sorted[a:b], l_sorted[a:b])
         out: list[Message] = []
         for tid, dec in list(self.decoders.items()):
-            out += self._emit(tid, dec.poll(end), end)
+            if dec.n:
+                out += self._emit(tid, dec.poll(end), end)
         return out
 
     # -- output ------------------------------------------------------------------------------
     def _emit(self, tid: int, decoded: list[tuple[DecodedMessage, list[DecodedCopy]]], now: int) -> list[Message]:
         out = []
+        if not decoded:
+            return out
         track = next((t for t in self.tracker.tracks if t.id == tid), None)
         need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
@@ -476,12 +357,15 @@ class Receiver:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
                           m.content, status, m.copies, m.agree, tuple(c.symbols for c in copies),
-                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us)
+                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us, replace(m, leds=(tid,)))
             out.append(msg)
-            if m.content.kind in ("value1", "predefined", "text") and m.status == "ok":
-                self.voting.append(replace(msg, status="ok"))
+            self.vote.offer(msg)
         self.stats["messages"] += len(out)
         return out
+
+    def _count(self, msgs: list[Message]) -> list[Message]:
+        self.stats["messages"] += len(msgs)
+        return msgs
 
     @staticmethod
     def _carries(copy: DecodedCopy, symbols: tuple) -> bool:
@@ -501,41 +385,6 @@ class Receiver:
         i = bisect_right(tr.history, t_us, key=lambda h: h[0]) - 1
         t, x, y = tr.history[max(i, 0)]
         return (x, y), t
-
-    def _vote(self, now: int, final: bool) -> list[Message]:
-        """Mode 1: messages of different tracks that overlap in time are voted into one record, once
-        no track can still add to the group (two steps after its last member ended)."""
-        if not self.voting:
-            return []
-        hold = 2 * self.cfg.step_us
-        ready_before = now - hold if not final else None
-        self.voting.sort(key=lambda m: m.start_us)
-        groups: list[list[Message]] = []
-        for m in self.voting:
-            if groups and m.start_us <= max(g.end_us for g in groups[-1]):
-                groups[-1].append(m)
-            else:
-                groups.append([m])
-        out, keep = [], []
-        for g in groups:
-            done = final or max(m.t_us for m in g) <= ready_before
-            if not done:
-                keep += g
-                continue
-            tracks = tuple(sorted({m.track for m in g}))
-            if len(tracks) < 2:
-                continue
-            kinds = {m.content.kind for m in g}
-            if kinds != {"value1"} and len({m.symbols for m in g}) != 1:
-                continue  # different offline messages per LED: mode 2, not a mode-1 broadcast
-            decoded = [DecodedMessage((m.track,), m.start_us, m.end_us, m.symbols, m.content, m.status, m.copies,
-                                      m.agree) for m in g]
-            v = vote_across_leds(self.cb, decoded)[0]
-            out.append(Message(now, v.start_us, v.end_us, None, tracks, None, v.symbols, v.content, v.status,
-                               v.copies, v.agree, (), (), None, "voted", v.reason))
-        self.voting = keep
-        self.stats["messages"] += len(out)
-        return out
 
     def _warn(self, key: str, text: str) -> None:
         if key not in self._warned:

@@ -23,22 +23,35 @@ class StreamDecoder:
         if scheme == "fixed":  # frames can hold long darks: a copy ends when a frame start is empty
             self.thr_msg = L.t_off + cb.frame_periods * L.t_p + L.G / 2
             self.thr_tx = self.thr_msg + (L.G_T - L.G)
-        self.times: list[int] = []
-        self.copies_seen = 0
+        self.parts: list[np.ndarray] = []  # edge times (int64 arrays, in time order) since the last decode
+        self.levels: list[np.ndarray] = []  # their levels (1 rise, 0 fall), as extracted
+        self.n = 0  # edges held
+        self.last = 0  # time of the last edge held
 
-    def add(self, times: np.ndarray) -> None:
-        self.times.extend(times.tolist())
+    @property
+    def pending(self) -> bool:
+        """Whether any edge is held (a decode is pending)."""
+        return self.n > 0
+
+    def add(self, times: np.ndarray, levels: np.ndarray | None = None) -> None:
+        if times.size:
+            self.parts.append(times)
+            if levels is not None:
+                self.levels.append(levels)
+            self.n += int(times.size)
+            self.last = int(times[-1])
 
     def poll(self, now_us: int, final: bool = False) -> list[tuple[DecodedMessage, list[DecodedCopy]]]:
         """Decode what is complete at stream time ``now_us`` (``final``: the stream has ended)."""
-        if not self.times:
+        if not self.n:
             return []
-        n = len(self.times)
-        ends_on = n % 2 == 1
-        dark = now_us - self.times[-1]
+        ends_on = self.n % 2 == 1
+        dark = now_us - self.last
         if not final and (ends_on or dark < self.thr_msg):
             return []
-        edges = np.asarray(self.times, dtype=np.int64)
+        if len(self.parts) > 1:
+            self.parts = [np.concatenate(self.parts)]
+        edges = self.parts[0]
         result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None)
         R = self.cb.link.redundancy
         groups = sorted({c.group for c in result.copies})
@@ -46,7 +59,7 @@ class StreamDecoder:
         in_last = [c for c in result.copies if c.group == last]
         if not (final or dark >= self.thr_tx or len(in_last) >= R):
             return []
-        self.times = []
+        self.parts, self.levels, self.n = [], [], 0
         out = []
         for m in result.messages:
             copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]

@@ -4,11 +4,12 @@ LEDs of one body share their motion, so a LED that is dark moves with the ones t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .config import TrackConfig
 from .detect import Cluster
 
 
@@ -46,21 +47,24 @@ class Track:
 
 
 class Tracker:
-    FOLLOW_MAX_DT_US = 50_000  # a LED's own bursts update its velocity only across gaps shorter than this
+    """Stage 3. Every constant comes from a ``TrackConfig`` (``ReceiverConfig.track``); keyword
+    arguments override its fields (``Tracker(gate_px=12.0)``)."""
 
-    def __init__(self, gate_px: float, timeout_us: int, position_gain: float, velocity_gain: float,
-                 history_every_us: int = 10_000, lock_us: int = 250_000, merge_px: float = 4.0,
-                 tentative_timeout_us: int = 100_000, reacquire_after_us: int = 200_000):
-        self.lock_us = lock_us
-        self.tentative_timeout = tentative_timeout_us
-        self.reacquire_after = reacquire_after_us
-        self.merge_px = merge_px
-        self.gate = gate_px
-        self.timeout = timeout_us
-        self.a, self.b = position_gain, velocity_gain
+    def __init__(self, cfg: TrackConfig | None = None, **overrides):
+        cfg = replace(cfg or TrackConfig(), **overrides) if overrides else (cfg or TrackConfig())
+        self.cfg = cfg
+        self.lock_us = cfg.lock_us
+        self.tentative_timeout = cfg.tentative_timeout_us
+        self.reacquire_after = cfg.reacquire_after_us
+        self.merge_px = cfg.merge_px
+        self.gate = cfg.gate_px
+        self.timeout = cfg.timeout_us
+        self.a, self.b = cfg.position_gain, cfg.velocity_gain
+        self.follow_max_dt = cfg.follow_max_dt_us  # a LED's own bursts update its velocity only across gaps shorter than this
+        self.correct_max_dt = cfg.correct_max_dt_us  # ... clusters, across gaps shorter than this
         self.tracks: list[Track] = []
         self.next_id = 0
-        self.history_every = history_every_us
+        self.history_every = cfg.history_every_us
 
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
@@ -139,7 +143,7 @@ class Tracker:
         """Move a track towards the centroid of the events that made its edges in this step (at
         ``t_us``), with the same alpha-beta filter as for clusters: a LED on a moving UAV stays
         centred in its disc from pulse to pulse."""
-        self._alpha_beta(tr, x, y, t_us, tr.predict(t_us), self.FOLLOW_MAX_DT_US)
+        self._alpha_beta(tr, x, y, t_us, tr.predict(t_us), self.follow_max_dt)
         tr.last_edge_us = t_us
         if tr.last_good_us is not None:  # a tentative track lives by its clusters only
             tr.last_seen_us = t_us
@@ -152,14 +156,14 @@ class Tracker:
         filter of the body's translation would): each of ``others`` moves by gain x a x the mean
         residual (measurement - prediction, px) of the followed tracks within ``within_px`` of it,
         and its velocity by gain x b x their mean residual over the time since their last update
-        (gaps under ``FOLLOW_MAX_DT_US`` only). Each such track is first carried to ``t_us`` by its
+        (gaps under ``follow_max_dt_us`` only). Each such track is first carried to ``t_us`` by its
         own prediction, so velocities taken up step by step add up as the body's motion does.
         ``residuals`` holds (x, y, rx, ry, dt_us) per followed track."""
         if not residuals or gain <= 0.0:
             return
         res = np.array(residuals, dtype=np.float64)
         dt = res[:, 4]
-        rate = np.where((dt > 0) & (dt < self.FOLLOW_MAX_DT_US), 1.0 / np.maximum(dt, 1.0), 0.0)
+        rate = np.where((dt > 0) & (dt < self.follow_max_dt), 1.0 / np.maximum(dt, 1.0), 0.0)
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
             if near.any():
@@ -201,7 +205,7 @@ class Tracker:
             tr.reacquired_us = t_us
             every = 0
         else:
-            self._alpha_beta(tr, c.x, c.y, t_us, pred, 200_000)
+            self._alpha_beta(tr, c.x, c.y, t_us, pred, self.correct_max_dt)
             every = self.history_every
         tr.last_seen_us = t_us
         tr.hits += 1

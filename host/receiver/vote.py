@@ -1,0 +1,60 @@
+"""Stage 6: the vote across LEDs (mode 1). Messages of different tracks that overlap in time are
+voted into one record (the protocol's ``vote_across_leds``), once no track can still add to the
+group: ``hold_us`` after its last member was emitted."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from npulse.protocol.codebook import Codebook
+from npulse.protocol.decoder import vote_across_leds
+
+from .message import Message
+
+VOTED_KINDS = ("value1", "predefined", "text")  # contents a mode-1 broadcast can carry
+
+
+class VoteStage:
+    def __init__(self, cb: Codebook, hold_us: int):
+        self.cb, self.hold_us = cb, hold_us
+        self.pending: list[Message] = []
+
+    def offer(self, msg: Message) -> None:
+        """Take part in the vote: a per-LED message whose copies decoded ``ok`` (even when it was
+        marked incomplete for too few agreeing copies: the other LEDs may confirm it)."""
+        d = msg.decoded
+        if d is not None and d.content.kind in VOTED_KINDS and d.status == "ok":
+            self.pending.append(replace(msg, status="ok"))
+
+    def deadlines(self) -> list[int]:
+        """Stream times at which a group may close (for the idle jump)."""
+        return [m.t_us + self.hold_us for m in self.pending]
+
+    def run(self, now: int, final: bool) -> list[Message]:
+        if not self.pending:
+            return []
+        ready_before = now - self.hold_us if not final else None
+        self.pending.sort(key=lambda m: m.start_us)
+        groups: list[list[Message]] = []
+        for m in self.pending:
+            if groups and m.start_us <= max(g.end_us for g in groups[-1]):
+                groups[-1].append(m)
+            else:
+                groups.append([m])
+        out, keep = [], []
+        for g in groups:
+            done = final or max(m.t_us for m in g) <= ready_before
+            if not done:
+                keep += g
+                continue
+            tracks = tuple(sorted({m.track for m in g}))
+            if len(tracks) < 2:
+                continue
+            kinds = {m.content.kind for m in g}
+            if kinds != {"value1"} and len({m.symbols for m in g}) != 1:
+                continue  # different offline messages per LED: mode 2, not a mode-1 broadcast
+            v = vote_across_leds(self.cb, [m.decoded for m in g])[0]
+            out.append(Message(now, v.start_us, v.end_us, None, tracks, None, v.symbols, v.content, v.status,
+                               v.copies, v.agree, (), (), None, "voted", v.reason, None, v))
+        self.pending = keep
+        return out
