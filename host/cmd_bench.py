@@ -6,7 +6,10 @@
    million events per second of wall time.
 3. Latency: for every ok message, stream time of its emission minus the end of its last pulse
    period (the bound is G + 2 ms); plus the wall time of the receiver's steps (p50, p99, max), which
-   adds to it when running live.
+   adds to it when running live; peak RSS of the process that reads and decodes (the EVT 3.0
+   bench and the simulation run in a child process).
+4. ``--stages``: each stage's share of the end-to-end wall time (filter, detect, track, pulses,
+   decode, vote, reading the file, the rest).
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ import os
 import resource
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -51,19 +56,28 @@ class _TimedReceiver(Receiver):
         return out
 
 
-def run(args) -> int:
+def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str):
+    """(EVT 3.0 decode kernel speed, the simulation's truth), the simulation written to ``path``."""
     from npulse.host.events.bench import bench_evt3
     from npulse.host.sim import write_simulation
 
+    evt3 = bench_evt3(n_events=evt3_events, repeat=3)
+    return evt3, write_simulation(scenario, seed, duration, Path(path))
+
+
+def run(args) -> int:
     cb = Paper90Codec.codebook()
-    evt3 = bench_evt3(n_events=args.evt3_events, repeat=3)
     tmpdir = None
     if args.keep:
         path = Path(args.keep)
     else:
         tmpdir = tempfile.TemporaryDirectory()
         path = Path(tmpdir.name) / "bench.raw"
-    truth = write_simulation(args.scenario, args.seed, args.duration, path)
+    # the EVT 3.0 kernel bench and the simulation run in a child process, so that this process's
+    # peak RSS is the receiver's (with the reader), not the simulator's
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        evt3, truth = pool.submit(_prepare, args.evt3_events, args.scenario, args.seed, args.duration,
+                                  str(path)).result()
     n_file = int(truth["events_file"]["count"])
     size = os.path.getsize(path)
     # warm the numba kernels on a short prefix so compile time is not measured
@@ -104,7 +118,7 @@ def run(args) -> int:
         "latency_bound_us": cb.link.G + 2000,
         "step_wall_us": {"p50": float(np.percentile(steps, 50)), "p99": float(np.percentile(steps, 99)),
                          "max": float(steps.max())},
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,  # this process: reader + receiver
         "steps": rx.stats["steps"], "steps_run": rx.stats["steps_run"],
         "read_s": read_s, "ratio_end_to_end_vs_evt3_kernel": n / wall / 1e6 / evt3["kernel_mev_s"],
     }

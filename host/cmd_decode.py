@@ -39,15 +39,19 @@ def receiver_for(args, meta: dict) -> Receiver:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("decode", help="decode LED messages from an event file")
-    p.add_argument("file")
+    p = sub.add_parser("decode", help="decode LED messages from event files")
+    p.add_argument("file", nargs="+", help="event file(s); several are decoded as a batch (--jobs, --scheduler)")
     add_receiver_args(p)
     p.add_argument("--json", action="store_true", help="JSON lines, one per message, then a summary")
+    p.add_argument("--jobs", type=int, default=1, help="batch: decode files in parallel on a local Dask cluster "
+                   "of N worker processes (default 1); the output does not depend on it")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                   help="batch: decode on the Dask scheduler at this address (its workers need npulse and the files)")
     p.set_defaults(func=run)
 
 
-def decode_file(args, on_message) -> Receiver:
-    with iter_events(args.file, fmt=args.fmt) as stream:
+def decode_file(args, on_message, path=None) -> Receiver:
+    with iter_events(path or args.file, fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
         for chunk in stream:
             for m in rx.feed(chunk):
@@ -55,6 +59,14 @@ def decode_file(args, on_message) -> Receiver:
         for m in rx.flush():
             on_message(m)
     return rx
+
+
+def _decode_one(job):
+    """One file of a batch: (messages, receiver stats, warnings, config as run, fingerprint)."""
+    args, path = job
+    msgs: list = []
+    rx = decode_file(args, msgs.append, path)
+    return msgs, dict(rx.stats), list(rx.warnings), rx.cfg.to_dict(), rx.cb.fingerprint
 
 
 def run(args) -> int:
@@ -66,6 +78,10 @@ def run(args) -> int:
             led = f" LED {m.led_id}" if m.led_id else ""
             print(f"{ms(m.start_us):>12}  {who}{led}  {m.status:<10} {m.agree}/{m.copies}  {m.content.describe()}")
 
+    files = args.file
+    if len(files) > 1 or args.jobs > 1 or args.scheduler:
+        return _run_batch(args, files, show)
+    args.file = files[0]
     rx = decode_file(args, show)
     for w in rx.warnings:
         print(f"npulse: warning: {w}", file=sys.stderr)
@@ -76,4 +92,29 @@ def run(args) -> int:
     else:
         print(f"{rx.stats['messages']} messages from {rx.stats['events']} events "
               f"({rx.stats['steps']} steps of {ms(rx.cfg.step_us)})")
+    return 0
+
+
+def _run_batch(args, files: list[str], show) -> int:
+    """Every file decoded on its own receiver (host/sweep.py: serial, a local Dask cluster, or a
+    scheduler); the output is printed in the order of the files, each file's messages then its summary."""
+    from .sweep import fmt_eta, run_jobs
+
+    def progress(r, done, total, eta_s):
+        print(f"npulse: decoded {done}/{total} files, ETA {fmt_eta(eta_s)}", file=sys.stderr)
+
+    results = run_jobs(_decode_one, [(args, f) for f in files], args.jobs, args.scheduler,
+                       progress if len(files) > 1 else None)
+    for path, (msgs, stats, warnings, cfg, fingerprint) in zip(files, results):
+        if not args.json:
+            print(f"== {path}")
+        for m in msgs:
+            show(m)
+        for w in warnings:
+            print(f"npulse: warning: {path}: {w}", file=sys.stderr)
+        if args.json:
+            emit_json({"summary": True, "file": path, "stats": stats, "warnings": warnings, "config": cfg,
+                       "seed": args.seed, "fingerprint": fingerprint})
+        else:
+            print(f"{stats['messages']} messages from {stats['events']} events ({stats['steps']} steps)")
     return 0

@@ -7,13 +7,13 @@ several scenarios, over all of them). The command line that produced a result is
 from __future__ import annotations
 
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 from npulse.protocol.errors import NpulseError
 
 from . import evaluate as E
 from .output import emit_json
+from .sweep import fmt_eta, run_jobs
 
 
 def register(sub) -> None:
@@ -24,8 +24,10 @@ def register(sub) -> None:
     p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
     p.add_argument("--table1", action="store_true", help="every row of the paper's Table I")
     p.add_argument("--markdown", metavar="FILE", help="with --table1: also write the table as markdown")
-    p.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1); the results "
-                   "do not depend on it")
+    p.add_argument("--jobs", type=int, default=1, help="runs in parallel: a local Dask cluster of N worker "
+                   "processes (default 1: in this process); the results do not depend on it")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                   help="run on the Dask scheduler at this address instead (its workers need npulse installed)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -37,19 +39,11 @@ def _run_one(job):
     return replace(r, messages=[], truth={})
 
 
-def _runs(names, seeds, duration, detector, progress, jobs=1):
+def _runs(names, seeds, duration, detector, progress, jobs=1, scheduler=None):
+    """Every (scenario, seed) run, in that order, on Dask (``host/sweep.py``): the results do not
+    depend on ``jobs`` or ``scheduler``."""
     work = [(name, seed, duration, detector) for name in names for seed in range(seeds)]
-    out = []
-    if jobs <= 1:
-        for job in work:
-            out.append(_run_one(job))
-            progress(out[-1])
-        return out
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for r in pool.map(_run_one, work):
-            progress(r)
-            out.append(r)
-    return out
+    return run_jobs(_run_one, work, jobs, scheduler, progress)
 
 
 def run(args) -> int:
@@ -61,12 +55,14 @@ def run(args) -> int:
         raise NpulseError("name at least one scenario (npulse simulate --list), or use --table1")
     cmd = "npulse " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("npulse") else None
 
-    def progress(r):
+    def progress(r, done=None, total=None, eta_s=None):
+        eta = f"  [{done}/{total}, ETA {fmt_eta(eta_s)}]" if done is not None else ""
         print(f"  {r.scenario} seed {r.seed}: SAR {r.score.sar:6.2f} %  MAR {r.score.mar:6.2f} %  "
-              f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s)", file=sys.stderr)
+              f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s){eta}", file=sys.stderr)
 
     if not args.table1:
-        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress, args.jobs)
+        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress, args.jobs,
+                        args.scheduler)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
@@ -78,7 +74,8 @@ def run(args) -> int:
         return 0
     rows = []
     every = [name for row in E.TABLE1 for name in row.scenarios]
-    done = {(r.scenario, r.seed): r for r in _runs(every, args.seeds, args.duration, args.detector, progress, args.jobs)}
+    done = {(r.scenario, r.seed): r for r in _runs(every, args.seeds, args.duration, args.detector, progress, args.jobs,
+                                                          args.scheduler)}
     for row in E.TABLE1:
         rs = [done[(name, seed)] for name in row.scenarios for seed in range(args.seeds)]
         sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])

@@ -109,3 +109,22 @@ def test_far_event_then_more_events_decode():
     ok = [m for m in msgs if m.status == "ok"]
     assert len(ok) == 2 * len([m for m in base if m.status == "ok"])
     assert rx.stats["steps_run"] < 3 * rx.stats["steps_run"] // 2 + 2 * len(SCENE)  # sanity
+
+
+def test_decode_cli_file_with_an_event_an_hour_later(tmp_path):
+    """``npulse decode`` on a real file: one event an hour after the others adds a few steps run."""
+    import json
+
+    from npulse.host.events.npyfmt import write_npy
+    from test_cli import npulse
+
+    hour = int(SCENE["t"][-1]) + 3_600_000_000
+    summaries = []
+    for name, ev in (("base.npy", SCENE), ("far.npy", _far(hour))):
+        write_npy(tmp_path / name, ev)
+        out = npulse("decode", str(tmp_path / name), "--codebook", "codebooks/paper-90.yaml", "--json").stdout
+        lines = [json.loads(x) for x in out.splitlines()]
+        summaries.append((lines[-1], sorted((m["symbols"], m["status"], m["start_us"]) for m in lines[:-1])))
+    (base, msgs0), (far, msgs1) = summaries
+    assert msgs1 == msgs0
+    assert far["stats"]["steps"] > 720_000 and far["stats"]["steps_run"] <= base["stats"]["steps_run"] + 20

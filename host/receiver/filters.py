@@ -77,14 +77,15 @@ def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpa
         if fast:
             for dy in range(-1, 2):
                 yy = yi + dy
-                if yy < 0 or yy >= height:
+                if near or yy < 0 or yy >= height:
                     continue
                 for dx in range(-1, 2):
                     xx = xi + dx
                     if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
                         continue
                     if ti - rows[yy * width + xx, 2] <= neighbour:
-                        near = True
+                        near = True  # one neighbour is enough
+                        break
         rows[k, 2] = ti
         keep_det[i] = near
     return outside
