@@ -204,6 +204,29 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: n
     return out_track[:n], out_t[:n], out_level[:n]
 
 
+@njit(cache=True)
+def _paint_discs(cx, cy, r, rows, width, height, coarse_w, label, coarse, out_idx, out_blocks):
+    """Label the pixels of disc j (centre cx[j], cy[j], radius r[j]: (x - cx)^2 + (y - cy)^2 <= r^2)
+    with rows[j], in order (a later disc owns the pixels it shares with an earlier one), and mark
+    their blocks in ``coarse``; the labelled pixels and blocks go to ``out_idx``, ``out_blocks``."""
+    m = 0
+    for j in range(cx.size):
+        c_x, c_y, rr = cx[j], cy[j], r[j]
+        ri = np.int64(np.ceil(rr))
+        x0, y0 = np.int64(c_x) - ri, np.int64(c_y) - ri
+        for ys in range(y0, np.int64(c_y) + ri + 2):
+            for xs in range(x0, np.int64(c_x) + ri + 2):
+                if (xs - c_x) ** 2 + (ys - c_y) ** 2 <= rr * rr and xs >= 0 and ys >= 0 and xs < width and ys < height:
+                    k = ys * width + xs
+                    label[k] = rows[j]
+                    b = (ys >> BLOCK_SHIFT) * coarse_w + (xs >> BLOCK_SHIFT)
+                    coarse[b] = True
+                    out_idx[m] = k
+                    out_blocks[m] = b
+                    m += 1
+    return m
+
+
 class PulseStage:
     """Stage 4: each live track's disc is painted into a label image, and the kernel turns the kept
     events on labelled pixels into that track's edges (``extract_edges``). A track born in this
@@ -285,8 +308,11 @@ class PulseStage:
         xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
         lock_mask = np.array([locked[tr.id] for tr in others], dtype=bool)
         index = {tr.id: i for i, tr in enumerate(others)}
-        cw = self.prm.coarse_w
-        for tr in sorted(tracks, key=lambda tr: locked[tr.id]):
+        order = sorted(tracks, key=lambda tr: locked[tr.id])
+        n = len(order)
+        pcx, pcy, pr = np.empty(n), np.empty(n), np.empty(n)
+        prow = np.empty(n, dtype=np.int32)
+        for j, tr in enumerate(order):
             i = index[tr.id]
             cx, cy = xy[i]
             r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
@@ -297,14 +323,14 @@ class PulseStage:
             row = self.rows[tr.id]
             self.cx[row], self.cy[row] = cx, cy
             self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
-            ri = int(np.ceil(r))
-            ys, xs = np.mgrid[int(cy) - ri:int(cy) + ri + 2, int(cx) - ri:int(cx) + ri + 2]
-            inside = ((xs - cx) ** 2 + (ys - cy) ** 2 <= r * r) & (xs >= 0) & (ys >= 0) & (xs < W) & (ys < H)
-            idx = (ys[inside] * W + xs[inside]).astype(np.int64)
-            self.label[idx] = row
-            blocks = (ys[inside] >> BLOCK_SHIFT) * cw + (xs[inside] >> BLOCK_SHIFT)
-            self.coarse[blocks] = True
-            painted.append((idx, blocks))
+            pcx[j], pcy[j], pr[j], prow[j] = cx, cy, r, row
+        if n == 0:
+            return painted
+        cap = int(np.sum((2 * np.ceil(pr) + 2) ** 2))
+        idx = np.empty(cap, dtype=np.int64)
+        blocks = np.empty(cap, dtype=np.int64)
+        m = _paint_discs(pcx, pcy, pr, prow, W, H, self.prm.coarse_w, self.label, self.coarse, idx, blocks)
+        painted.append((idx[:m], blocks[:m]))
         return painted
 
     def _unpaint(self, painted: list) -> None:
