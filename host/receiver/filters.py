@@ -47,6 +47,23 @@ class PixelState:
         return self.rows[:, 3]
 
 
+@njit(cache=True, inline="never")
+def _near(rows, xi, yi, ti, width, height, neighbour) -> bool:
+    """Whether one of the 8 neighbours of (xi, yi) kept an event within ``neighbour`` of ``ti``
+    (a function of its own: the main loop stays small)."""
+    for dy in range(-1, 2):
+        yy = yi + dy
+        if yy < 0 or yy >= height:
+            continue
+        for dx in range(-1, 2):
+            xx = xi + dx
+            if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
+                continue
+            if ti - rows[yy * width + xx, 2] <= neighbour:
+                return True
+    return False
+
+
 @njit(cache=True)
 def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpass_min, neighbour, hot, rows,
                    keep_raw, keep_det):
@@ -75,17 +92,7 @@ def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpa
         rows[k, pi] = ti
         near = False
         if fast:
-            for dy in range(-1, 2):
-                yy = yi + dy
-                if near or yy < 0 or yy >= height:
-                    continue
-                for dx in range(-1, 2):
-                    xx = xi + dx
-                    if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
-                        continue
-                    if ti - rows[yy * width + xx, 2] <= neighbour:
-                        near = True  # one neighbour is enough
-                        break
+            near = _near(rows, xi, yi, ti, width, height, neighbour)
         rows[k, 2] = ti
         keep_det[i] = near
     return outside
