@@ -27,7 +27,7 @@ from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
 from .config import ReceiverConfig
-from .detect import DetectorError, DetectStage, detector_names
+from .detect import DetectorError, DetectStage
 from .filters import FilterStage
 from .message import Message
 from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, PulseParams, PulseStage
@@ -35,7 +35,6 @@ from .stream_decode import StreamDecoder
 from .track import Track, Tracker
 from .vote import VoteStage
 
-DETECTORS = ("grid", "dbscan", "pointnet")
 STAGES = ("filter", "detect", "track", "pulses", "decode", "vote")
 
 
