@@ -47,6 +47,23 @@ class PixelState:
         return self.rows[:, 3]
 
 
+@njit(cache=True, inline="never")
+def _near(rows, xi, yi, ti, width, height, neighbour) -> bool:
+    """Whether one of the 8 neighbours of (xi, yi) kept an event within ``neighbour`` of ``ti``
+    (a function of its own: the main loop stays small)."""
+    for dy in range(-1, 2):
+        yy = yi + dy
+        if yy < 0 or yy >= height:
+            continue
+        for dx in range(-1, 2):
+            xx = xi + dx
+            if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
+                continue
+            if ti - rows[yy * width + xx, 2] <= neighbour:
+                return True
+    return False
+
+
 @njit(cache=True)
 def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpass_min, neighbour, hot, rows,
                    keep_raw, keep_det):
@@ -75,16 +92,7 @@ def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpa
         rows[k, pi] = ti
         near = False
         if fast:
-            for dy in range(-1, 2):
-                yy = yi + dy
-                if yy < 0 or yy >= height:
-                    continue
-                for dx in range(-1, 2):
-                    xx = xi + dx
-                    if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
-                        continue
-                    if ti - rows[yy * width + xx, 2] <= neighbour:
-                        near = True
+            near = _near(rows, xi, yi, ti, width, height, neighbour)
         rows[k, 2] = ti
         keep_det[i] = near
     return outside
@@ -140,3 +148,26 @@ class HotPixelCensus:
         self.mask |= hot.ravel()
         self.masked_total = int(self.mask.sum())
         self.state.rows[:, 3] = 0
+
+
+class FilterStage:
+    """Stage 1 of the pipeline: per step, the hot-pixel census, the filters, and the optional
+    random downsampling (by ``beta``, seeded by (seed, step index)) of what detection sees.
+
+    ``run(ev, k, t_start) -> (keep_raw, det, outside)``: the mask of events kept for decoding,
+    the events for detection, and the count of events outside the sensor."""
+
+    def __init__(self, cfg, width: int, height: int):
+        self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
+        self.pixels = PixelState(width, height)
+        self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
+
+    def run(self, ev: np.ndarray, k: int, t_start: int):
+        self.hot.tick(t_start)
+        keep_raw, keep_det, outside = filter_events(ev, self.pixels, self.cfg, self.hot)
+        det = ev[keep_det]
+        cfg = self.cfg
+        if cfg.beta > 1.0 and det.size:
+            rng = np.random.default_rng([cfg.seed, k])
+            det = det[rng.random(det.size) < 1.0 / cfg.beta]
+        return keep_raw, det, outside
