@@ -15,6 +15,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from .check import is_prime
 from .errors import CodebookError, EncodeError
 from .yamlsrc import Located, load_located
 
@@ -32,7 +33,7 @@ _LINK_INT_KEYS = (
     "redundancy",
     "leds",
 )
-_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance"}
+_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus"}
 _SYMBOL_KEYS = {"name", "kind", "pulses", "text", "weight"}
 _SENSOR_KEYS = {"code", "name", "unit", "channels"}
 _LED_NAME = re.compile(r"^LED_([1-9][0-9]*)$")
@@ -51,6 +52,7 @@ class Link:
     redundancy: int
     leds: int
     jitter_tolerance: float = 0.3
+    check_modulus: int | None = None  # q of the checked framing (protocol/check.py); None: no check
 
     @property
     def t_p(self) -> int:
@@ -228,6 +230,8 @@ class Codebook:
         """The content that the fingerprint covers (SPEC.md, Fingerprint)."""
         link = {k: getattr(self.link, k) for k in _LINK_INT_KEYS}
         link["jitter_tolerance"] = float(self.link.jitter_tolerance)
+        if self.link.check_modulus is not None:  # absent key: codebooks without a check keep their fingerprint
+            link["check_modulus"] = self.link.check_modulus
         return {
             "modes": list(self.modes),
             "link": link,
@@ -343,6 +347,8 @@ class _Validator:
                     self.fail(item.line, f"mode {m} listed twice")
                 seen.append(m)
             modes = tuple(seen)
+        if link.check_modulus is not None:
+            self.check_modulus(link, symbols, top["link"].children["check_modulus"])
         cb = Codebook(name, link, symbols, sensors, axes, modes, description, source=self.path)
         for i, m in enumerate(modes):
             missing = cb.missing_for_mode(m)
@@ -355,6 +361,8 @@ class _Validator:
         vals: dict[str, Any] = {k: self.integer(kids[k], f"link.{k}", 1) for k in _LINK_INT_KEYS}
         if "jitter_tolerance" in kids:
             vals["jitter_tolerance"] = self.number(kids["jitter_tolerance"], "link.jitter_tolerance", 0.0, 0.49)
+        if "check_modulus" in kids:
+            vals["check_modulus"] = self.integer(kids["check_modulus"], "link.check_modulus", 3, 255)
         link = Link(**vals)
         if link.t_on >= link.t_p:
             self.fail(kids["pulse_on_us"].line, f"pulse_on_us ({link.t_on}) must be < pulse_period_us ({link.t_p})")
@@ -464,6 +472,20 @@ class _Validator:
                     self.fail(item.line, f"message text {s.text!r} also used by {texts[key]!r}")
                 texts[key] = s.name
         return tuple(out)
+
+    def check_modulus(self, link: Link, symbols: tuple[Symbol, ...], node: Located) -> None:
+        """q prime, larger than every within-kind count span (swaps), and fits a fixed frame."""
+        q = link.check_modulus
+        if not is_prime(q):
+            self.fail(node.line, f"link.check_modulus {q} is not a prime")
+        for kind in ("digit", "letter"):  # the kinds of every message of 2+ symbols (SPEC.md, Sect. 3)
+            counts = [s.pulses for s in symbols if s.kind == kind]
+            if counts and max(counts) - min(counts) >= q:
+                self.fail(node.line, f"link.check_modulus {q} must exceed the pulse-count span of kind {kind!r} "
+                                     f"({min(counts)}..{max(counts)}), or swaps of such symbols go undetected")
+        if q > max(s.pulses for s in symbols):
+            self.fail(node.line, f"link.check_modulus {q} exceeds the largest pulse count: a check symbol "
+                                 "would not fit a fixed N-pulse frame")
 
     def check_name(self, kind: str, name: str, line: int, link: Link) -> None:
         if kind == "digit" and name not in tuple("0123456789"):

@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import check
 from .codebook import Codebook
 from .messages import Content, interpret
 from .schemes import effective
@@ -28,7 +29,7 @@ class DecodedCopy:
     group: int  # transmission group on this LED (copies closer than the G_T threshold)
     start_us: int
     end_us: int
-    counts: tuple[int, ...]
+    counts: tuple[int, ...]  # pulses per symbol as received (checked framing: the check symbol last)
     symbols: tuple[str | None, ...]
     status: str
     reason: str | None = None
@@ -85,8 +86,13 @@ class _Bands:
 
 
 def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
-                 end_us: int | None = None) -> DecodeResult:
-    """Decode every LED's edges; ``end_us`` is where observation stopped (None: after the stream)."""
+                 end_us: int | None = None, start_us: int | None = None) -> DecodeResult:
+    """Decode every LED's edges.
+
+    ``end_us`` is where observation stopped, ``start_us`` where it began (None: the stream is
+    taken to begin and end in a long enough dark). A first copy with less than the symbol-gap band
+    of dark after ``start_us`` may have lost its beginning and is ``incomplete`` (SPEC.md, Sect. 5).
+    """
     ecb, timing = effective(cb, scheme)
     result = DecodeResult()
     for led, e in enumerate(edges):
@@ -95,12 +101,38 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
             copies = _dynamic_copies(ecb, led, e, end_us)
         elif timing == "fixed":
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=False)
+        elif ecb.link.check_modulus is not None:
+            copies = [DecodedCopy(led, 0, int(e[0]), int(e[-1]), (), (), INVALID,
+                                  "the ASCII baseline carries no check symbol (checked codebook)")] if e.size else []
         else:
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=True)
+        if start_us is not None and copies and e.size:
+            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us))
         result.copies.extend(copies)
         result.messages.extend(vote_copies(ecb, copies))
     result.messages.sort(key=lambda m: (m.start_us, m.leds))
     return result
+
+
+def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
+    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band."""
+    bands = _Bands.of(cb)
+    limit = bands.t_off + bands.B + bands.j2
+    if dark > limit or first.status == INVALID:
+        return first
+    why = f"only {dark} µs of dark observed before the first copy (needs > {limit} µs): its start may be lost"
+    return replace(first, status=INCOMPLETE, reason="; ".join(r for r in (first.reason, why) if r))
+
+
+def _checked(cb: Codebook, counts: list[int], reasons: list[str]) -> list[int]:
+    """The data counts of a copy; with the checked framing, strips and verifies the check symbol."""
+    q = cb.link.check_modulus
+    if q is None:
+        return counts
+    why = check.verify(counts, q)
+    if why:
+        reasons.append(why)
+    return counts[:-1] if len(counts) >= 2 else counts
 
 
 # -- dynamic N-pulse ---------------------------------------------------------------------------
@@ -145,9 +177,10 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
         for k in (a - 1, b - 1):  # the copy's leading and trailing boundary gaps
             if 0 <= k < dark.size and dark_bad[k]:
                 reasons.append(f"gap {int(dark[k])} µs at {int(falls[k])} µs between copies outside its band")
-        symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in counts)
+        data = _checked(cb, counts, reasons)
+        symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
         if None in symbols:
-            unknown = sorted({c for c, s in zip(counts, symbols) if s is None})
+            unknown = sorted({c for c, s in zip(data, symbols) if s is None})
             reasons.append(f"no symbol has {unknown} pulses")
         last_fall = int(falls[b - 1]) if b - 1 < falls.size else None
         end = (last_fall - bands.t_on + cb.link.t_p) if last_fall is not None else int(rises[b - 1]) + cb.link.t_p
@@ -220,9 +253,10 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
                 symbols = ()
             counts = [ord(c) for c in chars]
         else:
-            symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in counts)
+            data = _checked(cb, counts, reasons) if counts else counts
+            symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
             if None in symbols:
-                reasons.append(f"no symbol has {sorted({c for c, s in zip(counts, symbols) if s is None})} pulses")
+                reasons.append(f"no symbol has {sorted({c for c, s in zip(data, symbols) if s is None})} pulses")
         if i < rises.size:  # classify the gap to the next copy
             gap = int(rises[i]) - end
             nominal_g, nominal_t = bands.G, bands.G_T
@@ -310,7 +344,10 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
         return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.
-    positional = _positional(cs) if len(cs) <= cb.link.redundancy * len(leds) else None
+    # With the checked framing only copies that passed their check are voted: a positional majority
+    # would build a sequence that no copy's check covered.
+    positional = (_positional(cs) if len(cs) <= cb.link.redundancy * len(leds)
+                  and cb.link.check_modulus is None else None)
     if positional is not None:
         content = interpret(cb, positional)
         if content.kind not in (INCOMPLETE, INVALID):

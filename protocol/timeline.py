@@ -17,6 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from . import check
 from .codebook import Codebook
 from .errors import EncodeError, TimelineError
 from .messages import Transmission
@@ -66,20 +67,25 @@ def copy_edges(cb: Codebook, names: Sequence[str], start: int, timing: str) -> t
     """(edges, end e, slot duration T) of one copy of a message starting at ``start`` (µs)."""
     link = cb.link
     parts: list[np.ndarray] = []
+    if timing in ("dynamic", "fixed"):
+        counts = [cb.symbol(n).pulses for n in names]
+        if link.check_modulus is not None:  # the checked framing: one check symbol ends every copy
+            counts.append(check.check_count(counts, link.check_modulus))
     if timing == "dynamic":
         s = start
-        for n in names:
-            p = cb.symbol(n).pulses
+        for p in counts:
             parts.append(symbol_pulse_edges(s, p, link.t_p, link.t_on))
             s += p * link.t_p + link.B
         return _cat(parts), s - link.B, s - start
     if timing == "fixed":
         frame = cb.frame_periods * link.t_p
-        for i, n in enumerate(names):
-            parts.append(symbol_pulse_edges(start + i * frame, cb.symbol(n).pulses, link.t_p, link.t_on))
-        end = start + len(names) * frame
+        for i, p in enumerate(counts):
+            parts.append(symbol_pulse_edges(start + i * frame, p, link.t_p, link.t_on))
+        end = start + len(counts) * frame
         return _cat(parts), end, end - start
     if timing == "ascii":
+        if link.check_modulus is not None:
+            raise EncodeError("the ASCII baseline carries no check symbol: a checked codebook cannot use it")
         text = symbols_to_text(cb, names)
         bits = np.array([b for ch in text for b in ascii_bits(ch)], dtype=np.int8)
         change = np.flatnonzero(np.diff(np.concatenate(([0], bits, [0]))))

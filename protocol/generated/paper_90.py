@@ -126,6 +126,7 @@ class Paper90Codec(GeneratedCodec):
     MESSAGE_GAP_US = 30000
     TRANSMISSION_GAP_US = 100000
     JITTER_US = 300
+    CHECK_MODULUS = None
     REDUNDANCY = 3
     LEDS = 4
     SYMBOL_COUNT = 90

@@ -1,0 +1,81 @@
+"""The checked framing (SPEC.md, Sect. 1, "Checked framing"): one check symbol per message copy.
+
+Rule: a codebook with ``link.check_modulus: q`` (q prime) appends to every message copy of data
+pulse counts x_1..x_n one check symbol of k pulses, 1 <= k <= q, chosen so that
+
+    k * 1 + sum_{i=1..n} x_i * (i + 1)  ==  0   (mod q),      1 <= n <= q - 2.
+
+The weights 1 (check), 2, 3, ..., n + 1 (data) are distinct and non-zero mod q, so any single pulse
+gained or lost in any symbol changes the sum by +-w != 0 and any exchange of two symbols whose
+counts differ by less than q changes it by (w_i - w_j)(x_j - x_i) != 0. Units: pulse counts.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from .errors import EncodeError
+
+
+def is_prime(q: int) -> bool:
+    return q >= 2 and all(q % d for d in range(2, int(q ** 0.5) + 1))
+
+
+def max_data_symbols(q: int) -> int:
+    """Longest message (data symbols) whose weights 2..n+1 stay distinct and non-zero mod q."""
+    return q - 2
+
+
+def weighted_sum(data_counts: Sequence[int], q: int) -> int:
+    """sum x_i * (i + 1) mod q over the data symbols (i = 1..n)."""
+    return sum(int(x) * (i + 2) for i, x in enumerate(data_counts)) % q
+
+
+def check_count(data_counts: Sequence[int], q: int) -> int:
+    """Pulse count k in 1..q of the check symbol for these data pulse counts."""
+    n = len(data_counts)
+    if not 1 <= n <= max_data_symbols(q):
+        raise EncodeError(f"checked framing (modulus {q}) carries 1..{max_data_symbols(q)} symbols, got {n}")
+    k = (-weighted_sum(data_counts, q)) % q
+    return k if k else q
+
+
+def verify(counts: Sequence[int], q: int) -> str | None:
+    """None when ``counts`` (data counts, then the check count) pass the check, else the reason."""
+    if len(counts) < 2:
+        return f"{len(counts)} symbol(s): a checked copy has at least one symbol and the check"
+    data, k = counts[:-1], int(counts[-1])
+    if len(data) > max_data_symbols(q):
+        return f"{len(data)} data symbols: more than the checked framing carries ({max_data_symbols(q)})"
+    if not 1 <= k <= q:
+        return f"check symbol has {k} pulses, outside 1..{q}"
+    if (k + weighted_sum(data, q)) % q:
+        return f"check symbol {k} does not match the message (modulus {q})"
+    return None
+
+
+def undetected_probability(data_counts: Sequence[int], q: int, eps: float) -> float:
+    """P(check passes | some pulse lost) x P(some pulse lost): the undetected-error probability of one copy.
+
+    Model (SPEC.md, Sect. 1): every pulse of every symbol (check included) is lost independently
+    with probability ``eps``; a symbol keeps at least one pulse (a vanished symbol changes the copy's
+    structure and is a separate event). Computed exactly by convolving, over the symbols, the
+    distribution of w_i * l_i mod q (l_i ~ Binomial(x_i, eps) conditioned on l_i < x_i).
+    """
+    from math import comb
+
+    counts = list(data_counts) + [check_count(data_counts, q)]
+    weights = [i + 2 for i in range(len(data_counts))] + [1]
+    dist = [0.0] * q
+    dist[0] = 1.0
+    p_none = 1.0
+    for x, w in zip(counts, weights):
+        pl = [comb(x, l) * eps ** l * (1 - eps) ** (x - l) for l in range(x)]  # l = x (vanished) excluded
+        p_none *= pl[0]
+        new = [0.0] * q
+        for r, pr in enumerate(dist):
+            if pr:
+                for l, p in enumerate(pl):
+                    new[(r + w * l) % q] += pr * p
+        dist = new
+    return dist[0] - p_none
