@@ -102,7 +102,7 @@ def test_figures(tmp_path):
 
 def test_codegen_check_passes_on_the_tree():
     out = npulse("codegen", "--check", "--firmware-codebook", "codebooks/paper-90.yaml",
-                 "codebooks/paper-90.yaml", "codebooks/examples/hello.yaml").stdout
+                 "codebooks/paper-90.yaml", "codebooks/paper-90-checked.yaml", "codebooks/examples/hello.yaml").stdout
     assert "up to date" in out
 
 

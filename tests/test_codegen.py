@@ -14,7 +14,7 @@ from npulse.protocol.generated import CODECS, HelloCodec, Paper90Codec
 
 from protocol_fixtures import HELLO, PAPER90, ROOT
 
-CODEBOOK_ARGS = ["codebooks/paper-90.yaml", "codebooks/examples/hello.yaml"]
+CODEBOOK_ARGS = ["codebooks/paper-90.yaml", "codebooks/paper-90-checked.yaml", "codebooks/examples/hello.yaml"]
 
 
 def test_committed_files_are_current():
