@@ -35,6 +35,22 @@ uint8_t symbol_pulses(uint8_t sym) {
   return NPULSE_READ_U8(&cb::kPulses[sym]);
 }
 
+uint8_t check_pulses(const uint8_t* syms, uint8_t n) {
+  const uint8_t q = cb::kCheckModulus;
+  if (q == 0) return 0;
+  uint16_t sum = 0;  // < q always
+  uint8_t m = 0;     // data symbols with pulses
+  for (uint8_t i = 0; i < n; ++i) {
+    const uint8_t x = symbol_pulses(syms[i]);
+    if (x == 0) continue;
+    ++m;
+    sum = (uint16_t)((sum + (uint16_t)((uint16_t)(x % q) * (uint16_t)((m + 1u) % q))) % q);
+  }
+  if (m == 0 || m > q - 2) return 0;
+  const uint8_t k = (uint8_t)((q - sum) % q);
+  return k ? k : q;
+}
+
 void tx_clear(Transmission& tx, const LinkParams& link) {
   tx.link = link;
   for (uint8_t l = 0; l < kLeds; ++l) tx.n[l] = 0;
@@ -44,6 +60,7 @@ void tx_clear(Transmission& tx, const LinkParams& link) {
 void tx_set_led(Transmission& tx, uint8_t led, const uint8_t* syms, uint8_t n) {
   if (led >= kLeds) return;
   if (n > kMaxSymbols) n = kMaxSymbols;
+  if (cb::kCheckModulus && n > cb::kCheckModulus - 2) n = (uint8_t)(cb::kCheckModulus - 2);  // checked: <= q - 2
   for (uint8_t i = 0; i < n; ++i) tx.sym[led][i] = syms[i];
   tx.n[led] = n;
 }
@@ -65,6 +82,8 @@ void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
   idx_ = 0;
   end_ = 0;
   done_ = false;
+  in_check_ = false;
+  check_ = check_pulses(syms, n);
   tp_ = p->t_on + p->t_off;
   frame_ = (uint32_t)p->n_frame * tp_;
   sym_start_ = 0;
@@ -75,10 +94,14 @@ void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
 // any (only unknown indices, or empty) gives no edges and end 0.
 void LedEdgeGen::load_symbol() {
   uint8_t pulses = 0;
-  while (idx_ < n_ && (pulses = symbol_pulses(syms_[idx_])) == 0) ++idx_;
-  if (idx_ >= n_) {
-    done_ = true;
-    return;
+  if (in_check_) {
+    pulses = check_;
+  } else {
+    while (idx_ < n_ && (pulses = symbol_pulses(syms_[idx_])) == 0) ++idx_;
+    if (idx_ >= n_) {
+      done_ = true;
+      return;
+    }
   }
   pulses_left_ = pulses;
   pulse_start_ = sym_start_;
@@ -92,12 +115,13 @@ void LedEdgeGen::finish_symbol() {
   const uint32_t slot_end = p_->scheme == SCHEME_FIXED ? sym_start_ + frame_ : pulse_start_;
   uint8_t j = (uint8_t)(idx_ + 1);
   while (j < n_ && symbol_pulses(syms_[j]) == 0) ++j;
-  if (j < n_) {  // next symbol of this copy
-    idx_ = j;
+  if (j < n_ || (j >= n_ && check_ && !in_check_)) {  // next symbol of this copy, or its check symbol
+    if (j < n_) idx_ = j; else in_check_ = true;
     sym_start_ = p_->scheme == SCHEME_FIXED ? slot_end : slot_end + p_->b;
     load_symbol();
     return;
   }
+  in_check_ = false;
   // copy end e = slot_end (SPEC Sect. 4 rule 1); next copy at e + G (rule 2)
   end_ = slot_end;
   if (++copy_ >= p_->r) {

@@ -38,6 +38,13 @@ constexpr uint32_t kTimeQuantumUs = 100;
 // Pulse count of a codebook symbol index (0 for an unknown index).
 uint8_t symbol_pulses(uint8_t sym);
 
+// Checked framing (SPEC Sect. 1, cb::kCheckModulus = q != 0): pulses k (1..q) of the check symbol that
+// ends every copy of the message syms[0..n) (unknown indices are skipped, as the edge generator does):
+// k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_m. 0: no check symbol (q == 0,
+// no data symbol, or more than q - 2 of them: tx_set_led truncates a checked message to q - 2 symbols,
+// as it truncates every message to kMaxSymbols).
+uint8_t check_pulses(const uint8_t* syms, uint8_t n);
+
 // One transmission (SPEC Sect. 4): one message per LED, sent R times. n[led] == 0: the LED stays dark.
 struct Transmission {
   LinkParams link;  // timing of this transmission (host changes apply from the next transmission on)
@@ -71,6 +78,8 @@ class LedEdgeGen {
   const LinkParams* p_;
   const uint8_t* syms_;
   uint8_t n_, copy_, idx_, pulses_left_, level_next_;
+  uint8_t check_;            // pulses of the check symbol (0: none), sent after the last data symbol
+  bool in_check_;            // the current symbol is the check symbol
   bool done_;
   uint32_t tp_, frame_;      // t_p, fixed frame length
   uint32_t sym_start_;       // start of the current symbol (slot)
