@@ -36,8 +36,8 @@ uint8_t symbol_pulses(uint8_t sym) {
 }
 
 uint8_t check_pulses(const uint8_t* syms, uint8_t n) {
-  const uint8_t q = cb::kCheckModulus;
-  if (q == 0) return 0;
+  if (cb::kCheckModulus == 0) return 0;
+  const uint8_t q = cb::kCheckModulus ? cb::kCheckModulus : 1;  // never 0 here; keeps % defined for the compiler
   uint16_t sum = 0;  // < q always
   uint8_t m = 0;     // data symbols with pulses
   for (uint8_t i = 0; i < n; ++i) {
