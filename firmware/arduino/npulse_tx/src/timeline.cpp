@@ -35,6 +35,9 @@ uint8_t symbol_pulses(uint8_t sym) {
   return NPULSE_READ_U8(&cb::kPulses[sym]);
 }
 
+// checked framing: at most q - 2 data symbols (SPEC Sect. 1); unchecked: no further limit
+constexpr uint8_t kMaxCheckedSymbols = cb::kCheckModulus >= 3 ? (uint8_t)(cb::kCheckModulus - 2) : kMaxSymbols;
+
 uint8_t check_pulses(const uint8_t* syms, uint8_t n) {
   if (cb::kCheckModulus == 0) return 0;
   const uint8_t q = cb::kCheckModulus ? cb::kCheckModulus : 1;  // never 0 here; keeps % defined for the compiler
@@ -46,7 +49,7 @@ uint8_t check_pulses(const uint8_t* syms, uint8_t n) {
     ++m;
     sum = (uint16_t)((sum + (uint16_t)((uint16_t)(x % q) * (uint16_t)((m + 1u) % q))) % q);
   }
-  if (m == 0 || m > q - 2) return 0;
+  if (m == 0 || m > kMaxCheckedSymbols) return 0;
   const uint8_t k = (uint8_t)((q - sum) % q);
   return k ? k : q;
 }
@@ -60,7 +63,7 @@ void tx_clear(Transmission& tx, const LinkParams& link) {
 void tx_set_led(Transmission& tx, uint8_t led, const uint8_t* syms, uint8_t n) {
   if (led >= kLeds) return;
   if (n > kMaxSymbols) n = kMaxSymbols;
-  if (cb::kCheckModulus && n > cb::kCheckModulus - 2) n = (uint8_t)(cb::kCheckModulus - 2);  // checked: <= q - 2
+  if (n > kMaxCheckedSymbols) n = kMaxCheckedSymbols;
   for (uint8_t i = 0; i < n; ++i) tx.sym[led][i] = syms[i];
   tx.n[led] = n;
 }
