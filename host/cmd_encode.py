@@ -7,6 +7,7 @@ from npulse.protocol.codebook import Codebook, load_codebook
 from npulse.protocol.errors import EncodeError
 from npulse.protocol.messages import Transmission
 from npulse.protocol.schemes import SCHEMES, effective
+from npulse.protocol.check import check_count
 from npulse.protocol.timeline import build_timeline
 
 from .output import emit_json, ms
@@ -67,7 +68,10 @@ def run(args) -> int:
     for led, names in enumerate(tr.per_led):
         first = next((c for c in tl.copies if c.led == led and c.copy == 0), None)
         last = max((c.end_us for c in tl.copies if c.led == led), default=0)
-        leds.append({"led": led + 1, "symbols": list(names), "pulses": [ecb.symbol(n).pulses for n in names],
+        pulses = [ecb.symbol(n).pulses for n in names]
+        q = cb.link.check_modulus  # checked framing: the check symbol's pulses after the data (SPEC.md 1)
+        leds.append({"led": led + 1, "symbols": list(names), "pulses": pulses,
+                     "check_pulses": check_count(pulses, q) if q is not None and pulses else None,
                      "duration_us": first.slot_us if first else 0, "transmission_end_us": last})
     report = {
         "codebook": cb.name, "fingerprint": cb.fingerprint, "mode": args.mode, "scheme": args.scheme,
@@ -90,13 +94,15 @@ def run(args) -> int:
             continue
         n = len(l["symbols"])
         if args.scheme == "fixed":
-            form = f"{n} frames x {cb.frame_periods} t_p"
+            form = f"{n + (1 if l['check_pulses'] else 0)} frames x {cb.frame_periods} t_p"
         elif args.scheme == "ascii":
             form = "9 t_p per character"
         else:
-            form = f"{sum(l['pulses'])} t_p + {n}B"
+            k = l["check_pulses"] or 0
+            form = f"{sum(l['pulses']) + k} t_p + {n + (1 if k else 0)}B"
         print(f"  LED {l['led']}: {' '.join(l['symbols'])}")
-        print(f"         pulses {l['pulses']}: {form} -> {ms(l['duration_us'])} per copy")
+        check = f" + check {l['check_pulses']}" if l["check_pulses"] else ""
+        print(f"         pulses {l['pulses']}{check}: {form} -> {ms(l['duration_us'])} per copy")
     print(f"duration {ms(report['duration_us'])} per copy; {cb.link.redundancy} copies end at "
           f"{ms(report['transmission_us'])}")
     if args.timeline:
