@@ -211,7 +211,6 @@ def test_bounded_gaps_at_the_stream_start():
 def test_boundary_dark_between_the_classes_is_invalid():
     tl = timeline.build_timeline(CHECKED, [messages.mode3_ids(CHECKED)])
     e = tl.edges[0].copy()
-    second = int(np.flatnonzero(np.diff(e[1::2][:-1]) > 0)[0])  # noqa: F841 (structure only)
     rec = [r for r in tl.copies if r.led == 0]
     shift = e >= rec[1].start_us
     e[shift] += 20_000  # copy gap 31 ms -> 51 ms: neither G nor G_T
