@@ -63,7 +63,7 @@ void tx_clear(Transmission& tx, const LinkParams& link) {
 void tx_set_led(Transmission& tx, uint8_t led, const uint8_t* syms, uint8_t n) {
   if (led >= kLeds) return;
   if (n > kMaxSymbols) n = kMaxSymbols;
-  if (n > kMaxCheckedSymbols) n = kMaxCheckedSymbols;
+  if (cb::kCheckModulus && n > kMaxCheckedSymbols) n = kMaxCheckedSymbols;
   for (uint8_t i = 0; i < n; ++i) tx.sym[led][i] = syms[i];
   tx.n[led] = n;
 }
@@ -85,8 +85,8 @@ void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
   idx_ = 0;
   end_ = 0;
   done_ = false;
-  in_check_ = false;
-  check_ = check_pulses(syms, n);
+  if (cb::kCheckModulus) in_check_ = false;
+  check_ = cb::kCheckModulus ? check_pulses(syms, n) : 0;  // constant 0 in an unchecked build
   tp_ = p->t_on + p->t_off;
   frame_ = (uint32_t)p->n_frame * tp_;
   sym_start_ = 0;
@@ -97,7 +97,7 @@ void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
 // any (only unknown indices, or empty) gives no edges and end 0.
 void LedEdgeGen::load_symbol() {
   uint8_t pulses = 0;
-  if (in_check_) {
+  if (cb::kCheckModulus && in_check_) {
     pulses = check_;
   } else {
     while (idx_ < n_ && (pulses = symbol_pulses(syms_[idx_])) == 0) ++idx_;
@@ -118,13 +118,13 @@ void LedEdgeGen::finish_symbol() {
   const uint32_t slot_end = p_->scheme == SCHEME_FIXED ? sym_start_ + frame_ : pulse_start_;
   uint8_t j = (uint8_t)(idx_ + 1);
   while (j < n_ && symbol_pulses(syms_[j]) == 0) ++j;
-  if (j < n_ || (j >= n_ && check_ && !in_check_)) {  // next symbol of this copy, or its check symbol
+  if (j < n_ || (cb::kCheckModulus && check_ && !in_check_)) {  // next symbol of this copy, or its check symbol
     if (j < n_) idx_ = j; else in_check_ = true;
     sym_start_ = p_->scheme == SCHEME_FIXED ? slot_end : slot_end + p_->b;
     load_symbol();
     return;
   }
-  in_check_ = false;
+  if (cb::kCheckModulus) in_check_ = false;
   // copy end e = slot_end (SPEC Sect. 4 rule 1); next copy at e + G (rule 2)
   end_ = slot_end;
   if (++copy_ >= p_->r) {
