@@ -7,8 +7,8 @@ NPULSE := $(VENV)/bin/npulse
 STAMP  := $(VENV)/.installed
 CODEBOOKS := $(wildcard codebooks/*.yaml codebooks/examples/*.yaml)
 FIRMWARE_CODEBOOK := codebooks/paper-90.yaml
-# extras installed into .venv; CI adds `learn` (torch, CPU) so the learned detector's torch tests run
-EXTRAS ?= test
+# extras installed into .venv (live: ROS 2 bags, dv://; gcs: MAVProxy for its test); CI adds `learn` (torch, CPU) so the learned detector's torch tests run
+EXTRAS ?= test,live,gcs
 
 .PHONY: all venv demo test test-python generate check-generated clean
 

@@ -28,6 +28,7 @@ COMMAND_MODULES = (
     "npulse.host.learn.cli",
     "npulse.host.pose.cli",
     "npulse.host.demo",
+    "npulse.host.sources.cli",
 )
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
-from npulse.host.events.open import iter_events
+from npulse.host.sources import open_source
 from npulse.protocol.codebook import load_codebook
 
 from .output import emit_json, ms
@@ -39,15 +39,16 @@ def receiver_for(args, meta: dict) -> Receiver:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("decode", help="decode LED messages from an event file")
-    p.add_argument("file")
+    p = sub.add_parser("decode", help="decode LED messages from an event source (file, ROS 2 bag, dv://, -)")
+    p.add_argument("file", metavar="SOURCE", help="event file, ROS 2 bag, dv://HOST:PORT, metavision:, or - (stdin)")
+    p.add_argument("--topic", help="ROS 2 bag topic (event_camera_msgs/EventPacket or dvs_msgs/EventArray)")
     add_receiver_args(p)
     p.add_argument("--json", action="store_true", help="JSON lines, one per message, then a summary")
     p.set_defaults(func=run)
 
 
 def decode_file(args, on_message) -> Receiver:
-    with iter_events(args.file, fmt=args.fmt) as stream:
+    with open_source(args.file, topic=getattr(args, "topic", None), fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
         for chunk in stream:
             for m in rx.feed(chunk):

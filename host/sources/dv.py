@@ -1,0 +1,163 @@
+"""``dv://HOST:PORT``: a dv-processing network event stream (what DV and dv-processing servers send),
+read with the ``dv-processing`` package (optional extra ``live``), and ``serve_events`` to send one.
+
+Read: ``dv_processing.io.NetworkReader(HOST, PORT)``; each event batch becomes one chunk
+(timestamp µs -> t, polarity -> p); geometry from the stream's event resolution. The source is live:
+it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``.
+
+Send (``npulse replay FILE --to dv://HOST:PORT``): a ``NetworkWriter`` on HOST:PORT; events go out in
+batches of ``batch_us`` of event time, paced at their own time with ``realtime``. The writer's
+queue is bounded and silently drops packets when full, so a batch is queued only while fewer than
+``max_queued`` (8) wait. dv-processing 2.1
+has no numpy-to-EventStore constructor, so each event is pushed from Python (the replay's speed
+limit; measured in README).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from npulse.host.events.dtype import make_events
+from npulse.host.events.meta import new_meta
+
+from .errors import SourceError, SourceUnavailableError
+
+
+def _dv():
+    try:
+        import dv_processing as dv
+    except ImportError:
+        raise SourceUnavailableError("dv:// needs the 'dv-processing' package (pip install 'npulse[live]')") from None
+    return dv
+
+
+def parse_dv_url(url: str) -> tuple[str, int]:
+    rest = url[len("dv://"):]
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise SourceError(f"{url}: expected dv://HOST:PORT")
+    return host, int(port)
+
+
+class DvSource:
+    live = True
+
+    def __init__(self, url: str, poll_s: float = 0.0002):
+        dv = _dv()
+        self.url = url
+        host, port = parse_dv_url(url)
+        try:
+            self.reader = dv.io.NetworkReader(host, port)
+        except Exception as exc:
+            raise SourceError(f"{url}: cannot connect: {exc}") from None
+        if not self.reader.isEventStreamAvailable():
+            raise SourceError(f"{url}: the server sends no event stream")
+        self.poll_s = poll_s
+        self.meta = new_meta(url, "dv", f"dv-processing network stream ({self.reader.getCameraName()})")
+        w, h = self.reader.getEventResolution()
+        self.meta["geometry"], self.meta["geometry_source"] = [int(w), int(h)], "header"
+        self._closed = False
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> np.ndarray:
+        while not self._closed:
+            try:
+                batch = self.reader.getNextEventBatch()
+            except Exception as exc:  # the connection broke
+                self.meta["error"] = str(exc)
+                break
+            if batch is None:
+                if not self.reader.isRunning():
+                    break
+                time.sleep(self.poll_s)  # nothing queued yet: wait for the next packet
+                continue
+            a = batch.numpy()
+            if not len(a):
+                continue
+            ev = make_events(a["x"], a["y"], a["timestamp"], a["polarity"])
+            self.meta["n_events"] += len(ev)
+            return ev
+        self.meta["complete"] = True
+        raise StopIteration
+
+    def close(self) -> None:
+        self._closed = True
+        self.reader = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class DvServer:
+    """A dv-processing ``NetworkWriter`` on HOST:PORT sending npulse event chunks."""
+
+    def __init__(self, url: str, geometry: tuple[int, int], camera: str = "npulse"):
+        dv = _dv()
+        self.dv = dv
+        host, port = parse_dv_url(url)
+        stream = dv.io.Stream.EventStream(0, "events", camera, (int(geometry[0]), int(geometry[1])))
+        try:
+            self.writer = dv.io.NetworkWriter(host, port, stream)
+        except Exception as exc:
+            raise SourceError(f"{url}: cannot listen: {exc}") from None
+        self.url = url
+        self.max_queued = 8
+        self.sent_events = 0
+        self.sent_batches = 0
+
+    def clients(self) -> int:
+        return int(self.writer.getClientCount())
+
+    def send(self, events: np.ndarray) -> None:
+        store = self.dv.EventStore()
+        push = store.push_back
+        for t, x, y, p in zip(events["t"].tolist(), events["x"].tolist(), events["y"].tolist(),
+                              events["p"].tolist()):
+            push(t, x, y, bool(p))
+        # the writer's queue is bounded and drops packets when full: wait for room first
+        while self.writer.getQueuedPacketCount() >= self.max_queued:
+            time.sleep(0.0005)
+        self.writer.writeEvents(store)
+        self.sent_events += len(events)
+        self.sent_batches += 1
+
+    def drain(self, timeout_s: float = 10.0) -> bool:
+        """Wait until the writer's queue is empty (True) or ``timeout_s`` passed (False)."""
+        end = time.monotonic() + timeout_s
+        while self.writer.getQueuedPacketCount() > 0:
+            if time.monotonic() > end:
+                return False
+            time.sleep(0.005)
+        return True
+
+    def close(self) -> None:
+        self.writer = None
+
+
+def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool = False,
+                 clock=time.monotonic, sleep=time.sleep) -> dict:
+    """Send sorted event chunks in batches of ``batch_us`` of event time; pace at event time with
+    ``realtime`` (a batch leaves when the wall clock reaches its last event's time). Returns counts."""
+    from .rosbag import _packets
+
+    wall0 = t0 = None
+    behind = 0
+    for part in _packets(chunks, batch_us):
+        if realtime:
+            t_last = int(part["t"][-1])
+            if wall0 is None:
+                wall0, t0 = clock(), int(part["t"][0])
+            wait = wall0 + (t_last - t0) / 1e6 - clock()
+            if wait > 0:
+                sleep(wait)
+            elif wait < -batch_us / 1e6:
+                behind += 1
+        server.send(part)
+    return {"events": server.sent_events, "batches": server.sent_batches, "late_batches": behind}
