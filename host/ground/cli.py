@@ -1,10 +1,17 @@
 """``npulse receive SOURCE --codebook FILE [--mavlink-out URL]``: LED messages -> MAVLink (ground side).
 
-SOURCE is an event file (any format ``npulse decode`` reads). Decoded telemetry is published as
-NAMED_VALUE_FLOAT (values: GYRO_X, ATT_ROLL, BATT_VOLT, ...) and STATUSTEXT (predefined and
-spelled messages), with a HEARTBEAT per second of stream time, under ``--sysid`` (default 42),
-component MAV_COMP_ID_ONBOARD_COMPUTER, so QGroundControl / MAVProxy show it. Without
-``--mavlink-out`` the items are printed. ``--realtime`` paces the file at its own event time.
+SOURCE is any event source (host/sources: a file, a ROS 2 bag with ``--topic``, ``dv://HOST:PORT``,
+``metavision:``, ``-`` for EVT 3.0 on stdin). Decoded telemetry is published as MAVLink 2
+(host/ground/publish.py: ATTITUDE, SCALED_IMU, BATTERY_STATUS where the values map,
+NAMED_VALUE_FLOAT otherwise, STATUSTEXT for texts), with a HEARTBEAT per second of stream time,
+under ``--identity`` (default companion: system 1, component 191). Without ``--mavlink-out`` the
+items are printed. ``--realtime`` paces a file at its own event time.
+
+A live source is read into a bounded buffer (``--max-buffer-events``); when the receiver falls
+behind the oldest chunks are dropped, counted and reported (host/sources/live.py). Each decoded
+ok message's latency is reported: ``latency_us`` = its emission (stream) time minus its last
+pulse's event time, ``wall_ms`` = wall time from the arrival of the chunk that completed it to its
+emission (live sources). Ctrl-C prints the counters and exits 130.
 """
 
 from __future__ import annotations
@@ -15,12 +22,12 @@ import time
 import numpy as np
 
 from npulse.host.cmd_decode import add_receiver_args, receiver_for
-from npulse.host.events.open import iter_events
+from npulse.host.sources import DEFAULT_MAX_EVENTS, open_source
 from npulse.host.output import emit_json
 
 from npulse.host.bridge.signals import stop_on_signals
 
-from .mavout import DEFAULT_SYSID, MAV_COMP_ID_ONBOARD_COMPUTER, MavlinkPublisher
+from .publish import IDENTITIES, GroundPublisher
 from .relay import Item, Relay
 
 SLICE_US = 100_000  # events are fed in slices of this much stream time (heartbeats, --realtime pacing)
@@ -33,9 +40,17 @@ def register(sub) -> None:
     add_receiver_args(p)
     p.add_argument("--mavlink-out", metavar="URL",
                    help="publish here: udpout:127.0.0.1:14550 (QGC/MAVProxy), tcp:HOST:PORT, tcpin:..., serial")
-    p.add_argument("--sysid", type=int, default=DEFAULT_SYSID, help=f"MAVLink system id (default {DEFAULT_SYSID})")
-    p.add_argument("--compid", type=int, default=MAV_COMP_ID_ONBOARD_COMPUTER,
-                   help=f"MAVLink component id (default {MAV_COMP_ID_ONBOARD_COMPUTER}, onboard computer)")
+    p.add_argument("--identity", choices=tuple(IDENTITIES), default="companion",
+                   help="companion (default: system 1, component 191) or vehicle (component 1, a quadrotor)")
+    p.add_argument("--sysid", type=int, default=None, help="MAVLink system id (default: the identity's, 1)")
+    p.add_argument("--compid", type=int, default=None, help="MAVLink component id (default: the identity's)")
+    p.add_argument("--mav-type", type=int, default=None, help="HEARTBEAT type (default: the identity's)")
+    p.add_argument("--mavlink-version", type=int, choices=(1, 2), default=2)
+    p.add_argument("--named-values", choices=("unmapped", "all"), default="unmapped",
+                   help="NAMED_VALUE_FLOAT for unmapped values only (default) or for every value too")
+    p.add_argument("--topic", help="ROS 2 bag topic")
+    p.add_argument("--max-buffer-events", type=int, default=DEFAULT_MAX_EVENTS,
+                   help=f"live sources: events buffered before the oldest are dropped (default {DEFAULT_MAX_EVENTS})")
     p.add_argument("--realtime", action="store_true", help="pace the file at its own event time")
     p.add_argument("--json", action="store_true", help="JSON lines: one per published item, then a summary")
     p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
@@ -55,25 +70,37 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    pub = MavlinkPublisher(args.mavlink_out, args.sysid, args.compid) if args.mavlink_out else None
+    pub = GroundPublisher(args.mavlink_out, args.identity, args.sysid, args.compid, args.mav_type,
+                          args.mavlink_version, args.named_values) if args.mavlink_out else None
     items: list[Item] = []
+    latencies: list[dict] = []
     status = 0
 
-    def show(it: Item) -> None:
+    def show(it: Item, lat: dict | None = None) -> None:
         items.append(it)
         if pub is not None:
             pub.publish(it)
         if args.quiet:
             return
         if args.json:
-            emit_json(it.to_dict())
+            emit_json({**it.to_dict(), **(lat or {})})
         else:
             print(f"{it.start_us / 1e6:10.3f} s  {it.source:<6} {it.describe()}", flush=True)
 
-    rx = relay = None
+    def latency(m, stream) -> dict | None:
+        if m.status != "ok":
+            return None
+        d = {"latency_us": int(m.t_us - m.end_us)}
+        arrival = getattr(stream, "last_arrival", None)
+        if arrival is not None:
+            d["wall_ms"] = round((time.monotonic() - arrival) * 1e3, 3)
+        latencies.append(d)
+        return d
+
+    rx = relay = stream = None
     wall0 = t0 = None
     try:
-        with iter_events(args.file, fmt=args.fmt) as stream:
+        with open_source(args.file, topic=args.topic, fmt=args.fmt, max_events=args.max_buffer_events) as stream:
             rx = receiver_for(args, stream.meta)
             relay = Relay(rx.cb)
             for chunk in stream:
@@ -88,15 +115,17 @@ def _run(args) -> int:
                         if wait > 0:
                             time.sleep(wait)
                     for m in rx.feed(part):
+                        lat = latency(m, stream)
                         for it in relay.feed(m):
-                            show(it)
+                            show(it, lat)
                     for it in relay.advance(int(part["t"][-1])):
                         show(it)
                     if pub is not None:
                         pub.stream_time(int(part["t"][-1]))
             for m in rx.flush():
+                lat = latency(m, stream)
                 for it in relay.feed(m):
-                    show(it)
+                    show(it, lat)
             for it in relay.flush():
                 show(it)
     except KeyboardInterrupt:
@@ -111,12 +140,33 @@ def _run(args) -> int:
     summary = {"summary": True, "file": args.file, "published": len(items),
                "values": sum(i.kind == "value" for i in items), "texts": sum(i.kind == "text" for i in items),
                "relay": dict(relay.stats) if relay else {}, "receiver": rx.stats if rx else {},
-               "mavlink_out": args.mavlink_out, "mavlink": pub.stats if pub else None,
-               "sysid": args.sysid, "interrupted": status == 130}
+               "mavlink_out": args.mavlink_out, "mavlink": pub.summary() if pub else None,
+               "sysid": pub.ident["sysid"] if pub else args.sysid, "interrupted": status == 130,
+               "live": (stream.meta.get("live") if stream is not None else None),
+               "latency": _latency_summary(latencies)}
     if args.json:
         emit_json(summary)
     else:
-        out = f" -> {args.mavlink_out} (sysid {args.sysid}): {pub.stats}" if pub else ""
+        out = f" -> {args.mavlink_out} (sysid {pub.ident['sysid']}): {pub.summary()}" if pub else ""
         print(f"summary: {summary['values']} values, {summary['texts']} texts from "
               f"{(rx.stats['messages'] if rx else 0)} decoded messages{out}")
+        if summary["live"]:
+            lv = summary["live"]
+            print(f"live: {lv['received_events']} events received, {lv['dropped_events']} dropped "
+                  f"({lv['dropped_chunks']} chunks, drop-oldest), at most {lv['max_buffered_events']} buffered")
+        if summary["latency"]["n"]:
+            la = summary["latency"]
+            print(f"latency: median {la['median_us']} us of event time over {la['n']} messages"
+                  + (f", median {la['median_wall_ms']} ms wall" if la.get("median_wall_ms") is not None else ""))
     return status
+
+
+def _latency_summary(lat: list[dict]) -> dict:
+    if not lat:
+        return {"n": 0}
+    ev = np.array([d["latency_us"] for d in lat])
+    out = {"n": len(lat), "median_us": int(np.median(ev)), "max_us": int(ev.max())}
+    wall = [d["wall_ms"] for d in lat if "wall_ms" in d]
+    out["median_wall_ms"] = round(float(np.median(wall)), 3) if wall else None
+    out["max_wall_ms"] = round(float(max(wall)), 3) if wall else None
+    return out

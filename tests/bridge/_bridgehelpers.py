@@ -125,3 +125,40 @@ class LoopbackPort:
 
     def close(self) -> None:
         self.closed = True
+
+
+class MavListener:
+    """A UDP socket on 127.0.0.1 parsing MAVLink 1 and 2 with pymavlink's v2.0 common dialect
+    (without touching mavutil's global dialect). ``port`` is bound before anything is sent."""
+
+    def __init__(self):
+        from pymavlink.dialects.v20 import common
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.2)
+        self.port = self.sock.getsockname()[1]
+        self.mav = common.MAVLink(None)
+        self.mav.robust_parsing = True
+        self.msgs: list = []
+        self.peer = None
+
+    def pump(self, idle_s: float = 0.5, total_s: float = 10.0) -> list:
+        """Read until nothing came for ``idle_s`` after the first message (or ``total_s``)."""
+        end = time.monotonic() + total_s
+        last = None
+        while time.monotonic() < end:
+            try:
+                data, self.peer = self.sock.recvfrom(65536)
+            except socket.timeout:
+                if last is not None and time.monotonic() - last > idle_s:
+                    break
+                continue
+            last = time.monotonic()
+            for m in self.mav.parse_buffer(data) or []:
+                if m.get_type() != "BAD_DATA":
+                    self.msgs.append(m)
+        return self.msgs
+
+    def close(self) -> None:
+        self.sock.close()

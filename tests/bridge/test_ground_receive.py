@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from _bridgehelpers import CB, PAPER90_YAML, REAL_TLOG, free_udp_port, render_events, run_cli
+from _bridgehelpers import CB, PAPER90_YAML, REAL_TLOG, MavListener, render_events, run_cli
 from npulse.host.events.open import write_events
 from npulse.protocol.timeline import read_edges_csv
 
@@ -54,23 +54,15 @@ def test_receive_publishes_mavlink_on_udp_loopback(mode1_scene):
     from pymavlink import mavutil
 
     sent, path = mode1_scene
-    port = free_udp_port()
-    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}")  # bound before anything is sent
+    gcs = MavListener()  # bound before anything is sent
     try:
         rc, so, se = run_cli(["receive", path, "--codebook", PAPER90_YAML, "--mavlink-out",
-                              f"udpout:127.0.0.1:{port}", "-q"])
+                              f"udpout:127.0.0.1:{gcs.port}", "-q", "--sysid", "42", "--named-values", "all"])
         assert rc == 0, se
-        got = []
-        end = time.monotonic() + 3
-        while time.monotonic() < end:
-            m = gcs.recv_match(blocking=True, timeout=0.2)
-            if m is None:
-                if got:
-                    break
-                continue
-            got.append(m)
+        got = gcs.pump()
     finally:
         gcs.close()
+    assert got and all(m.get_msgbuf()[0] == 0xFD for m in got)  # MAVLink 2 frames
     vals, texts = _expected(sent)
     nvf = [(m.name, m.value) for m in got if m.get_type() == "NAMED_VALUE_FLOAT"]
     assert [n for n, _ in nvf] == [n for n, _ in vals]
@@ -98,8 +90,8 @@ def test_receive_mode2_pairs_values_with_their_sensor(tmp_path):
 
 
 def test_receive_bad_mavlink_out_is_a_typed_error(mode1_scene):
-    from npulse.host.ground.mavout import MavlinkOutError
+    from npulse.host.ground.publish import GroundOutError
 
     _, path = mode1_scene
-    with pytest.raises(MavlinkOutError):
+    with pytest.raises(GroundOutError):
         run_cli(["receive", path, "--codebook", PAPER90_YAML, "--mavlink-out", "udpout:127.0.0.1:1", "--sysid", "0"])
