@@ -70,6 +70,10 @@ def register(sub) -> None:
                    help="at the end, wait up to S seconds for queued commands (default 10)")
     p.add_argument("--json", action="store_true", help="JSON lines: one per message sent, then the summary")
     p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    p.add_argument("--no-request", action="store_true",
+                   help="live sources: do not send a GCS heartbeat and stream requests (bridge/requests.py)")
+    p.add_argument("--request-rate", type=float, default=10.0, metavar="HZ",
+                   help="rate asked for with SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM (default 10 Hz)")
     p.set_defaults(func=run)
 
 
@@ -113,6 +117,11 @@ def _run(args) -> int:
                          link_timeout_s=args.link_timeout if args.link_timeout > 0 else None)
     sched = Scheduler(channels, args.mode, args.period, events)
     source = MavlinkSource.open(args.mavlink, fast=args.fast, baud=args.mavlink_baud)
+    requester = None
+    if not source.replay and not getattr(args, "no_request", False):
+        from .requests import StreamRequester, needed_messages
+
+        requester = StreamRequester(source.conn, needed_messages(channels), rate_hz=args.request_rate)
     printer = _Printer(args, cb)
     sender = None
     if args.serial:
@@ -129,6 +138,8 @@ def _run(args) -> int:
     t_start = None
     try:
         while True:
+            if requester is not None:
+                requester.pump()
             inputs = source.poll(timeout=0.02)
             if not source.replay:
                 inputs.append(Tick(time.time()))
@@ -162,6 +173,8 @@ def _run(args) -> int:
     summary = {"summary": True, "source": args.mavlink, "mavlink": dict(source.stats),
                "mavlink_receive_errors": source.receive_errors, "schedule": sched.stats.to_dict(),
                "sent": len(planned), "interrupted": status == 130}
+    if requester is not None:
+        summary["requests"] = requester.summary()
     if args.sim:
         from .simout import write_sim
 
