@@ -117,10 +117,10 @@ class DvServer:
 
     def send(self, events: np.ndarray) -> None:
         store = self.dv.EventStore()
-        push = store.push_back
-        for t, x, y, p in zip(events["t"].tolist(), events["x"].tolist(), events["y"].tolist(),
-                              events["p"].tolist()):
-            push(t, x, y, bool(p))
+        push = store.push_back  # a (t, x, y, polarity) tuple per call: the fastest way in 2.1
+        for e in zip(events["t"].tolist(), events["x"].tolist(), events["y"].tolist(),
+                     (events["p"] > 0).tolist()):
+            push(e)
         # the writer's queue is bounded and drops packets when full: wait for room first
         while self.writer.getQueuedPacketCount() >= self.max_queued:
             time.sleep(0.0005)
