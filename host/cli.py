@@ -29,6 +29,7 @@ COMMAND_MODULES = (
     "npulse.host.pose.cli",
     "npulse.host.demo",
     "npulse.host.sources.cli",
+    "npulse.host.view.cli",
 )
 
 
