@@ -29,6 +29,12 @@ def register(sub) -> None:
     p.add_argument("--max-reproj-px", type=float, default=2.0, help="a worse fit is reported as a gap (bad-fit)")
     p.add_argument("--json", action="store_true", help="JSON lines, one per time, then a summary")
     p.add_argument("--plot", metavar="PNG", help="write a top-view plot (the paper's Fig. 8)")
+    p.add_argument("--mavlink-out", metavar="URL",
+                   help="send each good pose as LANDING_TARGET (host/ground/publish.py: MAV_FRAME_BODY_FRD)")
+    p.add_argument("--vision-position", action="store_true",
+                   help="with --mavlink-out: also VISION_POSITION_ESTIMATE (the rig in the camera frame)")
+    p.add_argument("--identity", choices=("companion", "vehicle"), default="companion")
+    p.add_argument("--sysid", type=int, default=None)
     p.set_defaults(func=run)
 
 
@@ -93,6 +99,8 @@ def run(args) -> int:
             line += (f"; yaw {s['yaw_start_deg']:+.1f} -> {s['yaw_end_deg']:+.1f} deg (delta {s['delta_yaw_deg']:+.1f}), "
                      f"altitude {s['altitude_mean_m']:.2f} m (min {s['altitude_min_m']:.2f}, max {s['altitude_max_m']:.2f})")
         print(line)
+    if args.mavlink_out:
+        _publish_poses(args, poses)
     if args.plot:
         from .plot import plot_pose_track
 
@@ -101,3 +109,25 @@ def run(args) -> int:
         except OSError as exc:
             raise PoseError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") from None
     return 0
+
+
+def _publish_poses(args, poses) -> None:
+    """Good poses -> LANDING_TARGET (and VISION_POSITION_ESTIMATE: the rig's position in the
+    camera frame, OpenCV axes, and its roll/pitch/yaw in rad; mapping the camera frame to the
+    vehicle's local frame is the user's: npulse does not know the camera's mounting)."""
+    import math
+
+    from npulse.host.ground.publish import GroundPublisher
+
+    pub = GroundPublisher(args.mavlink_out, args.identity, args.sysid)
+    try:
+        for p in poses:
+            if not p.good:
+                continue
+            pub.stream_time(int(p.t_us))
+            pub.landing_target(int(p.t_us), p.t)
+            if args.vision_position:
+                r, pi, y = p.angles()
+                pub.vision_position(int(p.t_us), p.t, (math.radians(r), math.radians(pi), math.radians(y)))
+    finally:
+        pub.close()
