@@ -114,12 +114,12 @@ def test_stdin_evt3_pipe_decodes_like_the_file(scene):
     lines = [json.loads(x) for x in p.stdout.splitlines()]
     assert lines[:-1] == msgs and lines[-1]["stats"]["events"] == len(ev)
     # without a header: EVT 3.0 words as they come (here: the file's words after its header)
-    body = raw.read_bytes().split(b"% end\n", 1)[-1] if b"% end\n" in raw.read_bytes() else None
-    if body is not None:
-        p = subprocess.run([sys.executable, "-m", "npulse.host.cli", "decode", "-", "--codebook", str(PAPER90_YAML),
-                            "--json"], input=body, capture_output=True, timeout=300)
-        assert p.returncode == 0
-        assert [json.loads(x) for x in p.stdout.splitlines()][:-1] == msgs
+    head, body = raw.read_bytes().split(b"% end\n", 1)  # our writer always closes its header
+    assert head.startswith(b"% evt 3.0")
+    p = subprocess.run([sys.executable, "-m", "npulse.host.cli", "decode", "-", "--codebook", str(PAPER90_YAML),
+                        "--json"], input=body, capture_output=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert [json.loads(x) for x in p.stdout.splitlines()][:-1] == msgs
 
 
 def test_source_kinds_and_spec_errors(tmp_path):
