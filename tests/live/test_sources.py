@@ -188,3 +188,14 @@ def test_metavision_source_needs_openeb():
         with pytest.raises(SourceError, match="OpenEB"):
             open_source("metavision:")
         pytest.skip("OpenEB's Python bindings (metavision_core) are not installed: not on PyPI")
+
+
+@given(st.binary(max_size=4000), st.sampled_from(["evt3", "evt2"]), st.integers(1, 64))
+def test_word_decoder_random_bytes_never_crash(data, fmt, cut):
+    dec = WordDecoder(fmt)
+    parts = [dec.feed(data[i:i + cut]) for i in range(0, len(data), cut)]
+    ev = np.concatenate(parts) if parts else np.empty(0)
+    if len(ev):
+        assert int(ev["x"].min()) >= 0 and int(ev["x"].max()) < 2048 and set(np.unique(ev["p"])) <= {0, 1}
+    ws = 2 if fmt == "evt3" else 4
+    assert dec.words == len(data) // ws and dec.anomalies.get("truncated_tail_bytes", 0) == len(data) % ws
