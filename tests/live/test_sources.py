@@ -167,8 +167,8 @@ def test_dv_network_stream_live_decode(scene):
     pytest.importorskip("dv_processing")
     tmp, ev, path, msgs = scene
     port = free_tcp_port()
-    # 10 ms packets: fewer packets than dv-processing's reader queue holds (it drops silently when full)
-    p = _replay(path, port, "--batch-us", "10000")
+    # 20 ms packets: far fewer packets than dv-processing's reader queue holds (it drops silently when full)
+    p = _replay(path, port, "--batch-us", "20000")
     try:
         got, summary = decode_json(["decode", f"dv://127.0.0.1:{port}", "--codebook", PAPER90_YAML, "--json"])
         out, err = p.communicate(timeout=120)
