@@ -36,6 +36,7 @@ def _read_all(spec, **kw) -> np.ndarray:
 
 @pytest.mark.parametrize("encoding,storage", [("evt3", "mcap"), ("evt2", "sqlite3"), ("dvs", "mcap")])
 def test_rosbag_round_trip_is_bit_identical_and_decodes_the_same(scene, encoding, storage):
+    pytest.importorskip("rosbags", reason="the extra 'live' (rosbags) is not installed")
     tmp, ev, path, msgs = scene
     bag = tmp / f"bag_{encoding}_{storage}"
     rc, so, se = npulse(["export", path, "-o", bag, "--topic", TOPIC, "--encoding", encoding, "--storage", storage,
@@ -54,6 +55,7 @@ def test_rosbag_round_trip_is_bit_identical_and_decodes_the_same(scene, encoding
 
 
 def test_rosbag_wrong_topic_names_the_topics(scene):
+    pytest.importorskip("rosbags", reason="the extra 'live' (rosbags) is not installed")
     tmp, ev, path, _ = scene
     bag = tmp / "bag_topics"
     assert npulse(["export", path, "-o", bag, "--topic", TOPIC])[0] == 0
@@ -66,6 +68,7 @@ def test_rosbag_wrong_topic_names_the_topics(scene):
 
 
 def test_rosbag_unknown_encoding_is_counted_and_skipped(tmp_path):
+    pytest.importorskip("rosbags", reason="the extra 'live' (rosbags) is not installed")
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from npulse.host.sources.rosbag import EVENT_PACKET, typestore
