@@ -248,7 +248,7 @@ def test_sigint_stops_cleanly_with_summary(tmp_path):
     p = subprocess.Popen([sys.executable, "-c", code, "bridge", "--mavlink", f"udpin:127.0.0.1:{port}",
                           "--sim", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(1.5)
+        assert p.stdout.readline().startswith("npulse bridge:")  # running (its banner), not a fixed sleep
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=10)
     finally:
