@@ -131,12 +131,12 @@ def _run(args) -> int:
                             settle_s=max(0.0, args.settle), on_warning=_warn)
     planned = []
     what = (f"{len(channels)} fields" if args.mode == 1 else f"{len(sensors_of(channels))} sensors")
-    if not args.quiet and not args.json:
-        print(f"npulse bridge: {args.mavlink} -> {args.serial or args.sim} ({cb.name} {cb.fingerprint}, mode "
-              f"{args.mode}, {what}, every {args.period:g} s, {args.scheme})", flush=True)
     status = 0
     t_start = None
     try:
+        if not args.quiet and not args.json:  # inside the try: a Ctrl-C right after it still gives 130
+            print(f"npulse bridge: {args.mavlink} -> {args.serial or args.sim} ({cb.name} {cb.fingerprint}, mode "
+                  f"{args.mode}, {what}, every {args.period:g} s, {args.scheme})", flush=True)
         while True:
             if requester is not None:
                 requester.pump()
