@@ -33,6 +33,8 @@ COMMAND_MODULES = (
     "npulse.host.learn.cli",
     "npulse.host.pose.cli",
     "npulse.host.demo",
+    "npulse.host.sources.cli",
+    "npulse.host.view.cli",
 )
 
 

@@ -11,7 +11,7 @@ import sys
 from dataclasses import replace
 
 from npulse.data import resolve
-from npulse.host.events.open import iter_events
+from npulse.host.sources import open_source
 from npulse.protocol.codebook import load_codebook
 
 from .output import emit_json, ms, warn
@@ -41,8 +41,11 @@ def receiver_for(args, meta: dict) -> Receiver:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("decode", help="decode LED messages from event files")
-    p.add_argument("file", nargs="+", help="event file(s); several are decoded as a batch (--jobs, --scheduler)")
+    p = sub.add_parser("decode", help="decode LED messages from an event source (file, ROS 2 bag, dv://, -)")
+    p.add_argument("file", nargs="+", metavar="SOURCE",
+                   help="event file, ROS 2 bag, dv://HOST:PORT, metavision:, or - (stdin); several files are "
+                        "decoded as a batch (--jobs, --scheduler)")
+    p.add_argument("--topic", help="ROS 2 bag topic (event_camera_msgs/EventPacket or dvs_msgs/EventArray)")
     add_receiver_args(p)
     p.add_argument("--json", action="store_true", help="JSON lines, one per message, then a summary")
     p.add_argument("--jobs", type=int, default=1, help="batch: decode files in parallel on a local Dask cluster "
@@ -53,7 +56,7 @@ def register(sub) -> None:
 
 
 def decode_file(args, on_message, path=None) -> Receiver:
-    with iter_events(path or args.file, fmt=args.fmt) as stream:
+    with open_source(path or args.file, topic=getattr(args, "topic", None), fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
         for chunk in stream:
             for m in rx.feed(chunk):

@@ -73,6 +73,10 @@ def register(sub) -> None:
                    help="at the end, wait up to S seconds for queued commands (default 10)")
     p.add_argument("--json", action="store_true", help="JSON lines: one per message sent, then the summary")
     p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    p.add_argument("--no-request", action="store_true",
+                   help="live sources: do not send a GCS heartbeat and stream requests (bridge/requests.py)")
+    p.add_argument("--request-rate", type=float, default=10.0, metavar="HZ",
+                   help="rate asked for with SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM (default 10 Hz)")
     p.set_defaults(func=run)
 
 
@@ -116,6 +120,11 @@ def _run(args) -> int:
                          link_timeout_s=args.link_timeout if args.link_timeout > 0 else None)
     sched = Scheduler(channels, args.mode, args.period, events)
     source = MavlinkSource.open(args.mavlink, fast=args.fast, baud=args.mavlink_baud)
+    requester = None
+    if not source.replay and not getattr(args, "no_request", False):
+        from .requests import StreamRequester, needed_messages
+
+        requester = StreamRequester(source.conn, needed_messages(channels), rate_hz=args.request_rate)
     printer = _Printer(args, cb)
     sender = None
     if args.serial:
@@ -125,16 +134,18 @@ def _run(args) -> int:
                             settle_s=max(0.0, args.settle), on_warning=_warn)
     planned = []
     what = (f"{len(channels)} fields" if args.mode == 1 else f"{len(sensors_of(channels))} sensors")
-    if not args.quiet and not args.json:
-        print(f"npulse bridge: {args.mavlink} -> {args.serial or args.sim} ({cb.name} {cb.fingerprint}, mode "
-              f"{args.mode}, {what}, every {args.period:g} s, {args.scheme})", flush=True)
     status = 0
     t_start = None
     # readiness line (stderr, every mode): the source is open and Ctrl-C now stops cleanly; a test or a
     # supervisor waits for it instead of sleeping
     try:
+        if not args.quiet and not args.json:  # inside the try: a Ctrl-C right after it still gives 130
+            print(f"npulse bridge: {args.mavlink} -> {args.serial or args.sim} ({cb.name} {cb.fingerprint}, mode "
+                  f"{args.mode}, {what}, every {args.period:g} s, {args.scheme})", flush=True)
         print(f"npulse bridge: ready: reading {args.mavlink}", file=sys.stderr, flush=True)
         while True:
+            if requester is not None:
+                requester.pump()
             inputs = source.poll(timeout=0.02)
             if not source.replay:
                 inputs.append(Tick(time.time()))
@@ -172,6 +183,8 @@ def _run(args) -> int:
     summary = {"summary": True, "source": args.mavlink, "mavlink": dict(source.stats),
                "mavlink_receive_errors": source.receive_errors, "schedule": sched.stats.to_dict(),
                "sent": len(planned), "interrupted": status == 130}
+    if requester is not None:
+        summary["requests"] = requester.summary()
     if args.sim:
         from .simout import write_sim
 
