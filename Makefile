@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 NPULSE := $(VENV)/bin/npulse
 STAMP  := $(VENV)/.installed
-CODEBOOKS := $(wildcard codebooks/*.yaml codebooks/examples/*.yaml)
+CODEBOOKS := $(wildcard codebooks/*.yaml codebooks/examples/*.yaml codebooks/fast/*.yaml)
 FIRMWARE_CODEBOOK := codebooks/paper-90.yaml
 # extras installed into .venv; CI adds `learn` (torch, CPU) so the learned detector's torch tests run
 EXTRAS ?= test

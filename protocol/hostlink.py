@@ -75,6 +75,41 @@ BODIES = {
 }
 SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 
+# The firmware's SET_TIMING rule (SPEC.md Sect. 6; firmware src/timeline.h link_params_valid):
+# t_p and t_on multiples of 10 µs, and gcd(t_on, t_p - t_on) >= 150 µs (B, G, G_T are whole t_p),
+# because every edge time is an integer combination of the intervals, so two distinct edges are a
+# multiple of that gcd apart, and the firmware needs 150 µs per LED event (its edge generator and
+# compare interrupt, with both UARTs at line rate; measured). Fastest symmetric pulse: t_p = 300 µs.
+FIRMWARE_TIME_QUANTUM_US = 10
+FIRMWARE_MIN_EDGE_GAP_US = 150
+
+
+def firmware_timing_problem(pulse_period_us: int, pulse_on_us: int) -> str | None:
+    """Why the firmware would answer SET_TIMING with BAD_VALUE for this t_p / t_on (its
+    resolution and edge-gap rule only; the link rules B < G < G_T etc. are the codebook's), or
+    ``None`` when it accepts them."""
+    import math
+
+    q, gap = FIRMWARE_TIME_QUANTUM_US, FIRMWARE_MIN_EDGE_GAP_US
+    if pulse_period_us % q or pulse_on_us % q:
+        return f"t_p ({pulse_period_us} us) and t_on ({pulse_on_us} us) must be multiples of {q} us"
+    if not 0 < pulse_on_us < pulse_period_us:
+        return f"t_on ({pulse_on_us} us) must be in (0, t_p = {pulse_period_us} us)"
+    g = math.gcd(pulse_on_us, pulse_period_us - pulse_on_us)
+    if g < gap:
+        return (f"gcd(t_on, t_p - t_on) = {g} us < {gap} us: distinct LED edges could come closer "
+                f"than the firmware can schedule (150 us per LED event)")
+    return None
+
+
+def set_timing_fields(link, online_period_ms: int) -> dict:
+    """The SET_TIMING body fields for a codebook's ``Link`` (``encode_frame(Cmd.SET_TIMING, seq,
+    **set_timing_fields(cb.link, 3000))``)."""
+    return dict(pulse_period_us=link.pulse_period_us, pulse_on_us=link.pulse_on_us,
+                symbol_off_periods=link.symbol_off_periods, message_gap_periods=link.message_gap_periods,
+                transmission_gap_periods=link.transmission_gap_periods, redundancy=link.redundancy,
+                online_period_ms=int(online_period_ms))
+
 
 def crc16(data: bytes) -> int:
     """CRC-16/CCITT-FALSE; crc16(b"123456789") == 0x29B1."""

@@ -208,22 +208,44 @@ def explain(row: Row, sim: float) -> str:
             "the LED angles at 45 degrees (cos 45, 4 cm spacing) are assumed")
 
 
+# The high-frequency rows (listed frequency; the LED square wave is half of it) that the fast preset
+# is fitted to and that ``--sensor-preset`` summarises apart.
+HF_BAND_HZ = (500.0, 30000.0)
+
+
+def _summary(out: list[dict]) -> dict:
+    if not out:
+        return {"rows": 0, "within_2x": 0, "outside_2x": 0, "within_1_5x": 0,
+                "rms_log_ratio": float("nan"), "median_ratio": float("nan")}
+    lr = np.log([max(o["ratio"], 1e-3) for o in out])
+    within = sum(o["within_2x"] for o in out)
+    return {"rows": len(out), "within_2x": within, "outside_2x": len(out) - within,
+            "within_1_5x": int(sum(0.667 <= o["ratio"] <= 1.5 for o in out)),
+            "rms_log_ratio": round(float(np.sqrt(np.mean(lr ** 2))), 3),
+            "median_ratio": round(float(np.exp(np.median(lr))), 3)}
+
+
 def calibrate_report(path=None, rows: list[Row] | None = None, seed: int = 0, quick: bool = False,
-                     constants: dict | None = None, progress=None) -> dict:
+                     constants: dict | None = None, progress=None, sensor_preset: str | None = None) -> dict:
     """Simulated vs measured events per blink period for every reference row.
 
     ``quick``: only rotation 0 at 1, 2, 3, 5 m and rotation 45 at 2 m (60 rows), for tests.
+    ``sensor_preset``: simulate with that bias preset (presets.py; its tau_fo replaces the fitted
+    one); the report then also summarises the rows in ``HF_BAND_HZ`` (``summary_hf``).
     Returns {"constants", "fixed", "rows": [...], "summary"}; each row has measured mean/std,
     simulated (thesis method and direct), ratio (thesis / measured), within_2x, explanation.
     """
+    from .presets import apply_preset
+
     all_rows = rows if rows is not None else load_reference(path)
     if quick:
         all_rows = [r for r in all_rows if (r.rotation_deg == 0 and r.distance_m in (1.0, 2.0, 3.0, 5.0))
                     or (r.rotation_deg == 45 and r.distance_m == 2.0)]
-    c = dict(CONSTANTS, **(constants or {}))
+    sp = apply_preset(SensorParams(), sensor_preset)
+    c = dict(CONSTANTS, **({"tau_fo_us": sp.tau_fo_us} if sensor_preset else {}), **(constants or {}))
     out = []
     for i, r in enumerate(all_rows):
-        s = simulate_row(r.distance_m, r.frequency_hz, r.rotation_deg, seed, c)
+        s = simulate_row(r.distance_m, r.frequency_hz, r.rotation_deg, seed, c, sensor=sp)
         sim = s["thesis"] if math.isfinite(s["thesis"]) else s["direct"]
         ratio = sim / r.mean if r.mean > 0 else float("inf")
         ok = 0.5 <= ratio <= 2.0
@@ -234,16 +256,12 @@ def calibrate_report(path=None, rows: list[Row] | None = None, seed: int = 0, qu
                     "explanation": explain(r, sim)})
         if progress is not None:
             progress(i + 1, len(all_rows))
-    lr = np.log([max(o["ratio"], 1e-3) for o in out])
-    within = sum(o["within_2x"] for o in out)
-    summary = {"rows": len(out), "within_2x": within, "outside_2x": len(out) - within,
-               "within_1_5x": int(sum(0.667 <= o["ratio"] <= 1.5 for o in out)),
-               "rms_log_ratio": round(float(np.sqrt(np.mean(lr ** 2))), 3),
-               "median_ratio": round(float(np.exp(np.median(lr))), 3)}
+    summary = _summary(out)
+    hf = _summary([o for o in out if HF_BAND_HZ[0] <= o["frequency_hz"] <= HF_BAND_HZ[1]])
     return {"reference": str(path or "evk4_events_per_blink_period.csv"), "constants": c,
-            "fixed": dict(FIXED), "sensor": SensorParams().with_(
+            "fixed": dict(FIXED), "sensor_preset": sensor_preset, "sensor": sp.with_(
                 tau_fo_us=c["tau_fo_us"], tau2_us=c["tau_fo_us"] * FIXED["tau2_ratio"]).to_dict(),
-            "rows": out, "summary": summary}
+            "rows": out, "summary": summary, "hf_band_hz": list(HF_BAND_HZ), "summary_hf": hf}
 
 
 def format_text(rep: dict) -> str:
@@ -256,6 +274,16 @@ def format_text(rep: dict) -> str:
     c = rep["constants"]
     lines.append(f"{s['within_2x']}/{s['rows']} rows within 2x ({s['within_1_5x']} within 1.5x), "
                  f"RMS log ratio {s['rms_log_ratio']}, median ratio {s['median_ratio']}")
+    h = rep.get("summary_hf")
+    if h:
+        lo, hi = rep["hf_band_hz"]
+        lines.append(f"{lo:g}-{hi:g} Hz rows: {h['within_2x']}/{h['rows']} within 2x ({h['within_1_5x']} "
+                     f"within 1.5x), RMS log ratio {h['rms_log_ratio']}, median ratio {h['median_ratio']}")
+    if rep.get("sensor_preset"):
+        sp = rep["sensor"]
+        lines.append(f"sensor preset {rep['sensor_preset']}: refractory {sp['refractory_us']:g} us, "
+                     f"tau_fo {sp['tau_fo_us']:g} us, k_pr {sp['k_pr_s']:g} cd s/m^2, "
+                     f"theta {sp['theta_on']:g}/{sp['theta_off']:g}")
     lines.append("fitted constants: " + ", ".join(f"{k}={v}" for k, v in c.items()))
     return "\n".join(lines)
 
@@ -303,3 +331,27 @@ def fit(path=None, maxfev: int = 60, seed: int = 0, verbose: bool = True) -> dic
                    math.log(CONSTANTS["tau_fo_us"])])
     minimize(obj, x0, method="Nelder-Mead", options={"maxfev": maxfev, "xatol": 0.02, "fatol": 0.002})
     return best
+
+
+def fit_fast(path=None, seed: int = 0, tau_fo_grid=(10.0, 20.0, 30.0, 41.0, 55.0),
+             k_pr_grid=(1e-3, 2e-3), verbose: bool = True) -> dict:
+    """Grid fit of the ``fast`` preset's front end (tau_fo_us) and photoreceptor (k_pr_s) on the
+    high-frequency rows (``HF_BAND_HZ``; rotation 0 at 1.0, 1.6, 2.2, 3.0, 5.0 m), refractory 1 µs,
+    the other constants as fitted: the RMS log ratio (thesis count, as the report) per grid point.
+    Returns {"grid": [(tau_fo_us, k_pr_s, rms)], "best": (tau_fo_us, k_pr_s, rms)}."""
+    rows = [r for r in load_reference(path) if r.rotation_deg == 0 and r.distance_m in (1.0, 1.6, 2.2, 3.0, 5.0)
+            and HF_BAND_HZ[0] <= r.frequency_hz <= HF_BAND_HZ[1]]
+    grid = []
+    for tau in tau_fo_grid:
+        for k in k_pr_grid:
+            sp = SensorParams().with_(refractory_us=1.0, k_pr_s=k, tau_fo_us=tau)
+            lr = []
+            for r in rows:
+                s = simulate_row(r.distance_m, r.frequency_hz, r.rotation_deg, seed, {"tau_fo_us": tau}, sensor=sp)
+                sim = s["thesis"] if math.isfinite(s["thesis"]) else s["direct"]
+                lr.append(math.log(max(sim, 1e-3) / r.mean))
+            rms = float(np.sqrt(np.mean(np.square(lr))))
+            grid.append((tau, k, round(rms, 4)))
+            if verbose:
+                print(f"tau_fo {tau:g} us  k_pr {k:g}  rms {rms:.4f}", flush=True)
+    return {"rows": len(rows), "grid": grid, "best": min(grid, key=lambda g: g[2])}

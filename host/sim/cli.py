@@ -22,6 +22,10 @@ def register(sub) -> None:
     p.add_argument("--edges", metavar="FILE.csv",
                    help="LED edges (led,t_us,level) recorded from the firmware emulator instead of the "
                         "scenario's message schedule")
+    p.add_argument("--codebook", metavar="FILE", help="codebook YAML whose link timing and symbols the LEDs "
+                   "send (default: the built-in paper-90), e.g. codebooks/fast/paper-90-tp100us.yaml")
+    p.add_argument("--sensor-preset", metavar="NAME", help="sensor bias preset applied on top of the "
+                   "scenario's biases: " + ", ".join(_preset_names()) + " (host/sim/presets.py)")
     p.add_argument("-o", "--output", metavar="OUT.raw", help="event file to write (EVT 3.0)")
     p.add_argument("--json", action="store_true", help="print the run summary as JSON")
     p.set_defaults(func=cmd_simulate)
@@ -38,8 +42,16 @@ def register(sub) -> None:
     c.add_argument("--reference", metavar="CSV", help="the reference CSV (default: shared/data/reference)")
     c.add_argument("--quick", action="store_true", help="60 rows only (rotation 0 at 1, 2, 3, 5 m; 45 at 2 m)")
     c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--sensor-preset", metavar="NAME", help="simulate the reference with this bias preset "
+                   "(its tau_fo, k_pr, refractory, thresholds) and summarise the 500 Hz - 30 kHz rows apart")
     c.add_argument("--fit", action="store_true", help="re-fit the global constants first (slow)")
     c.set_defaults(func=cmd_calibrate)
+
+
+def _preset_names() -> list[str]:
+    from .presets import PRESETS
+
+    return list(PRESETS)
 
 
 def cmd_simulate(args) -> int:
@@ -55,11 +67,22 @@ def cmd_simulate(args) -> int:
         raise SimError("give the output file: -o OUT.raw")
     from .engine import truth_path, write_simulation
 
-    truth = write_simulation(args.scenario, args.seed, args.duration, args.output, edges=args.edges)
+    cb = None
+    if args.codebook:
+        from npulse.protocol.codebook import load_codebook
+
+        cb = load_codebook(args.codebook)
+    if args.sensor_preset is not None:
+        from .presets import preset_overrides
+
+        preset_overrides(args.sensor_preset)  # unknown name: SimError before any work
+    truth = write_simulation(args.scenario, args.seed, args.duration, args.output, edges=args.edges,
+                             codebook=cb, sensor_preset=args.sensor_preset)
     n = truth["events_file"]["count"]
     dur = truth["duration_us"] / 1e6
     summary = {"events_file": args.output, "truth_file": str(truth_path(args.output)),
                "scenario": truth["scenario"], "seed": truth["seed"], "duration_s": dur, "events": n,
+               "codebook": truth["codebook"]["name"], "sensor_preset": truth["sensor_preset"],
                "event_rate_hz": round(n / dur), "transmissions": len(truth["transmissions"]),
                "by_source": {k: v for k, v in truth["event_counts"].items() if k != "total"}}
     if args.json:
@@ -83,7 +106,7 @@ def cmd_calibrate(args) -> int:
             print(f"\rcalibrate: {i}/{n} rows", end="" if i < n else "\n", file=sys.stderr)
 
     rep = cal.calibrate_report(args.reference, seed=args.seed, quick=args.quick, constants=constants,
-                               progress=progress)
+                               progress=progress, sensor_preset=args.sensor_preset)
     if args.markdown:
         try:
             with open(args.markdown, "w", encoding="utf-8") as f:

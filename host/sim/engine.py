@@ -37,6 +37,7 @@ from .pixel import time_argsort
 from .props import prop_events
 from .scenarios import Scenario, get_scenario, schedule
 from .scene import HoverMotion, Propellers, R_LEVEL, Rig, StaticRig, kite_leds, panel_leds
+from .presets import apply_preset
 from .sensor import Sensor, SensorParams, seed_material
 
 DEFAULT_SLICE_US = 10_000
@@ -101,7 +102,7 @@ class World:
     """Everything one simulation run needs; ``iter_events`` runs it."""
 
     def __init__(self, scenario, seed: int = 0, duration_s=None, edges=None,
-                 slice_us: int = DEFAULT_SLICE_US, codebook=None):
+                 slice_us: int = DEFAULT_SLICE_US, codebook=None, sensor_preset: str | None = None):
         scn: Scenario = get_scenario(scenario)
         self.scn = scn
         self.seed = _check_seed(seed)
@@ -117,7 +118,9 @@ class World:
         cam = Camera(scn.lens_mm, scn.f_number, scn.k1, scn.k2)
         self.cam = cam
         self.psf = scn.psf
-        sp = SensorParams().with_(**dict(scn.sensor))
+        # the scenario's biases, then the named preset on top (presets.py)
+        sp = apply_preset(SensorParams().with_(**dict(scn.sensor)), sensor_preset)
+        self.sensor_preset = sensor_preset
         self.sp = sp
         self.sensor = Sensor(sp, cam.width, cam.height, np.random.default_rng(s_sensor), hash_seed)
 
@@ -366,9 +369,11 @@ class World:
             "camera": self.cam.to_dict(),
             "psf": self.psf.__dict__.copy(),
             "sensor": self.sp.to_dict(),
+            "sensor_preset": self.sensor_preset,
             "lighting": scn.lighting.to_dict(),
             "scenario_params": scn.to_dict(),
-            "codebook": {"name": self.cb.name, "fingerprint": self.cb.fingerprint},
+            "codebook": {"name": self.cb.name, "fingerprint": self.cb.fingerprint,
+                         "link": {"pulse_period_us": self.cb.link.t_p, "pulse_on_us": self.cb.link.t_on}},
             "scheme": scn.scheme,
             "timeline_source": self.edges_source,
             "transmissions": transmissions,
@@ -399,14 +404,17 @@ class World:
         }
 
 
-def iter_simulate(scenario, seed: int = 0, duration_s=None, edges=None, slice_us: int = DEFAULT_SLICE_US):
+def iter_simulate(scenario, seed: int = 0, duration_s=None, edges=None, slice_us: int = DEFAULT_SLICE_US,
+                  codebook=None, sensor_preset: str | None = None):
     """Time-ordered event chunks (EVENT_DTYPE) of a simulation; memory bounded by one slice."""
-    yield from World(scenario, seed, duration_s, edges, slice_us).iter_events()
+    yield from World(scenario, seed, duration_s, edges, slice_us, codebook, sensor_preset).iter_events()
 
 
-def simulate(scenario, seed: int = 0, duration_s=None, edges=None, slice_us: int = DEFAULT_SLICE_US) -> SimResult:
-    """Run a whole simulation in memory: all events (sorted by t) and the ground truth."""
-    w = World(scenario, seed, duration_s, edges, slice_us)
+def simulate(scenario, seed: int = 0, duration_s=None, edges=None, slice_us: int = DEFAULT_SLICE_US,
+             codebook=None, sensor_preset: str | None = None) -> SimResult:
+    """Run a whole simulation in memory: all events (sorted by t) and the ground truth.
+    ``codebook``: a ``Codebook`` (default paper-90); ``sensor_preset``: a name from presets.py."""
+    w = World(scenario, seed, duration_s, edges, slice_us, codebook, sensor_preset)
     chunks = list(w.iter_events())
     ev = np.concatenate(chunks) if chunks else np.zeros(0, dtype=EVENT_DTYPE)
     truth = w.truth()
@@ -420,12 +428,12 @@ def truth_path(out_raw) -> Path:
 
 
 def write_simulation(scenario, seed: int = 0, duration_s=None, out_raw="sim.raw", edges=None,
-                     slice_us: int = DEFAULT_SLICE_US) -> dict:
+                     slice_us: int = DEFAULT_SLICE_US, codebook=None, sensor_preset: str | None = None) -> dict:
     """Write the events as EVT 3.0 RAW to ``out_raw`` and the ground truth next to it
     (same stem, ``.json``). Returns the truth dict (with the event file name and counts)."""
     from npulse.host.events.evt3write import Evt3Writer
 
-    w = World(scenario, seed, duration_s, edges, slice_us)
+    w = World(scenario, seed, duration_s, edges, slice_us, codebook, sensor_preset)
     out_raw = Path(out_raw)
     header = [f"npulse_sim_scenario {w.scn.name}", f"npulse_sim_seed {w.seed}"]
     n = 0

@@ -89,7 +89,7 @@ def test_every_command_acknowledged_and_status(tmp_path):
         (encode_frame(Cmd.SET_MODE, 2, mode=1, scheme=1), Cmd.SET_MODE, 2, Result.OK),
         (encode_frame(Cmd.SET_MODE, 3, mode=2, scheme=2), Cmd.SET_MODE, 3, Result.BAD_VALUE),  # ascii
         (encode_frame(Cmd.SET_TIMING, 4, **TIMING), Cmd.SET_TIMING, 4, Result.OK),
-        (encode_frame(Cmd.SET_TIMING, 5, **{**TIMING, "pulse_on_us": 1050}), Cmd.SET_TIMING, 5, Result.BAD_VALUE),
+        (encode_frame(Cmd.SET_TIMING, 5, **{**TIMING, "pulse_on_us": 1005}), Cmd.SET_TIMING, 5, Result.BAD_VALUE),
         (encode_frame(Cmd.SEND_VALUE1, 6, sensor=2, axis=1, value=0.258), Cmd.SEND_VALUE1, 6, Result.OK),
         (encode_frame(Cmd.SEND_VALUE1, 7, sensor=2, axis=1, value=math.nan), Cmd.SEND_VALUE1, 7, Result.BAD_VALUE),
         (encode_frame(Cmd.SEND_VALUE3, 8, sensor=1, x=1.0, y=2.0, z=3.0), Cmd.SEND_VALUE3, 8, Result.OK),
@@ -181,7 +181,7 @@ def test_set_timing_changes_the_edges(tmp_path):
     fast = dict(pulse_period_us=1200, pulse_on_us=600, symbol_off_periods=4, message_gap_periods=12,
                 transmission_gap_periods=40, redundancy=2, online_period_ms=1000)
     cmds = [encode_frame(Cmd.SET_TIMING, 1, **fast),
-            encode_frame(Cmd.SET_TIMING, 2, **{**fast, "pulse_period_us": 1250}),  # not a multiple of 100 µs
+            encode_frame(Cmd.SET_TIMING, 2, **{**fast, "pulse_period_us": 1205}),  # not a multiple of 10 µs
             encode_frame(Cmd.SEND_VALUE1, 3, sensor=6, axis=3, value=-42.7),
             encode_frame(Cmd.SET_MODE, 4, mode=1, scheme=1),
             encode_frame(Cmd.SEND_SYMBOLS, 5, led_mask=0b1111, count=3, symbols=[IDX["H"], IDX["I"], 0])]

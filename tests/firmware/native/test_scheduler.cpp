@@ -172,8 +172,8 @@ TEST(scheduler_random_modes_and_timing) {
       ref::TxSpec s = random_tx(rng, 1 + rng() % 3);
       if (rng() % 3 == 0) s.link.scheme = SCHEME_FIXED;
       if (rng() % 2) {
-        // valid timing: multiples of kTimeQuantumUs
-        const uint32_t q = kTimeQuantumUs;
+        // valid timing: multiples of kMinEdgeGapUs (so their gcd is >= kMinEdgeGapUs)
+        const uint32_t q = kMinEdgeGapUs;
         s.link.t_on = q * (1 + rng() % 20);
         s.link.t_off = q * (1 + rng() % 20);
         s.link.b = q * (1 + rng() % 200);

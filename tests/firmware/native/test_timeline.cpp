@@ -47,12 +47,61 @@ TEST(defaults_match_codebook) {
   bad.t_on = 10;
   CHECK(!link_params_valid(bad));
   bad = p;
-  bad.g = 30050;  // not a multiple of the quantum
+  bad.g = 30005;  // not a multiple of the 10 µs quantum
   CHECK(!link_params_valid(bad));
   bad = p;
-  bad.t_on = 100;
-  bad.t_off = 300;
+  bad.t_on = 500;  // unequal halves, gcd 500 µs
+  bad.t_off = 1500;
   CHECK(link_params_valid(bad));
+}
+
+TEST(fast_link_10us_resolution_and_edge_gap) {
+  // t_p = 300 µs, ON 150 µs, B = 5, G = 15, G_T = 50 t_p: gcd 150 µs = kMinEdgeGapUs, valid
+  LinkParams p = default_link_params();
+  p.t_on = 150;
+  p.t_off = 150;
+  p.b = 1500;
+  p.g = 4500;
+  p.g_t = 15000;
+  CHECK(link_params_valid(p));
+  LinkParams q = p;  // t_p = 100 µs, ON 50 µs: edges 50 µs apart, faster than the refill
+  q.t_on = 50;
+  q.t_off = 50;
+  q.b = 500;
+  q.g = 1500;
+  q.g_t = 5000;
+  CHECK(!link_params_valid(q));
+  q = p;  // t_p = 310 µs: multiples of 10 µs, but gcd(160, 150) = 10 µs
+  q.t_on = 160;
+  q.b = 1550;
+  q.g = 4650;
+  q.g_t = 15500;
+  CHECK(!link_params_valid(q));
+  q = p;  // t_p = 200 µs, ON 100: 100 µs between edges (keeps up only with idle UARTs)
+  q.t_on = 100;
+  q.t_off = 100;
+  q.b = 1000;
+  q.g = 3000;
+  q.g_t = 10000;
+  CHECK(!link_params_valid(q));
+  q = p;  // t_p = 2000 with ON 1000 / OFF 990 is no pulse: the gcd drops to 10 µs
+  q.t_on = 1000;
+  q.t_off = 990;
+  q.b = 10000;
+  q.g = 30000;
+  q.g_t = 100000;
+  CHECK(!link_params_valid(q));
+  q = p;  // t_p = 1000, ON 500 (codebooks/fast/paper-90-tp1000us.yaml)
+  q.t_on = 500;
+  q.t_off = 500;
+  q.b = 5000;
+  q.g = 15000;
+  q.g_t = 50000;
+  CHECK(link_params_valid(q));
+  q.g = 15005;  // not a multiple of 10 µs
+  CHECK(!link_params_valid(q));
+  q.g = 15010;  // a multiple of 10 µs but the gcd drops to 10 µs
+  CHECK(!link_params_valid(q));
 }
 
 TEST(one_symbol_three_pulses) {

@@ -20,7 +20,8 @@
 //     ones (a NaN component is "unavailable": its LED stays dark, SPEC Sect. 3; out-of-range
 //     values saturate); SET_MAVLINK_SOURCE with sysid 0 and compid != 0; SET_TIMING that is not
 //     a valid link (t_on >= t_p, B < 1, G <= B, G_T <= G, R < 1, online period 0) or whose t_p or
-//     t_on is not a multiple of 100 µs (kTimeQuantumUs), or beyond link_params_valid's bounds;
+//     t_on is not a multiple of 10 µs (kTimeQuantumUs), whose gcd(t_on, t_p - t_on) is under 150 µs
+//     (kMinEdgeGapUs), or beyond link_params_valid's bounds;
 //     SEND_SYMBOLS with no symbol or more than kMaxSymbols (32), an LED mask of 0 or with bits
 //     beyond P, or an index >= the codebook size.
 //   - BUSY: kHostQueueLen (4) host transmissions are waiting to be handed to the LED scheduler.

@@ -37,6 +37,9 @@ constexpr uint32_t kEarlyTicks = 32;
 // the prologue after the port write (measured: tests/firmware/test_firmware_sim.py::test_isr_budget),
 // and another interrupt may hold it up. 50 µs = 800 cycles.
 constexpr uint32_t kMinLeadTicks = 100;
+// The ISR reads TCNT1 this many ticks after its port write, at most (about 6): an event that is
+// kMinEdgeGapUs after the previous one must still not look "missed" from that reading.
+constexpr uint32_t kReadLagTicks = 8;
 // An event written this long after its tick (20 µs) is late: its transmission is aborted. The ISR
 // itself reads TCNT1 about 6 ticks after the write; UART/Timer0/TWI interrupts never make it later
 // than kEarlyTicks.
@@ -46,8 +49,8 @@ constexpr int16_t kLateWriteTicks = 40;
 constexpr uint32_t kStartLeadTicks = kMaxStepTicks + 2000;
 constexpr uint32_t kMaxPeriodUs = 0x1FFFFFFFUL;  // cap of Transmission::min_period_us (536 s)
 constexpr uint8_t kQueueLen = 8;                 // power of two
-static_assert(kTimeQuantumUs * kTicksPerUs > kEarlyTicks + kMinLeadTicks,
-              "distinct edges (>= one quantum apart) must leave the compare ISR time to re-arm");
+static_assert(kMinEdgeGapUs * kTicksPerUs >= kEarlyTicks + kMinLeadTicks + kReadLagTicks,
+              "distinct edges (>= kMinEdgeGapUs apart) must leave the compare ISR time to re-arm");
 static_assert((kQueueLen & (kQueueLen - 1)) == 0, "kQueueLen must be a power of two");
 
 struct PortEvent {

@@ -15,10 +15,21 @@ LinkParams default_link_params() {
   return p;
 }
 
+static uint32_t gcd32(uint32_t a, uint32_t b) {
+  while (b) {
+    const uint32_t t = a % b;
+    a = b;
+    b = t;
+  }
+  return a;
+}
+
 bool link_params_valid(const LinkParams& p) {
   const uint32_t q = kTimeQuantumUs;
   if (p.t_on < q || p.t_off < q || p.b < q) return false;
   if (p.t_on % q || p.t_off % q || p.b % q || p.g % q || p.g_t % q) return false;
+  // distinct edge times are multiples of this gcd apart (timeline.h)
+  if (gcd32(gcd32(gcd32(p.t_on, p.t_off), gcd32(p.b, p.g)), p.g_t) < kMinEdgeGapUs) return false;
   if (p.g <= p.b || p.g_t <= p.g) return false;
   if (p.r < 1) return false;
   if (p.scheme != SCHEME_DYNAMIC && p.scheme != SCHEME_FIXED) return false;

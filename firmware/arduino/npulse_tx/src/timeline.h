@@ -28,12 +28,21 @@ struct LinkParams {
 };
 
 LinkParams default_link_params();
-// True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, and every interval a
-// positive multiple of kTimeQuantumUs, so that any two distinct edge times of a transmission (sums of
-// these intervals, on any LED) are at least one quantum apart, which the compare interrupt needs
-// (scheduler.h kMinLeadTicks). paper-90 uses multiples of 1000 µs.
+// True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, every interval a
+// positive multiple of kTimeQuantumUs (10 µs, the resolution of SET_TIMING), and the greatest common
+// divisor of t_on, t_off, B, G, G_T at least kMinEdgeGapUs (150 µs): every edge time of a
+// transmission, on any LED, is an integer combination of these intervals, so any two distinct edge
+// times are a multiple of that gcd apart, at least kMinEdgeGapUs. That much the compare interrupt
+// needs (scheduler.h kEarlyTicks + kMinLeadTicks) and, above all, the refill: generating one port
+// event takes ~1,000-1,200 cycles and the compare ISR ~500 (spin included), 1,600 cycles = 100 µs
+// at 16 MHz (measured in simavr with the NPULSE_ISR_PROBE build; at t_p = 100 µs, edges 50 µs
+// apart, the queue runs dry after 8 events and the transmission is aborted as late), and the UART
+// interrupts and host-link parsing at full line rate need the rest: t_p = 200 µs (100 µs apart)
+// keeps up idle but not with both UARTs busy, t_p = 300 µs does (tests/firmware/test_firmware_fast_link.py).
+// paper-90: gcd 1000 µs; the fastest accepted symmetric pulse is t_p = 300 µs, ON 150 µs.
 bool link_params_valid(const LinkParams& p);
-constexpr uint32_t kTimeQuantumUs = 100;
+constexpr uint32_t kTimeQuantumUs = 10;
+constexpr uint32_t kMinEdgeGapUs = 150;
 
 // Pulse count of a codebook symbol index (0 for an unknown index).
 uint8_t symbol_pulses(uint8_t sym);
