@@ -333,8 +333,8 @@ def fit(path=None, maxfev: int = 60, seed: int = 0, verbose: bool = True) -> dic
     return best
 
 
-def fit_fast(path=None, seed: int = 0, tau_fo_grid=(10.0, 20.0, 30.0, 41.0, 55.0),
-             k_pr_grid=(1e-3, 2e-3), verbose: bool = True) -> dict:
+def fit_fast(path=None, seed: int = 0, tau_fo_grid=(33.0, 41.0, 50.0),
+             k_pr_grid=(1.5e-3, 2e-3, 2.8e-3), verbose: bool = True) -> dict:
     """Grid fit of the ``fast`` preset's front end (tau_fo_us) and photoreceptor (k_pr_s) on the
     high-frequency rows (``HF_BAND_HZ``; rotation 0 at 1.0, 1.6, 2.2, 3.0, 5.0 m), refractory 1 µs,
     the other constants as fitted: the RMS log ratio (thesis count, as the report) per grid point.
