@@ -26,19 +26,28 @@ def register(sub) -> None:
     p.add_argument("--markdown", metavar="FILE", help="with --table1: also write the table as markdown")
     p.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1); the results "
                    "do not depend on it")
+    p.add_argument("--codebook", metavar="FILE", help="codebook YAML for the simulated transmitter and the "
+                   "receiver (default: paper-90), e.g. codebooks/fast/paper-90-tp500us.yaml")
+    p.add_argument("--sensor-preset", metavar="NAME", help="simulator sensor bias preset (npulse simulate --help)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
 
 def _run_one(job):
     """One (scenario, seed) run, without its messages and truth (small enough to return from a process)."""
-    name, seed, duration, detector = job
-    r = E.run_scenario(name, seed, duration, detector=detector)
+    name, seed, duration, detector, *more = job
+    codebook, preset = (more + [None, None])[:2]
+    cb = None
+    if codebook is not None:
+        from npulse.protocol.codebook import load_codebook
+
+        cb = load_codebook(codebook)
+    r = E.run_scenario(name, seed, duration, codebook=cb, sensor_preset=preset, detector=detector)
     return replace(r, messages=[], truth={})
 
 
-def _runs(names, seeds, duration, detector, progress, jobs=1):
-    work = [(name, seed, duration, detector) for name in names for seed in range(seeds)]
+def _runs(names, seeds, duration, detector, progress, jobs=1, codebook=None, sensor_preset=None):
+    work = [(name, seed, duration, detector, codebook, sensor_preset) for name in names for seed in range(seeds)]
     out = []
     if jobs <= 1:
         for job in work:
@@ -59,6 +68,8 @@ def run(args) -> int:
         raise NpulseError("--jobs must be >= 1")
     if not args.table1 and not args.scenarios:
         raise NpulseError("name at least one scenario (npulse simulate --list), or use --table1")
+    if args.table1 and (args.codebook or args.sensor_preset):
+        raise NpulseError("--codebook and --sensor-preset apply to named scenarios, not to --table1 (the paper's setup)")
     cmd = "npulse " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("npulse") else None
 
     def progress(r):
@@ -66,13 +77,23 @@ def run(args) -> int:
               f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s)", file=sys.stderr)
 
     if not args.table1:
-        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress, args.jobs)
+        if args.codebook:  # fail before any run on a bad file (file:line)
+            from npulse.protocol.codebook import load_codebook
+
+            load_codebook(args.codebook)
+        if args.sensor_preset:
+            from .sim.presets import preset_overrides
+
+            preset_overrides(args.sensor_preset)
+        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress, args.jobs,
+                        args.codebook, args.sensor_preset)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
             if args.json:
                 emit_json({"scenario": name, "seeds": list(range(args.seeds)), "SAR": sar, "MAR": mar,
-                           "detector": args.detector, "runs": [r.to_dict() for r in rs]})
+                           "detector": args.detector, "codebook": args.codebook,
+                           "sensor_preset": args.sensor_preset, "runs": [r.to_dict() for r in rs]})
             else:
                 print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   seeds 0..{args.seeds - 1}")
         return 0

@@ -93,12 +93,15 @@ def receiver_config(truth: dict, **overrides) -> ReceiverConfig:
     return replace(cfg, **overrides) if overrides else cfg
 
 
-def run_scenario(name: str, seed: int = 0, duration_s: float | None = None, **cfg_overrides) -> RunResult:
+def run_scenario(name: str, seed: int = 0, duration_s: float | None = None, *, codebook=None,
+                 sensor_preset: str | None = None, **cfg_overrides) -> RunResult:
+    """Simulate ``name`` and decode it; ``codebook`` (a ``Codebook``, default paper-90) is used by
+    both the simulated transmitter and the receiver; ``sensor_preset`` names a sim bias preset."""
     from .sim.engine import World
 
-    cb = Paper90Codec.codebook()
+    cb = codebook if codebook is not None else Paper90Codec.codebook()
     t0 = time.perf_counter()
-    world = World(name, seed, duration_s)
+    world = World(name, seed, duration_s, codebook=cb, sensor_preset=sensor_preset)
     truth0 = {"camera": world.cam.to_dict(), "scheme": world.scn.scheme, "leds": {"count": world.P}}
     rx = Receiver(cb, receiver_config(truth0, **cfg_overrides))
     msgs = []
