@@ -27,7 +27,7 @@ from npulse.protocol.timeline import build_timeline
 _missing = fwsim.toolchain_missing()
 pytestmark = pytest.mark.skipif(_missing is not None, reason=f"AVR toolchain: {_missing}")
 
-FAST = load_codebook(ROOT / "codebooks" / "fast" / __import__("os").environ.get("FL_CB", "paper-90-tp300us.yaml"))
+FAST = load_codebook(ROOT / "codebooks" / "fast" / "paper-90-tp300us.yaml")
 TP100 = load_codebook(ROOT / "codebooks" / "fast" / "paper-90-tp100us.yaml")
 P = FAST.link.leds
 IDX = FAST.index_of
