@@ -14,7 +14,9 @@ from npulse.protocol.generated import CODECS, HelloCodec, Paper90Codec
 
 from protocol_fixtures import HELLO, PAPER90, ROOT
 
-CODEBOOK_ARGS = ["codebooks/paper-90.yaml", "codebooks/examples/hello.yaml"]
+# the Makefile's CODEBOOKS: codebooks/*.yaml codebooks/examples/*.yaml codebooks/fast/*.yaml
+CODEBOOK_ARGS = ["codebooks/paper-90.yaml", "codebooks/examples/hello.yaml"] + sorted(
+    str(p.relative_to(ROOT)) for p in (ROOT / "codebooks" / "fast").glob("*.yaml"))
 
 
 def test_committed_files_are_current():
