@@ -125,7 +125,7 @@ def _run_batch(args, files: list[str], show) -> int:
         for m in msgs:
             show(m)
         for w in warnings:
-            print(f"npulse: warning: {path}: {w}", file=sys.stderr)
+            warn(f"{path}: {w}", "decode")
         if args.json:
             emit_json({"summary": True, "file": path, "stats": stats, "warnings": warnings, "config": cfg,
                        "seed": args.seed, "fingerprint": fingerprint})

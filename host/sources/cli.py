@@ -17,7 +17,7 @@ import os
 import sys
 import time
 
-from npulse.host.output import emit_json
+from npulse.host.output import emit_json, prefix
 
 from . import open_source
 from .errors import SourceError
@@ -112,9 +112,9 @@ def run_replay(args) -> int:
 def _exit_now(code: int, exc: BaseException | None = None) -> None:
     """End the process without destroying the NetworkWriter (see the module docstring)."""
     if isinstance(exc, KeyboardInterrupt):
-        print("npulse: interrupted", file=sys.stderr)
+        print(f"{prefix('replay')}: interrupted", file=sys.stderr)
     elif exc is not None:
-        print(f"npulse: error: {exc}", file=sys.stderr)
+        print(f"{prefix('replay')}: error: {exc}", file=sys.stderr)
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

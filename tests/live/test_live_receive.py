@@ -86,5 +86,5 @@ def test_ctrl_c_prints_counters_and_exits_130(scene):
         p.kill()
         rp.kill()
     assert p.returncode == 130, err
-    assert "npulse: interrupted" in err
+    assert "npulse receive: interrupted" in err
     assert "summary:" in out and "live:" in out and "dropped" in out

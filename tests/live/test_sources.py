@@ -62,7 +62,7 @@ def test_rosbag_wrong_topic_names_the_topics(scene):
     with pytest.raises(SourceError, match=r"no event topic '/nope'.*/event_camera/events"):
         open_source(bag, topic="/nope")
     rc, _, se = npulse(["decode", bag, "--topic", "/nope", "--codebook", PAPER90_YAML])
-    assert rc == 1 and "npulse: error:" in se and "/event_camera/events" in se
+    assert rc == 1 and "npulse decode: error:" in se and "/event_camera/events" in se
     rc, _, se = npulse(["export", path, "-o", bag, "--topic", TOPIC])
     assert rc == 1 and "exists" in se
 
