@@ -53,6 +53,7 @@ def wheel_env(tmp_path_factory):
 def test_wheel_holds_the_data_license_and_typing_marker(wheel_env):
     names = set(zipfile.ZipFile(wheel_env["whl"]).namelist())
     for n in ("npulse/py.typed", "npulse/data/codebooks/paper-90.yaml", "npulse/data/codebooks/examples/hello.yaml",
+              "npulse/data/codebooks/paper-90-checked.yaml", "npulse/data/codebooks/fast/paper-90-tp500us.yaml",
               "npulse/data/codebooks/layouts/uav-kite.yaml", "npulse/data/codebooks/layouts/lab-panel.yaml",
               "npulse/data/mavlink/ardusub_rov_real.tlog",
               "npulse/data/reference/evk4_events_per_blink_period.csv", "npulse/host/learn/pointnet-leds.npz",
@@ -82,6 +83,8 @@ def test_encode_by_codebook_name(wheel_env):
     assert rep["codebook"] == "paper-90" and rep["duration_us"] == 184_000
     out = _run([w["npulse"], "codebook", "check", "hello"], cwd=w["work"], env=w["env"]).stdout
     assert "hello" in out
+    out = _run([w["npulse"], "codebook", "check", "paper-90-tp500us"], cwd=w["work"], env=w["env"]).stdout
+    assert "paper-90-tp500us" in out
 
 
 def test_calibrate_report_from_the_shipped_reference(wheel_env):

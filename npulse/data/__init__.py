@@ -4,7 +4,7 @@ One lookup: ``data_file(kind, name)``. Kinds and where their files live:
 
 | kind        | in a checkout (repository root)       | in the wheel (``npulse/data/``) |
 |-------------|---------------------------------------|---------------------------------|
-| ``codebook``  | ``codebooks/NAME.yaml``, ``codebooks/examples/NAME.yaml`` | ``codebooks/...`` (same layout) |
+| ``codebook``  | ``codebooks/NAME.yaml``, ``codebooks/examples/NAME.yaml``, ``codebooks/fast/NAME.yaml`` | ``codebooks/...`` (same layout) |
 | ``layout``    | ``codebooks/layouts/NAME.yaml``         | ``codebooks/layouts/NAME.yaml`` |
 | ``mavlink``   | ``tests/data/mavlink/NAME``             | ``mavlink/NAME``                |
 | ``reference`` | ``tests/data/reference/NAME``           | ``reference/NAME``              |
@@ -26,7 +26,8 @@ _CHECKOUT = _HERE.parents[1]
 
 # kind -> list of (folder in the wheel, folder in a checkout), searched in order; suffix added to NAME
 _KINDS: dict[str, tuple[str, list[tuple[str, str]]]] = {
-    "codebook": (".yaml", [("codebooks", "codebooks"), ("codebooks/examples", "codebooks/examples")]),
+    "codebook": (".yaml", [("codebooks", "codebooks"), ("codebooks/examples", "codebooks/examples"),
+                           ("codebooks/fast", "codebooks/fast")]),
     "layout": (".yaml", [("codebooks/layouts", "codebooks/layouts")]),
     "mavlink": ("", [("mavlink", "tests/data/mavlink")]),
     "reference": ("", [("reference", "tests/data/reference")]),
