@@ -1,7 +1,9 @@
 """``npulse eval SCENARIO... [--seeds N] [--json]`` and ``npulse eval --table1 [--markdown FILE]``.
 
-SAR and MAR as the paper defines them, mean ± std over seeds 0..N-1 (and, in a Table I row with
-several scenarios, over all of them). The command line that produced a result is part of it.
+SAR and MAR as the paper defines them, mean ± std over seeds B..B+N-1 (``--seed-base B``, default 0;
+and, in a Table I row with several scenarios, over all of them), with ``wrong_ok`` and ``phantom_ok``
+(ok messages that lie, ``host/receiver/score.py``) summed over the runs next to them. The seeds used
+and the command line that produced a result are part of it.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ def _json_row(row: dict) -> dict:
 def register(sub) -> None:
     p = sub.add_parser("eval", help="simulate, decode and score scenarios (SAR / MAR); --table1 for Table I")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO")
-    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario (default 3)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds B..B+N-1 per scenario (default 3)")
+    p.add_argument("--seed-base", type=int, default=0, metavar="B",
+                   help="first seed B (default 0): e.g. --seed-base 1000 --seeds 10 runs seeds 1000..1009")
     p.add_argument("--duration", type=float, default=None, help="seconds per run (default: the scenario's)")
     p.add_argument("--detector", choices=("grid", "dbscan", "pointnet"), default="grid")
     p.add_argument("--table1", action="store_true", help="every row of the paper's Table I")
@@ -57,18 +61,30 @@ def _run_one(job):
     return replace(r, messages=[], truth={})
 
 
+def lies(rs) -> dict:
+    """``wrong_ok`` and ``phantom_ok`` summed over runs ``rs``."""
+    return {"wrong_ok": sum(r.score.wrong_ok for r in rs), "phantom_ok": sum(r.score.phantom_ok for r in rs)}
+
+
+def seeds_text(seeds: list[int]) -> str:
+    return f"seeds {seeds[0]}..{seeds[-1]}" if len(seeds) > 1 else f"seed {seeds[0]}"
+
+
 def _runs(names, seeds, duration, detector, progress, jobs=1, scheduler=None, codebook=None, sensor_preset=None):
-    """Every (scenario, seed) run, in that order, on Dask (``host/sweep.py``): the results do not
-    depend on ``jobs`` or ``scheduler``."""
-    work = [(name, seed, duration, detector, codebook, sensor_preset) for name in names for seed in range(seeds)]
+    """Every (scenario, seed) run for ``seeds`` (a list), in that order, on Dask (``host/sweep.py``):
+    the results do not depend on ``jobs`` or ``scheduler``."""
+    work = [(name, seed, duration, detector, codebook, sensor_preset) for name in names for seed in seeds]
     return run_jobs(_run_one, work, jobs, scheduler, progress)
 
 
 def run(args) -> int:
     if args.seeds < 1:
         raise NpulseError("--seeds must be >= 1")
+    if args.seed_base < 0:
+        raise NpulseError("--seed-base must be >= 0")
     if args.jobs < 1:
         raise NpulseError("--jobs must be >= 1")
+    seeds = list(range(args.seed_base, args.seed_base + args.seeds))
     if not args.table1 and not args.scenarios:
         raise NpulseError("name at least one scenario (npulse simulate --list), or use --table1")
     if args.markdown and not args.table1:
@@ -81,6 +97,7 @@ def run(args) -> int:
     def progress(r, done=None, total=None, eta_s=None):
         eta = f"  [{done}/{total}, ETA {fmt_eta(eta_s)}]" if done is not None else ""
         print(f"  {r.scenario} seed {r.seed}: SAR {r.score.sar:6.2f} %  MAR {r.score.mar:6.2f} %  "
+              f"wrong_ok {r.score.wrong_ok}  phantom_ok {r.score.phantom_ok}  "
               f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s){eta}", file=sys.stderr)
 
     if not args.table1:
@@ -92,26 +109,29 @@ def run(args) -> int:
             from .sim.presets import preset_overrides
 
             preset_overrides(args.sensor_preset)
-        results = _runs(args.scenarios, args.seeds, args.duration, args.detector, progress, args.jobs,
+        results = _runs(args.scenarios, seeds, args.duration, args.detector, progress, args.jobs,
                         args.scheduler, args.codebook, args.sensor_preset)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
             if args.json:
-                emit_json({"scenario": name, "seeds": list(range(args.seeds)), "SAR": mean_std_json(sar),
-                           "MAR": mean_std_json(mar), "detector": args.detector, "codebook": args.codebook,
+                emit_json({"scenario": name, "seeds": seeds, "SAR": mean_std_json(sar),
+                           "MAR": mean_std_json(mar), **lies(rs), "detector": args.detector, "codebook": args.codebook,
                            "sensor_preset": args.sensor_preset, "runs": [r.to_dict() for r in rs]})
             else:
-                print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   seeds 0..{args.seeds - 1}")
+                lie = lies(rs)
+                print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   wrong_ok {lie['wrong_ok']}"
+                      f"   phantom_ok {lie['phantom_ok']}   {seeds_text(seeds)}")
         return 0
     rows = []
     every = [name for row in E.TABLE1 for name in row.scenarios]
-    done = {(r.scenario, r.seed): r for r in _runs(every, args.seeds, args.duration, args.detector, progress, args.jobs,
+    done = {(r.scenario, r.seed): r for r in _runs(every, seeds, args.duration, args.detector, progress, args.jobs,
                                                           args.scheduler)}
     for row in E.TABLE1:
-        rs = [done[(name, seed)] for name in row.scenarios for seed in range(args.seeds)]
+        rs = [done[(name, seed)] for name in row.scenarios for seed in seeds]
         sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
-        rows.append({"row": row.label, "scenarios": list(row.scenarios), "SAR": sar, "MAR": mar,
+        rows.append({"row": row.label, "scenarios": list(row.scenarios), "seeds": seeds, "SAR": sar, "MAR": mar,
+                     **lies(rs),
                      "paper_SAR": row.paper_sar, "paper_MAR": row.paper_mar,
                      "meets_paper": bool(sar[0] >= row.paper_sar[0] and (row.paper_mar is None or mar[0] >= row.paper_mar[0])),
                      "runs": [r.to_dict() for r in rs]})
@@ -119,16 +139,17 @@ def run(args) -> int:
             emit_json(_json_row(rows[-1]))
         else:
             print(f"{row.label:<32} SAR {E.fmt_pm(sar):>16} (paper {E.fmt_pm(row.paper_sar)})   "
-                  f"MAR {E.fmt_pm(mar):>16} (paper {E.fmt_pm(row.paper_mar)})")
+                  f"MAR {E.fmt_pm(mar):>16} (paper {E.fmt_pm(row.paper_mar)})   wrong_ok {rows[-1]['wrong_ok']}"
+                  f"   phantom_ok {rows[-1]['phantom_ok']}   {seeds_text(seeds)}")
     if args.markdown:
-        lines = [f"Seeds 0..{args.seeds - 1} per scenario, detector {args.detector}, duration "
+        lines = [f"Seeds {seeds[0]}..{seeds[-1]} per scenario, detector {args.detector}, duration "
                  f"{args.duration or 'per scenario'} s. Produced by `{cmd or 'npulse eval --table1'}`.", "",
-                 "| row | scenarios | SAR % (ours) | SAR % (paper) | MAR % (ours) | MAR % (paper) |",
-                 "|---|---|---|---|---|---|"]
+                 "| row | scenarios | SAR % (ours) | SAR % (paper) | MAR % (ours) | MAR % (paper) | wrong_ok | phantom_ok |",
+                 "|---|---|---|---|---|---|---|---|"]
         for r in rows:
             sc = r["scenarios"][0] if len(r["scenarios"]) == 1 else f"{r['scenarios'][0]} .. {r['scenarios'][-1]}"
             lines.append(f"| {r['row']} | {sc} | {E.fmt_pm(r['SAR'])} | {E.fmt_pm(r['paper_SAR'])} | "
-                         f"{E.fmt_pm(r['MAR'])} | {E.fmt_pm(r['paper_MAR'])} |")
+                         f"{E.fmt_pm(r['MAR'])} | {E.fmt_pm(r['paper_MAR'])} | {r['wrong_ok']} | {r['phantom_ok']} |")
         with open(args.markdown, "w", encoding="utf-8") as fh:
             fh.write("\n".join(lines) + "\n")
         print(f"wrote {args.markdown}", file=sys.stderr)

@@ -75,6 +75,19 @@ def truth_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
     return copies, modes
 
 
+def cut_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
+    """The planned copies of every transmission cut by the end of the run (``complete: false``):
+    sent, so an ok message then is neither phantom nor wrong if it matches, but not scored."""
+    copies, modes = [], {}
+    for tr in truth["transmissions"]:
+        if tr["complete"]:
+            continue
+        modes[tr["index"]] = tr["mode"]
+        for c in tr["copies"]:
+            copies.append(TruthCopy(c["led"], tr["index"], c["copy"], c["start_us"], c["end_us"], tuple(c["symbols"])))
+    return copies, modes
+
+
 def led_positions_from(truth: dict):
     ts = np.asarray(truth["samples"]["t_us"], dtype=np.int64)
     px = np.asarray(truth["samples"]["led_px"], dtype=float)
@@ -123,7 +136,8 @@ def run_scenario(name: str, seed: int = 0, duration_s: float | None = None, *, c
     dec_s += time.perf_counter() - a
     truth = world.truth()
     copies, modes = truth_copies(truth)
-    sc = score(copies, modes, msgs, led_positions_from(truth))
+    cut, cut_modes = cut_copies(truth)
+    sc = score(copies, {**modes, **cut_modes}, msgs, led_positions_from(truth), unscored=cut)
     return RunResult(name, seed, world.duration_us / 1e6, sc, n, sim_s, dec_s, msgs, truth)
 
 

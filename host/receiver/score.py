@@ -1,13 +1,26 @@
-"""SAR and MAR exactly as the paper defines them (Sect. III-C).
+"""SAR and MAR exactly as the paper defines them (Sect. III-C), and the ok messages that lie.
 
 SAR = correctly received symbols / transmitted symbols, over every transmitted copy on every LED
 (a copy's symbols are compared position by position with what the receiver decoded for that copy).
 MAR = correctly received messages / transmitted messages, where a message is what one transmission
 sends on one LED (modes 2, 3) or on all LEDs (mode 1: received if decoded correctly from at least
-one LED, or by the vote across LEDs), after voting over its R copies.
+one LED, or by the vote across LEDs), after voting over its R copies — and only when no wrong ok
+message came with it (below): a transmission that also produced a lie is not received.
 A decoded copy is matched to a transmitted one by LED (the nearest truth LED image position to the
 track, within ``gate_px`` and within 0.45 x the smallest LED spacing, so the match is unambiguous)
 and start time (within ``t_tol_us``).
+
+Every ``ok`` message is also checked against what was sent *at its time* (its [start_us, end_us]
+overlapping a unit's copies on its LED, within ``t_tol_us``; ``unscored`` copies — transmissions
+cut by the end of the run — count as sent, but are not scored):
+
+- a LED message attributed to a LED: compared with the units that LED sent at that time;
+- a mode-1 vote (``kind='voted'``) or a LED message on a track near no LED: compared with the units
+  any LED sent at that time (nobody can tell which LED it belongs to, so it lies about all of them);
+- ``phantom_ok``: nothing was sent then (by that LED; by any LED for the second kind);
+- ``wrong_ok``: something was sent, but the content differs from every unit sent then; each scored
+  unit it was compared with is then not received (MAR).
+``spurious_ok`` (older, weaker): ok messages whose content equals nothing sent anywhere in the run.
 """
 
 from __future__ import annotations
@@ -35,7 +48,10 @@ class Score:
     messages_sent: int = 0
     messages_ok: int = 0
     spurious_ok: int = 0  # ok messages that match nothing that was sent
+    wrong_ok: int = 0  # ok messages whose content differs from what was sent at that time (module doc)
+    phantom_ok: int = 0  # ok messages when nothing was sent
     details: list = field(default_factory=list)
+    lies: list = field(default_factory=list)  # one dict per wrong or phantom ok message
 
     @property
     def sar(self) -> float:
@@ -48,18 +64,33 @@ class Score:
     def to_dict(self) -> dict:
         return {"SAR": self.sar, "MAR": self.mar, "symbols_sent": self.symbols_sent, "symbols_ok": self.symbols_ok,
                 "messages_sent": self.messages_sent, "messages_ok": self.messages_ok,
-                "spurious_ok": self.spurious_ok}
+                "wrong_ok": self.wrong_ok, "phantom_ok": self.phantom_ok, "spurious_ok": self.spurious_ok}
 
 
 def _symbols_correct(sent: Sequence[str], got: Sequence[str | None]) -> int:
     return sum(1 for a, b in zip(sent, got) if a == b)
 
 
+def _unit_key(c: TruthCopy, modes: dict[int, int]) -> tuple:
+    return (c.transmission,) if modes.get(c.transmission) == 1 else (c.transmission, c.led)
+
+
+def _windows(copies: Sequence[TruthCopy]) -> dict[int, tuple[int, int]]:
+    """Per LED: the [first start, last end] of its copies in one unit."""
+    w: dict[int, tuple[int, int]] = {}
+    for c in copies:
+        a, b = w.get(c.led, (c.start_us, c.end_us))
+        w[c.led] = (min(a, c.start_us), max(b, c.end_us))
+    return w
+
+
 def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_positions: Callable[[int], np.ndarray],
-          gate_px: float = 20.0, t_tol_us: int = 3000) -> Score:
-    """Score receiver ``messages`` (host.receiver.Message) against the transmitted copies."""
+          gate_px: float = 20.0, t_tol_us: int = 3000, unscored: Sequence[TruthCopy] = ()) -> Score:
+    """Score receiver ``messages`` (host.receiver.Message) against the transmitted copies ``truth``;
+    ``unscored``: copies that were sent but are not scored (cut transmissions), for wrong/phantom."""
     s = Score()
     led_msgs: dict[int, list] = {}
+    led_of: dict[int, int] = {}  # id(message) -> the LED it is attributed to
     for m in messages:
         if m.kind != "led" or m.position is None:
             continue
@@ -71,6 +102,7 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
         spacing = float(np.min(pair[np.triu_indices(len(pos), 1)])) if len(pos) > 1 else np.inf
         if d[led] <= min(gate_px, 0.45 * spacing):
             led_msgs.setdefault(led, []).append(m)
+            led_of[id(m)] = led
     voted = [m for m in messages if m.kind == "voted"]
     # SAR over copies
     for c in truth:
@@ -81,11 +113,36 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
                 if abs(start - c.start_us) <= t_tol_us:
                     best = max(best, _symbols_correct(c.symbols, syms))
         s.symbols_ok += best
-    # MAR over messages
+    # units: what one transmission sends on one LED (modes 2, 3) or on all LEDs (mode 1)
     units: dict[tuple, list[TruthCopy]] = {}
     for c in truth:
-        key = (c.transmission,) if modes.get(c.transmission) == 1 else (c.transmission, c.led)
-        units.setdefault(key, []).append(c)
+        units.setdefault(_unit_key(c, modes), []).append(c)
+    sent: list[tuple[tuple | None, tuple, dict[int, tuple[int, int]]]] = [
+        (key, cs[0].symbols, _windows(cs)) for key, cs in units.items()]
+    cut: dict[tuple, list[TruthCopy]] = {}
+    for c in unscored:
+        cut.setdefault(_unit_key(c, modes), []).append(c)
+    sent += [(None, cs[0].symbols, _windows(cs)) for cs in cut.values()]
+    # every ok message against what was sent at its time
+    lied: set[tuple] = set()
+    for m in messages:
+        if m.status != "ok":
+            continue
+        led = led_of.get(id(m))
+        at_time = []
+        for key, want, win in sent:
+            spans = [win[led]] if led is not None and led in win else ([] if led is not None else list(win.values()))
+            if any(m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us for t0, t1 in spans):
+                at_time.append((key, want))
+        if not at_time:
+            s.phantom_ok += 1
+            s.lies.append({"lie": "phantom", "t_us": m.t_us, "kind": m.kind, "led": led, "symbols": list(m.symbols)})
+        elif not any(want == m.symbols for _, want in at_time):
+            s.wrong_ok += 1
+            lied.update(key for key, _ in at_time if key is not None)
+            s.lies.append({"lie": "wrong", "t_us": m.t_us, "kind": m.kind, "led": led, "symbols": list(m.symbols),
+                           "sent": [list(w) for _, w in at_time]})
+    # MAR over messages
     matched_ok = set()
     for key, copies in units.items():
         s.messages_sent += 1
@@ -102,11 +159,12 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
             if m.status == "ok" and m.symbols == want and m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us:
                 ok = True
                 matched_ok.add(id(m))
-        s.messages_ok += ok
-        s.details.append({"unit": list(key), "symbols": list(want), "ok": ok})
+        received = ok and key not in lied
+        s.messages_ok += received
+        s.details.append({"unit": list(key), "symbols": list(want), "ok": received, "decoded": ok,
+                          "wrong_ok_with_it": key in lied})
     for m in messages:
         if m.status == "ok" and id(m) not in matched_ok:
-            sent = any(m.symbols == cs[0].symbols for cs in units.values())
-            if not sent:
+            if not any(m.symbols == cs[0].symbols for cs in units.values()):
                 s.spurious_ok += 1
     return s
