@@ -14,6 +14,7 @@ from npulse.data import resolve
 from npulse.host.sources import open_source
 from npulse.protocol.codebook import load_codebook
 
+from .ghosts import GhostFilter
 from .output import emit_json, ms, warn
 from .receiver import Receiver, ReceiverConfig
 
@@ -48,6 +49,8 @@ def register(sub) -> None:
     p.add_argument("--topic", help="ROS 2 bag topic (event_camera_msgs/EventPacket or dvs_msgs/EventArray)")
     add_receiver_args(p)
     p.add_argument("--json", action="store_true", help="JSON lines, one per message, then a summary")
+    p.add_argument("--all", action="store_true", help="print ghosts too (not-ok messages on tracks that have "
+                   "carried no ok message: counted in the summary, not printed, by default; host/ghosts.py)")
     p.add_argument("--jobs", type=int, default=1, help="batch: decode files in parallel on a local Dask cluster "
                    "of N worker processes (default 1); the output does not depend on it")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
@@ -84,7 +87,11 @@ def _decode_one(job):
 
 
 def run(args) -> int:
+    ghosts = GhostFilter(args.all)
+
     def show(m) -> None:
+        if not ghosts.keep(m):
+            return
         if args.json:
             emit_json(m.to_dict())
         else:
@@ -94,22 +101,25 @@ def run(args) -> int:
 
     files = args.file
     if len(files) > 1 or args.jobs > 1 or args.scheduler:
-        return _run_batch(args, files, show)
+        return _run_batch(args, files, show, ghosts)
     args.file = files[0]
     rx = decode_file(args, show)
     for w in rx.warnings:
         warn(w, "decode")
     summary = {"summary": True, "file": args.file, "stats": rx.stats, "warnings": rx.warnings,
-               "config": rx.cfg.to_dict(), "seed": args.seed, "fingerprint": rx.cb.fingerprint}
+               "config": rx.cfg.to_dict(), "seed": args.seed, "fingerprint": rx.cb.fingerprint,
+               "ghosts": ghosts.summary()}
     if args.json:
         emit_json(summary)
     else:
         print(f"{rx.stats['messages']} messages from {rx.stats['events']} events "
               f"({rx.stats['steps']} steps of {ms(rx.cfg.step_us)})")
+        if ghosts.text():
+            print(ghosts.text())
     return 0
 
 
-def _run_batch(args, files: list[str], show) -> int:
+def _run_batch(args, files: list[str], show, ghosts: GhostFilter) -> int:
     """Every file decoded on its own receiver (host/sweep.py: serial, a local Dask cluster, or a
     scheduler); the output is printed in the order of the files, each file's messages then its summary."""
     from .sweep import fmt_eta, run_jobs
@@ -122,13 +132,16 @@ def _run_batch(args, files: list[str], show) -> int:
     for path, (msgs, stats, warnings, cfg, fingerprint) in zip(files, results):
         if not args.json:
             print(f"== {path}")
+        ghosts.reset()  # each file its own tracks
         for m in msgs:
             show(m)
         for w in warnings:
             print(f"npulse: warning: {path}: {w}", file=sys.stderr)
         if args.json:
             emit_json({"summary": True, "file": path, "stats": stats, "warnings": warnings, "config": cfg,
-                       "seed": args.seed, "fingerprint": fingerprint})
+                       "seed": args.seed, "fingerprint": fingerprint, "ghosts": ghosts.summary()})
         else:
             print(f"{stats['messages']} messages from {stats['events']} events ({stats['steps']} steps)")
+            if ghosts.text():
+                print(ghosts.text())
     return 0
