@@ -60,7 +60,8 @@ class RunResult:
 
     def to_dict(self) -> dict:
         return {"scenario": self.scenario, "seed": self.seed, "duration_s": self.duration_s, **self.score.to_dict(),
-                "events": self.events, "sim_s": round(self.sim_s, 3), "decode_s": round(self.decode_s, 3)}
+                "events": self.events, "sim_s": round(self.sim_s, 3), "decode_s": round(self.decode_s, 3),
+                "lies": self.score.lies}  # each wrong / phantom ok message: when, which LED, what was sent
 
 
 def truth_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:

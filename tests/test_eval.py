@@ -149,7 +149,8 @@ def test_eval_cli_seed_base_runs_those_seeds_and_reports_lies():
     assert row["seeds"] == [1000, 1001] and [r["seed"] for r in row["runs"]] == [1000, 1001]
     assert row["wrong_ok"] == sum(r["wrong_ok"] for r in row["runs"])
     assert row["phantom_ok"] == sum(r["phantom_ok"] for r in row["runs"])
-    assert all("wrong_ok" in r and "phantom_ok" in r for r in row["runs"])
+    assert all("wrong_ok" in r and "phantom_ok" in r and len(r["lies"]) == r["wrong_ok"] + r["phantom_ok"]
+               for r in row["runs"])
     text = npulse("eval", "outdoor-d3", "--seeds", "1", "--seed-base", "7", "--duration", "1.2").stdout
     assert "seed 7" in text and "wrong_ok" in text and "phantom_ok" in text
     proc = npulse("eval", "outdoor-d3", "--seed-base", "-1", check=False)

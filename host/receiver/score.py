@@ -136,11 +136,11 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
                 at_time.append((key, want))
         if not at_time:
             s.phantom_ok += 1
-            s.lies.append({"lie": "phantom", "t_us": m.t_us, "kind": m.kind, "led": led, "symbols": list(m.symbols)})
+            s.lies.append({"lie": "phantom", "t_us": int(m.t_us), "kind": m.kind, "led": led, "symbols": list(m.symbols)})
         elif not any(want == m.symbols for _, want in at_time):
             s.wrong_ok += 1
             lied.update(key for key, _ in at_time if key is not None)
-            s.lies.append({"lie": "wrong", "t_us": m.t_us, "kind": m.kind, "led": led, "symbols": list(m.symbols),
+            s.lies.append({"lie": "wrong", "t_us": int(m.t_us), "kind": m.kind, "led": led, "symbols": list(m.symbols),
                            "sent": [list(w) for _, w in at_time]})
     # MAR over messages
     matched_ok = set()
