@@ -60,7 +60,8 @@ class RunResult:
 
     def to_dict(self) -> dict:
         return {"scenario": self.scenario, "seed": self.seed, "duration_s": self.duration_s, **self.score.to_dict(),
-                "events": self.events, "sim_s": round(self.sim_s, 3), "decode_s": round(self.decode_s, 3)}
+                "events": self.events, "sim_s": round(self.sim_s, 3), "decode_s": round(self.decode_s, 3),
+                "lies": self.score.lies}  # each wrong / phantom ok message: when, which LED, what was sent
 
 
 def truth_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
@@ -68,6 +69,19 @@ def truth_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
     copies, modes = [], {}
     for tr in truth["transmissions"]:
         if not tr["complete"]:
+            continue
+        modes[tr["index"]] = tr["mode"]
+        for c in tr["copies"]:
+            copies.append(TruthCopy(c["led"], tr["index"], c["copy"], c["start_us"], c["end_us"], tuple(c["symbols"])))
+    return copies, modes
+
+
+def cut_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
+    """The planned copies of every transmission cut by the end of the run (``complete: false``):
+    sent, so an ok message then is neither phantom nor wrong if it matches, but not scored."""
+    copies, modes = [], {}
+    for tr in truth["transmissions"]:
+        if tr["complete"]:
             continue
         modes[tr["index"]] = tr["mode"]
         for c in tr["copies"]:
@@ -123,7 +137,8 @@ def run_scenario(name: str, seed: int = 0, duration_s: float | None = None, *, c
     dec_s += time.perf_counter() - a
     truth = world.truth()
     copies, modes = truth_copies(truth)
-    sc = score(copies, modes, msgs, led_positions_from(truth))
+    cut, cut_modes = cut_copies(truth)
+    sc = score(copies, {**modes, **cut_modes}, msgs, led_positions_from(truth), unscored=cut)
     return RunResult(name, seed, world.duration_us / 1e6, sc, n, sim_s, dec_s, msgs, truth)
 
 
