@@ -45,3 +45,16 @@ def near_led(ev: np.ndarray, truth: dict, radius: float):
 
 def same_events(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and all(np.array_equal(a[f], b[f]) for f in EV_FIELDS)
+
+
+def sim_cli(argv: list[str]) -> int:
+    """``npulse simulate``/``calibrate`` (``host/sim/cli.py``) parsed and run in this process."""
+    import argparse
+
+    from npulse.host.sim.cli import register
+
+    ap = argparse.ArgumentParser(prog="npulse")
+    sub = ap.add_subparsers(dest="command")
+    register(sub)
+    args = ap.parse_args(argv)
+    return args.func(args)

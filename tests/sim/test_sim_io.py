@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import pytest
@@ -10,21 +9,12 @@ import pytest
 from npulse.host.events import read_events
 from npulse.host.sim import (SCENARIOS, SimError, UnknownScenarioError, World, simulate, truth_path,
                              write_simulation)
-from npulse.host.sim.cli import register
 from npulse.protocol.errors import NpulseError, TimelineError
 from npulse.protocol.generated import Paper90Codec
 from npulse.protocol.messages import mode3_ids
 from npulse.protocol.timeline import build_timeline
 
-from _simhelpers import same_events
-
-
-def _cli(argv):
-    ap = argparse.ArgumentParser(prog="npulse")
-    sub = ap.add_subparsers(dest="command")
-    register(sub)
-    args = ap.parse_args(argv)
-    return args.func(args)
+from _simhelpers import same_events, sim_cli
 
 
 def test_write_read_back(tmp_path):
@@ -44,7 +34,7 @@ def test_write_read_back(tmp_path):
 
 
 def test_cli_list(capsys):
-    assert _cli(["simulate", "--list"]) == 0
+    assert sim_cli(["simulate", "--list"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == len(SCENARIOS)
     assert all(len(ln.split(None, 1)) == 2 for ln in lines)
@@ -52,7 +42,7 @@ def test_cli_list(capsys):
 
 def test_cli_simulate(tmp_path, capsys):
     out = tmp_path / "o.raw"
-    assert _cli(["simulate", "outdoor-d9.5", "--seed", "4", "--duration", "0.2", "-o", str(out), "--json"]) == 0
+    assert sim_cli(["simulate", "outdoor-d9.5", "--seed", "4", "--duration", "0.2", "-o", str(out), "--json"]) == 0
     summ = json.loads(capsys.readouterr().out)
     assert summ["events"] > 0 and (tmp_path / "o.json").is_file()
     ev, _ = read_events(out)
@@ -114,16 +104,16 @@ def test_bad_edges(tmp_path):
 
 def test_cli_errors(tmp_path):
     with pytest.raises(SimError, match="scenario"):
-        _cli(["simulate", "-o", str(tmp_path / "x.raw")])
+        sim_cli(["simulate", "-o", str(tmp_path / "x.raw")])
     with pytest.raises(SimError, match="-o"):
-        _cli(["simulate", "indoor-dark"])
+        sim_cli(["simulate", "indoor-dark"])
     with pytest.raises(UnknownScenarioError):
-        _cli(["simulate", "nope", "-o", str(tmp_path / "x.raw")])
+        sim_cli(["simulate", "nope", "-o", str(tmp_path / "x.raw")])
 
 
 def test_cli_calibrate(tmp_path, capsys):
     md = tmp_path / "cal.md"
-    assert _cli(["calibrate", "--report", "--quick", "--json", "--markdown", str(md)]) == 0
+    assert sim_cli(["calibrate", "--report", "--quick", "--json", "--markdown", str(md)]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["summary"]["rows"] == 60
     text = md.read_text()

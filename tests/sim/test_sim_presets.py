@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -12,21 +11,14 @@ import pytest
 
 from npulse.host.sim import SimError, World, simulate
 from npulse.host.sim.calibrate import HF_BAND_HZ, calibrate_report, load_reference
-from npulse.host.sim.cli import register
 from npulse.host.sim.presets import PRESETS, apply_preset, preset_overrides
 from npulse.host.sim.sensor import SensorParams
 from npulse.protocol.codebook import load_codebook
 
+from _simhelpers import sim_cli
+
 ROOT = Path(__file__).resolve().parents[2]
 FAST_DIR = ROOT / "codebooks" / "fast"
-
-
-def _cli(argv):
-    ap = argparse.ArgumentParser(prog="npulse")
-    sub = ap.add_subparsers(dest="command")
-    register(sub)
-    args = ap.parse_args(argv)
-    return args.func(args)
 
 
 def test_presets_named_and_documented():
@@ -77,7 +69,7 @@ def test_fast_codebooks_are_the_paper_symbols_at_shorter_pulses(tp):
 def test_cli_simulate_with_fast_codebook_and_preset(tmp_path, capsys):
     out = tmp_path / "f.raw"
     cbf = FAST_DIR / "paper-90-tp100us.yaml"
-    assert _cli(["simulate", "indoor-dark", "--seed", "5", "--duration", "0.3", "--codebook", str(cbf),
+    assert sim_cli(["simulate", "indoor-dark", "--seed", "5", "--duration", "0.3", "--codebook", str(cbf),
                  "--sensor-preset", "fast", "-o", str(out), "--json"]) == 0
     summ = json.loads(capsys.readouterr().out)
     assert summ["codebook"] == "paper-90-tp100us" and summ["sensor_preset"] == "fast"
@@ -86,7 +78,7 @@ def test_cli_simulate_with_fast_codebook_and_preset(tmp_path, capsys):
     e = np.asarray(truth["led_edges_us"][0])
     assert e.size > 10 and np.min(np.diff(e)) == 50  # 50 µs halves
     with pytest.raises(SimError, match="unknown sensor preset"):
-        _cli(["simulate", "indoor-dark", "--sensor-preset", "nope", "-o", str(tmp_path / "x.raw")])
+        sim_cli(["simulate", "indoor-dark", "--sensor-preset", "nope", "-o", str(tmp_path / "x.raw")])
 
 
 def test_calibrate_report_with_preset_summarises_the_high_frequency_rows():
