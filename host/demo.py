@@ -73,7 +73,7 @@ def run(args) -> int:
     from npulse.host.bridge.cli import run as bridge_run
     from npulse.host.cli import build_parser
     from npulse.host.evaluate import led_positions_from
-    from npulse.host.ground.mavout import MavlinkPublisher
+    from npulse.host.ground.publish import GroundPublisher
     from npulse.host.ground.relay import Relay
     from npulse.host.receiver import Receiver, ReceiverConfig
     from npulse.host.receiver.score import TruthCopy, score
@@ -137,7 +137,8 @@ def run(args) -> int:
     world = World(scn, args.seed, duration, edges=edges)
     rx = Receiver(cb, ReceiverConfig(scheme="dynamic"))
     relay = Relay(cb)
-    pub = MavlinkPublisher(args.mavlink_out)
+    # the demo's identity and framing as before: system 42, MAVLink 1, a NAMED_VALUE_FLOAT for every value
+    pub = GroundPublisher(args.mavlink_out, sysid=42, version=1, named_values="all")
     listener = _listener(args.mavlink_out)
     print(f"[3/4] event camera (simulated, UAV at {args.altitude:g} m, {duration:.1f} s) -> receiver -> "
           f"MAVLink {args.mavlink_out}")
