@@ -27,7 +27,7 @@ from npulse.host.output import emit_json, warn
 
 from npulse.host.bridge.signals import stop_on_signals
 
-from .publish import IDENTITIES, GroundPublisher
+from .publish import IDENTITIES, SENT_KINDS, GroundPublisher
 from .relay import Item, Relay
 
 SLICE_US = 100_000  # events are fed in slices of this much stream time (heartbeats, --realtime pacing)
@@ -77,7 +77,7 @@ def summary_text(s: dict) -> str:
         line += f" ({not_ok} not ok, not published)"
     if s["mavlink"] is not None:
         m = s["mavlink"]
-        sent = ", ".join(f"{m[k]} {k.upper()}" for k in MAVLINK_COUNTED if m.get(k))
+        sent = ", ".join(f"{m[k]} {k.upper()}" for k in SENT_KINDS if m.get(k))
         line += (f" -> {s['mavlink_out']} (sysid {s['sysid']}): {sent or 'nothing but'}"
                  f"{', ' if sent else ' '}{m['heartbeats']} HEARTBEAT, {m['send_errors']} send errors")
     if s["interrupted"]:
@@ -93,10 +93,6 @@ def summary_text(s: dict) -> str:
                    + (f", median {la['median_wall_ms']} ms wall" if la.get("median_wall_ms") is not None else ""))
     return "\n".join(pre + [line])
 
-
-# the message kinds the publisher counts, in the order the summary names them
-MAVLINK_COUNTED = ("attitude", "scaled_imu", "battery_status", "named_value_float", "statustext",
-                   "landing_target", "vision_position_estimate")
 
 
 def run(args) -> int:

@@ -54,6 +54,9 @@ IDENTITIES = {
                     autopilot=MAV_AUTOPILOT_GENERIC),
 }
 G0 = 9.80665
+# the message kinds GroundPublisher counts in ``stats`` (besides heartbeats), in the order summaries name them
+SENT_KINDS = ("attitude", "scaled_imu", "battery_status", "named_value_float", "statustext", "landing_target",
+              "vision_position_estimate")
 
 
 class GroundOutError(NpulseError):
@@ -115,8 +118,7 @@ class GroundPublisher:
         self.mav = self.dialect.MAVLink(self.out, srcSystem=ident["sysid"], srcComponent=ident["compid"])
         self.url = url
         self.latest: dict[tuple[str, str], float] = {}
-        self.stats = {k: 0 for k in ("heartbeats", "attitude", "scaled_imu", "battery_status", "named_value_float",
-                                     "statustext", "landing_target", "vision_position_estimate")}
+        self.stats = {k: 0 for k in ("heartbeats",) + SENT_KINDS}
         self.next_hb_us: int | None = None
 
     @property
