@@ -38,6 +38,7 @@ from typing import Iterator
 from npulse.host.telemetry import Reading
 
 from .errors import BridgeError
+from .pacing import ReplayPacer
 from .schedule import Heartbeat
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -277,13 +278,11 @@ class AutopilotLogSource:
         self.path, self.kind = path, kind
         self.replay, self.fast, self.speed = True, fast, speed
         self.clock = clock or time.monotonic
-        self._sleep = time.sleep
         self.eof = False
         self._counters: dict = {}
         self._items = log_items(path, kind, self._counters)
         self._held = None
-        self.t_first: float | None = None
-        self.wall_first: float | None = None
+        self.pacer = ReplayPacer(speed, self.clock)
         self.last_time: float | None = None
         self.stats = {"kind": kind, "messages": 0, "bad": 0, "mapped": 0, "readings": 0, "heartbeats": 0,
                       "other_heartbeats": 0, "nonfinite": 0, "bad_time": 0}
@@ -307,16 +306,9 @@ class AutopilotLogSource:
                     self.stats["first_bad_offset"] = self._counters["first_bad_offset"]
                 break
             if not self.fast:
-                if self.t_first is None:
-                    self.t_first, self.wall_first = item.time_s, self.clock()
-                due = self.wall_first + (item.time_s - self.t_first) / self.speed
-                wait = due - self.clock()
-                if wait > 0:
-                    if due > deadline:
-                        self._held = item
-                        self._sleep(max(0.0, min(wait, deadline - self.clock())))
-                        break
-                    self._sleep(wait)
+                if not self.pacer.wait(item.time_s, deadline):
+                    self._held = item
+                    break
             out += self._convert(item)
         return out
 

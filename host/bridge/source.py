@@ -27,6 +27,7 @@ from typing import Callable
 from npulse.host.telemetry import Reading, readings
 
 from .errors import BridgeError
+from .pacing import ReplayPacer
 from .schedule import Heartbeat
 
 _SERIAL_BAUD = re.compile(r"^(?P<dev>(/dev/|COM)[^:,]+)[:,](?P<baud>\d+)$")
@@ -79,8 +80,7 @@ class MavlinkSource:
         self.clock = clock
         self.eof = False
         self.held = None  # a replayed message not yet due
-        self.t_first: float | None = None
-        self.wall_first: float | None = None
+        self.pacer = ReplayPacer(speed, clock)
         self.last_time: float | None = None
         self.stats = {"messages": 0, "bad": 0, "mapped": 0, "readings": 0, "heartbeats": 0,
                       "other_heartbeats": 0, "nonfinite": 0, "bad_time": 0}
@@ -142,17 +142,9 @@ class MavlinkSource:
                 self.eof = True
                 break
             if not self.fast and msg.get_type() != "BAD_DATA":
-                t = float(getattr(msg, "_timestamp", 0.0) or 0.0)
-                if self.t_first is None:
-                    self.t_first, self.wall_first = t, self.clock()
-                due = self.wall_first + (t - self.t_first) / self.speed
-                wait = due - self.clock()
-                if wait > 0:
-                    if due > deadline:
-                        self.held = msg
-                        time.sleep(max(0.0, min(wait, deadline - self.clock())))
-                        break
-                    time.sleep(wait)
+                if not self.pacer.wait(float(getattr(msg, "_timestamp", 0.0) or 0.0), deadline):
+                    self.held = msg
+                    break
             out += self._convert(msg)
         return out
 
