@@ -8,13 +8,15 @@ it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by 
 Send (``npulse replay FILE --to dv://HOST:PORT``): a ``NetworkWriter`` on HOST:PORT; events go out in
 batches of ``batch_us`` of event time, paced at their own time with ``realtime``. The writer's
 queue is bounded and silently drops packets when full, so a batch is queued only while fewer than
-``max_queued`` (8) wait. dv-processing 2.1
-has no numpy-to-EventStore constructor, so each event is pushed from Python (the replay's speed
-limit; measured in README).
+``max_queued`` (8) wait. dv-processing 2.1 has no numpy-to-EventStore constructor (``push_back`` per
+event: ~1.2 µs each), so the stores are built by its own AEDAT 4.0 reader from segment files that
+numpy writes (``dvstore.StoreMaker``), on a prefetch thread ahead of the paced sends (README: speed).
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
 
 import numpy as np
@@ -108,6 +110,7 @@ class DvServer:
         except Exception as exc:
             raise SourceError(f"{url}: cannot listen: {exc}") from None
         self.url = url
+        self.geometry = (int(geometry[0]), int(geometry[1]))
         self.max_queued = 8
         self.sent_events = 0
         self.sent_batches = 0
@@ -115,17 +118,13 @@ class DvServer:
     def clients(self) -> int:
         return int(self.writer.getClientCount())
 
-    def send(self, events: np.ndarray) -> None:
-        store = self.dv.EventStore()
-        push = store.push_back  # a (t, x, y, polarity) tuple per call: the fastest way in 2.1
-        for e in zip(events["t"].tolist(), events["x"].tolist(), events["y"].tolist(),
-                     (events["p"] > 0).tolist()):
-            push(e)
-        # the writer's queue is bounded and drops packets when full: wait for room first
+    def write(self, store, n_events: int) -> None:
+        """Queue one dv ``EventStore`` of ``n_events`` events, after waiting for room in the writer's
+        bounded queue (it drops packets when full)."""
         while self.writer.getQueuedPacketCount() >= self.max_queued:
             time.sleep(0.0005)
         self.writer.writeEvents(store)
-        self.sent_events += len(events)
+        self.sent_events += n_events
         self.sent_batches += 1
 
     def drain(self, timeout_s: float = 10.0) -> bool:
@@ -141,23 +140,80 @@ class DvServer:
         self.writer = None
 
 
-def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool = False,
-                 clock=time.monotonic, sleep=time.sleep) -> dict:
-    """Send sorted event chunks in batches of ``batch_us`` of event time; pace at event time with
-    ``realtime`` (a batch leaves when the wall clock reaches its last event's time). Returns counts."""
-    from .rosbag import _packets
+_END = object()
 
-    wall0 = t0 = None
-    behind = 0
-    for part in _packets(chunks, batch_us):
-        if realtime:
+
+def _prefetch(items, depth: int):
+    """Iterate ``items`` on a daemon thread, up to ``depth`` ahead; errors re-raised in the caller.
+    Returns (iterator, stop): ``stop()`` ends the thread at its next hand-over."""
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stopping = threading.Event()
+
+    def put(x) -> bool:
+        while not stopping.is_set():
+            try:
+                q.put(x, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def run():
+        try:
+            for x in items:
+                if not put((x, None)):
+                    return
+        except BaseException as exc:  # handed to the consumer
+            put((_END, exc))
+            return
+        put((_END, None))
+
+    threading.Thread(target=run, name="npulse-replay-prefetch", daemon=True).start()
+
+    def it():
+        while True:
+            x, exc = q.get()
+            if x is _END:
+                if exc is not None:
+                    raise exc
+                return
+            yield x
+
+    return it(), stopping.set
+
+
+def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool = False,
+                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256) -> dict:
+    """Send sorted event chunks in batches of ``batch_us`` of event time; pace at event time with
+    ``realtime`` (a batch leaves when the wall clock reaches its last event's time). The dv stores
+    are built ``prefetch`` packets ahead on a thread. Returns counts: ``late_batches`` (sent more than
+    one batch late), ``max_late_ms``, the event-time ``span_s`` and the store ``segments``."""
+    from .dvstore import StoreMaker
+    from .packets import packets as _packets
+
+    maker = StoreMaker(server.geometry)
+    items, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
+    wall0 = t0 = t_last = None
+    behind, max_late = 0, 0.0
+    try:
+        for part, store in items:
             t_last = int(part["t"][-1])
-            if wall0 is None:
-                wall0, t0 = clock(), int(part["t"][0])
-            wait = wall0 + (t_last - t0) / 1e6 - clock()
-            if wait > 0:
-                sleep(wait)
-            elif wait < -batch_us / 1e6:
-                behind += 1
-        server.send(part)
-    return {"events": server.sent_events, "batches": server.sent_batches, "late_batches": behind}
+            if t0 is None:
+                t0 = int(part["t"][0])
+            if realtime:
+                if wall0 is None:
+                    wall0 = clock()
+                wait = wall0 + (t_last - t0) / 1e6 - clock()
+                if wait > 0:
+                    sleep(wait)
+                else:
+                    max_late = max(max_late, -wait)
+                    if wait < -batch_us / 1e6:
+                        behind += 1
+            server.write(store, len(part))
+    finally:
+        stop()
+        maker.close()
+    return {"events": server.sent_events, "batches": server.sent_batches, "late_batches": behind,
+            "max_late_ms": round(max_late * 1e3, 3), "span_s": round((t_last - t0) / 1e6, 6) if t0 is not None else 0.0,
+            "segments": maker.segments}

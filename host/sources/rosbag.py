@@ -29,6 +29,7 @@ from npulse.host.events.dtype import EVENT_DTYPE, make_events
 from npulse.host.events.meta import new_meta
 
 from .errors import SourceError, SourceUnavailableError
+from .packets import packets as _packets
 from .words import WordDecoder, WordEncoder
 
 EVENT_PACKET = "event_camera_msgs/msg/EventPacket"
@@ -245,22 +246,3 @@ def write_bag(path, chunks, topic: str, geometry: tuple[int, int], encoding: str
         writer.close()
     return counts
 
-
-def _packets(chunks, packet_us: int):
-    """Cut sorted event chunks into pieces of one ``packet_us`` window of event time each."""
-    rest = None
-    for c in chunks:
-        if not len(c):
-            continue
-        a = c if rest is None else np.concatenate([rest, c])
-        t = a["t"]
-        last_edge = (int(t[-1]) // packet_us) * packet_us
-        edges = np.arange((int(t[0]) // packet_us + 1) * packet_us, last_edge + 1, packet_us)
-        cuts = np.searchsorted(t, edges, side="left")
-        parts = np.split(a, cuts)
-        for p in parts[:-1]:
-            if len(p):
-                yield p
-        rest = parts[-1] if len(parts[-1]) else None
-    if rest is not None and len(rest):
-        yield rest
