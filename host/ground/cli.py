@@ -45,6 +45,11 @@ def register(sub) -> None:
     p.add_argument("--sysid", type=int, default=None, help="MAVLink system id (default: the identity's, 1)")
     p.add_argument("--compid", type=int, default=None, help="MAVLink component id (default: the identity's)")
     p.add_argument("--mav-type", type=int, default=None, help="HEARTBEAT type (default: the identity's)")
+    p.add_argument("--sysid-base", type=int, default=None, metavar="B",
+                   help="a message naming drone d goes out as system B + d (default: --sysid - 1, so drone 1 "
+                        "is --sysid)")
+    p.add_argument("--sysid-map", type=_sysid_map, default=None, metavar="D=S[,D=S...]",
+                   help="system id per drone, before --sysid-base (e.g. 1=11,2=12)")
     p.add_argument("--mavlink-version", type=int, choices=(1, 2), default=2)
     p.add_argument("--named-values", choices=("unmapped", "all"), default="unmapped",
                    help="NAMED_VALUE_FLOAT for unmapped values only (default) or for every value too")
@@ -55,6 +60,19 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="JSON lines: one per published item, then a summary")
     p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     p.set_defaults(func=run)
+
+
+def _sysid_map(text: str) -> dict[int, int]:
+    """``1=11,2=12`` -> {1: 11, 2: 12} (drone ID -> MAVLink system id)."""
+    import argparse
+
+    out: dict[int, int] = {}
+    for part in text.split(","):
+        d, sep, v = part.partition("=")
+        if not sep or not d.strip().isdigit() or not v.strip().isdigit():
+            raise argparse.ArgumentTypeError(f"expected DRONE=SYSID[,DRONE=SYSID...], got {part!r}")
+        out[int(d)] = int(v)
+    return out
 
 
 def _slices(chunk: np.ndarray):
@@ -78,8 +96,12 @@ def summary_text(s: dict) -> str:
     if s["mavlink"] is not None:
         m = s["mavlink"]
         sent = ", ".join(f"{m[k]} {k.upper()}" for k in SENT_KINDS if m.get(k))
-        line += (f" -> {s['mavlink_out']} (sysid {s['sysid']}): {sent or 'nothing but'}"
+        drones = m.get("drone_sysids") or {}
+        who = f"sysid {s['sysid']}" + "".join(f", drone {d}: sysid {v}" for d, v in drones.items())
+        line += (f" -> {s['mavlink_out']} ({who}): {sent or 'nothing but'}"
                  f"{', ' if sent else ' '}{m['heartbeats']} HEARTBEAT, {m['send_errors']} send errors")
+        if m.get("unmapped_drone"):
+            line += f", {m['unmapped_drone']} not published (drone's sysid outside 1..255)"
     if s["interrupted"]:
         line += "; interrupted"
     pre = []
@@ -102,7 +124,8 @@ def run(args) -> int:
 
 def _run(args) -> int:
     pub = GroundPublisher(args.mavlink_out, args.identity, args.sysid, args.compid, args.mav_type,
-                          args.mavlink_version, args.named_values) if args.mavlink_out else None
+                          args.mavlink_version, args.named_values, sysid_base=getattr(args, "sysid_base", None),
+                          sysid_map=getattr(args, "sysid_map", None)) if args.mavlink_out else None
     items: list[Item] = []
     latencies: list[dict] = []
     status = 0

@@ -28,8 +28,17 @@ values actually received (the latest of each channel); a field never received is
   (``--named-values all``: every value also as NAMED_VALUE_FLOAT);
 - texts -> STATUSTEXT; a HEARTBEAT per second of stream time.
 
-``time_boot_ms`` is the stream (event) time in ms. One identity per receive run: npulse does not
-know which drone a mode-1/2 message came from, so several drones need several runs (one sysid each).
+``time_boot_ms`` is the stream (event) time in ms.
+
+Drones (rule, ``sysid_for``): a message that names its drone d (``drone`` on the item: codebooks
+with a transmitter-ID header, ``link.drone_ids``) is published as system ``sysid_map[d]`` when the
+map has d (``--sysid-map 1=11,2=12``), else ``sysid_base + d`` (``--sysid-base``; default the run's
+sysid - 1, so drone 1 is the run's ``--sysid``, drone 2 the next); a message naming no drone goes
+out as the run's sysid. A sysid outside 1..255 is not published: counted in ``unmapped_drone``.
+Every system has its own sequence numbers, its own latest values (ATTITUDE is only composed of one
+drone's roll, pitch and yaw) and its own HEARTBEAT per second of stream time from its first
+message; all share the identity's component, type and autopilot. LANDING_TARGET and
+VISION_POSITION_ESTIMATE go out as the run's sysid.
 """
 
 from __future__ import annotations
@@ -89,7 +98,8 @@ class _Writer:
 
 class GroundPublisher:
     def __init__(self, url: str, identity: str = "companion", sysid: int | None = None, compid: int | None = None,
-                 mav_type: int | None = None, version: int = 2, named_values: str = "unmapped"):
+                 mav_type: int | None = None, version: int = 2, named_values: str = "unmapped",
+                 sysid_base: int | None = None, sysid_map: dict[int, int] | None = None):
         from pymavlink import mavutil
 
         if identity not in IDENTITIES:
@@ -114,24 +124,54 @@ class GroundPublisher:
                                                    source_component=ident["compid"], input=False)
         except Exception as exc:
             raise GroundOutError(f"cannot open MAVLink output {url!r}: {exc}") from None
+        self.sysid_base = ident["sysid"] - 1 if sysid_base is None else int(sysid_base)
+        self.sysid_map = {int(d): int(v) for d, v in (sysid_map or {}).items()}
+        bad = {d: v for d, v in self.sysid_map.items() if not 1 <= v <= 255}
+        if bad:
+            raise GroundOutError(f"--sysid-map: system ids must be 1..255, got {bad}")
         self.out = _Writer(self.conn)
-        self.mav = self.dialect.MAVLink(self.out, srcSystem=ident["sysid"], srcComponent=ident["compid"])
         self.url = url
-        self.latest: dict[tuple[str, str], float] = {}
         self.stats = {k: 0 for k in ("heartbeats",) + SENT_KINDS}
+        self.stats["unmapped_drone"] = 0
+        self.systems: dict[int, dict] = {}  # sysid -> {"mav", "latest", "drone"}
         self.next_hb_us: int | None = None
+        self.mav = self._system(ident["sysid"], None)["mav"]
+        self.latest = self.systems[ident["sysid"]]["latest"]
+
+    def sysid_for(self, drone: int | None) -> int:
+        """The system id of a message from ``drone`` (None: the run's sysid); see the module rule."""
+        if drone is None:
+            return self.ident["sysid"]
+        return self.sysid_map.get(int(drone), self.sysid_base + int(drone))
+
+    def _system(self, sysid: int, drone: int | None) -> dict:
+        sys_ = self.systems.get(sysid)
+        if sys_ is None:
+            mav = self.dialect.MAVLink(self.out, srcSystem=sysid, srcComponent=self.ident["compid"])
+            sys_ = self.systems[sysid] = {"mav": mav, "latest": {}, "drone": drone}
+            if self.next_hb_us is not None:  # a system appearing mid-stream announces itself at once
+                self._heartbeat(mav)
+        elif sys_["drone"] is None and drone is not None:
+            sys_["drone"] = drone
+        return sys_
 
     @property
     def send_errors(self) -> int:
         return self.out.errors
 
     def summary(self) -> dict:
+        drones = {str(v["drone"]): k for k, v in sorted(self.systems.items()) if v["drone"] is not None}
         return {**self.stats, "send_errors": self.out.errors, "identity": self.identity, **self.ident,
-                "mavlink_version": 2 if "v20" in self.dialect.__name__ else 1}
+                "mavlink_version": 2 if "v20" in self.dialect.__name__ else 1, "drone_sysids": drones}
+
+    def _heartbeat(self, mav) -> None:
+        mav.heartbeat_send(self.ident["mav_type"], self.ident["autopilot"], 0, 0, MAV_STATE_ACTIVE)
+        self.stats["heartbeats"] += 1
 
     def heartbeat(self) -> None:
-        self.mav.heartbeat_send(self.ident["mav_type"], self.ident["autopilot"], 0, 0, MAV_STATE_ACTIVE)
-        self.stats["heartbeats"] += 1
+        """One HEARTBEAT from every system published so far (the run's first)."""
+        for s in self.systems.values():
+            self._heartbeat(s["mav"])
 
     def stream_time(self, t_us: int) -> None:
         """One HEARTBEAT per second of stream time (the first at the first event)."""
@@ -141,42 +181,48 @@ class GroundPublisher:
             self.heartbeat()
             self.next_hb_us += 1_000_000
 
-    def _have(self, sensor: str, axes="xyz") -> bool:
-        return all((sensor, a) in self.latest for a in axes)
-
     def publish(self, item: Item) -> None:
+        drone = getattr(item, "drone", None)
+        sysid = self.sysid_for(drone)
+        if not 1 <= sysid <= 255:
+            self.stats["unmapped_drone"] += 1
+            return
+        sys_ = self._system(sysid, drone)
+        mav = sys_["mav"]
         ms = max(0, int(item.t_us // 1000)) & 0xFFFFFFFF
         if item.kind != "value":
             text = (item.text or "").encode("ascii", "replace")[:50]
-            self.mav.statustext_send(item.severity if item.severity is not None else 6, text)
+            mav.statustext_send(item.severity if item.severity is not None else 6, text)
             self.stats["statustext"] += 1
             return
         sent = False
         if item.sensor is not None and item.axis is not None:
-            self.latest[(item.sensor, item.axis)] = float(item.value)
-            sent = self._standard(item.sensor, ms)
+            sys_["latest"][(item.sensor, item.axis)] = float(item.value)
+            sent = self._standard(mav, sys_["latest"], item.sensor, ms)
         if not sent or self.named_values == "all":
-            self.mav.named_value_float_send(ms, item.name.encode("ascii", "replace")[:10], float(item.value))
+            mav.named_value_float_send(ms, item.name.encode("ascii", "replace")[:10], float(item.value))
             self.stats["named_value_float"] += 1
 
-    def _standard(self, sensor: str, ms: int) -> bool:
-        L = self.latest
-        if sensor == "attitude" and self._have("attitude"):
-            if self._have("gyroscope"):
+    def _standard(self, mav, L: dict, sensor: str, ms: int) -> bool:
+        def have(sensor: str) -> bool:
+            return all((sensor, a) in L for a in "xyz")
+
+        if sensor == "attitude" and have("attitude"):
+            if have("gyroscope"):
                 rates = tuple(L[("gyroscope", a)] for a in "xyz")
             else:
                 rates = (math.nan,) * 3
-            self.mav.attitude_send(ms, L[("attitude", "x")], L[("attitude", "y")], L[("attitude", "z")], *rates)
+            mav.attitude_send(ms, L[("attitude", "x")], L[("attitude", "y")], L[("attitude", "z")], *rates)
             self.stats["attitude"] += 1
             return True
         if sensor in ("gyroscope", "accelerometer", "magnetometer") and all(
-                self._have(s) for s in ("gyroscope", "accelerometer", "magnetometer")):
+                have(s) for s in ("gyroscope", "accelerometer", "magnetometer")):
             def i16(v):
                 return int(max(-32768, min(32767, round(v))))
             acc = [i16(L[("accelerometer", a)] / G0 * 1e3) for a in "xyz"]
             gyr = [i16(L[("gyroscope", a)] * 1e3) for a in "xyz"]
             mag = [i16(L[("magnetometer", a)] * 10.0) for a in "xyz"]
-            self.mav.scaled_imu_send(ms, *acc, *gyr, *mag)
+            mav.scaled_imu_send(ms, *acc, *gyr, *mag)
             self.stats["scaled_imu"] += 1
             return True
         if sensor == "battery":
@@ -186,7 +232,7 @@ class GroundPublisher:
                 volts[0] = int(max(0, min(0xFFFE, round(v * 1e3))))
             cur = -1 if c is None else int(max(-32767, min(32767, round(c * 1e2))))
             rem = -1 if r is None else int(max(0, min(100, round(r))))
-            self.mav.battery_status_send(0, 0, 0, 0x7FFF, volts, cur, -1, -1, rem)
+            mav.battery_status_send(0, 0, 0, 0x7FFF, volts, cur, -1, -1, rem)
             self.stats["battery_status"] += 1
             return True
         return False

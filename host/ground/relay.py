@@ -12,6 +12,9 @@ Rules (decision):
   paired with the sensor message whose start is within ``pair_us`` (default G) of its own. A value
   whose sensor has not been seen ``pair_hold_us`` after it was decoded is published as ``M2_X``.
 - LED IDs (mode 3) and lone sensor digits are not telemetry: counted, not published.
+- Drones: an item carries the drone its message named (``Message.drone``, None where the codebook
+  has no transmitter ID); a mode-2 value pairs only with a sensor digit of the same drone, and two
+  drones sending the same content are two items.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ class Item:
     severity: int | None = None
     source: str = "voted"  # voted | led | mode2
     tracks: tuple[int, ...] = ()
+    drone: int | None = None  # the transmitter ID its message named (None: not known)
 
     def to_dict(self) -> dict:
         return {k: v for k, v in vars(self).items() if v is not None and v != ()}
@@ -64,9 +68,14 @@ class Item:
         return f'"{self.text}"'
 
 
+def _drone(m) -> int | None:
+    """The drone a receiver message names (``Message.drone`` where the receiver has it), else None."""
+    return getattr(m, "drone", None)
+
+
 def _content_key(m) -> tuple:
     c = m.content
-    return (c.kind, c.sensor, c.axis, c.value, c.text)
+    return (c.kind, c.sensor, c.axis, c.value, c.text, _drone(m))
 
 
 class Relay:
@@ -150,7 +159,8 @@ class Relay:
     def _pair(self, final: bool) -> list[Item]:
         out, keep = [], []
         for m in self.values2:
-            s = min((s for s in self.sensors if abs(s.start_us - m.start_us) <= self.pair_us),
+            s = min((s for s in self.sensors if abs(s.start_us - m.start_us) <= self.pair_us
+                     and _drone(s) == _drone(m)),
                     key=lambda s: abs(s.start_us - m.start_us), default=None)
             if s is not None:
                 out.append(self._item(m, "mode2", sensor=s.content.sensor, tracks=(m.track, s.track)))
@@ -170,7 +180,7 @@ class Relay:
             sensor = c.sensor if sensor == "" else sensor
             self.stats["values"] += 1
             return Item(int(m.t_us), int(m.start_us), "value", value_name(self.cb, sensor, c.axis), float(c.value),
-                        sensor, c.axis, source=source, tracks=tr)
+                        sensor, c.axis, source=source, tracks=tr, drone=_drone(m))
         self.stats["texts"] += 1
         return Item(int(m.t_us), int(m.start_us), "text", text=c.text, severity=severity_of(c.text or ""),
-                    source=source, tracks=tr)
+                    source=source, tracks=tr, drone=_drone(m))
