@@ -12,6 +12,11 @@ behind the oldest chunks are dropped, counted and reported (host/sources/live.py
 ok message's latency is reported: ``latency_us`` = its emission (stream) time minus its last
 pulse's event time, ``wall_ms`` = wall time from the arrival of the chunk that completed it to its
 emission (live sources). Ctrl-C prints the counters and exits 130.
+
+``--view`` draws the live picture while receiving (host/view, as ``npulse view``): event frames with
+the tracked LEDs, their IDs and the last messages, to ``--out DIR`` (PNG frames) or ``--out FILE.mp4``,
+or to a window where a display exists (without one and without ``--out``: an error, before anything
+is received). The messages published are the same with and without ``--view``.
 """
 
 from __future__ import annotations
@@ -59,6 +64,16 @@ def register(sub) -> None:
     p.add_argument("--realtime", action="store_true", help="pace the file at its own event time")
     p.add_argument("--json", action="store_true", help="JSON lines: one per published item, then a summary")
     p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    v = p.add_argument_group("live picture (--view, as npulse view; host/view)")
+    v.add_argument("--view", action="store_true",
+                   help="render event frames with the tracks and the last messages while receiving")
+    v.add_argument("--out", metavar="DIR|FILE.mp4", default=None,
+                   help="with --view: PNG frames into DIR or an MP4 (needed where there is no display)")
+    v.add_argument("--frame-us", type=int, default=33_333, help="with --view: event time per frame")
+    v.add_argument("--every", type=int, default=1, help="with --view: write every K-th frame")
+    v.add_argument("--max-frames", type=int, default=None,
+                   help="with --view: stop drawing after N frames written (receiving goes on)")
+    v.add_argument("--scale", type=int, default=1, help="with --view: pixel scale of the frames")
     p.set_defaults(func=run)
 
 
@@ -123,6 +138,15 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
+    sink = None
+    if getattr(args, "view", False):
+        from npulse.host.view.cli import FrameSink
+
+        sink = FrameSink(args.out, args.frame_us, args.every, args.max_frames)  # before any MAVLink goes out
+    elif getattr(args, "out", None) is not None:
+        from npulse.host.view.cli import ViewError
+
+        raise ViewError("--out is for --view frames: add --view")
     pub = GroundPublisher(args.mavlink_out, args.identity, args.sysid, args.compid, args.mav_type,
                           args.mavlink_version, args.named_values, sysid_base=getattr(args, "sysid_base", None),
                           sysid_map=getattr(args, "sysid_map", None)) if args.mavlink_out else None
@@ -151,12 +175,29 @@ def _run(args) -> int:
         latencies.append(d)
         return d
 
-    rx = relay = stream = None
+    rx = relay = stream = view = None
     wall0 = t0 = None
     try:
         with open_source(args.file, topic=args.topic, fmt=args.fmt, max_events=args.max_buffer_events) as stream:
             rx = receiver_for(args, stream.meta)
             relay = Relay(rx.cb)
+            if sink is not None:
+                from npulse.host.view.render import FrameRenderer
+
+                geo = stream.meta.get("geometry") or [rx.cfg.width, rx.cfg.height]
+                view = FrameRenderer(rx, geo[0], geo[1], args.frame_us, scale=args.scale)
+
+            def feed(part):
+                """The receiver's messages for ``part``, drawn on the frames with --view (until full)."""
+                nonlocal view
+                if view is None:
+                    return rx.feed(part)
+                done = sink.write(view.feed(part))
+                msgs = view.take_messages()
+                if done:
+                    view = None  # enough frames: receive on without drawing
+                return msgs
+
             for chunk in stream:
                 if not chunk.size:
                     continue
@@ -168,7 +209,7 @@ def _run(args) -> int:
                         wait = wall0 + (t_first - t0) / 1e6 - time.monotonic()
                         if wait > 0:
                             time.sleep(wait)
-                    for m in rx.feed(part):
+                    for m in feed(part):
                         lat = latency(m, stream)
                         for it in relay.feed(m):
                             show(it, lat)
@@ -176,7 +217,12 @@ def _run(args) -> int:
                         show(it)
                     if pub is not None:
                         pub.stream_time(int(part["t"][-1]))
-            for m in rx.flush():
+            if view is not None:
+                sink.write(view.flush())
+                final = view.take_messages()
+            else:
+                final = rx.flush()
+            for m in final:
                 lat = latency(m, stream)
                 for it in relay.feed(m):
                     show(it, lat)
@@ -188,6 +234,8 @@ def _run(args) -> int:
     finally:
         if pub is not None:
             pub.close()
+        if sink is not None:
+            sink.close()
     if rx is not None:
         for w in rx.warnings:
             warn(w, "receive")
@@ -198,9 +246,13 @@ def _run(args) -> int:
                "sysid": pub.ident["sysid"] if pub else args.sysid, "interrupted": status == 130,
                "live": (stream.meta.get("live") if stream is not None else None),
                "latency": _latency_summary(latencies)}
+    if sink is not None:
+        summary["view"] = {"out": args.out, "frames": len(sink.written), "frame_us": args.frame_us}
     if args.json:
         emit_json(summary)
     else:
+        if sink is not None:
+            print(f"view: {len(sink.written)} frames -> {args.out or 'window'}")
         print(summary_text(summary))
     return status
 

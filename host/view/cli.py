@@ -37,53 +37,88 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+class FrameSink:
+    """Where rendered frames go: PNG files ``DIR/frame_000000.png``, ... or one MP4 (OpenCV's mp4v at
+    ``1e6 / frame_us`` fps), every ``every``-th frame, at most ``max_frames`` written; ``out=None``:
+    an OpenCV window (only where a display is available: else ``ViewError`` asking for ``--out``)."""
+
+    def __init__(self, out: str | None, frame_us: int, every: int = 1, max_frames: int | None = None):
+        import cv2
+
+        if every < 1 or frame_us <= 0:
+            raise ViewError("--every must be >= 1 and --frame-us > 0")
+        self.cv2, self.out, self.frame_us = cv2, out, frame_us
+        self.every, self.max_frames = every, max_frames
+        self.mp4 = out is not None and out.lower().endswith(".mp4")
+        if out is None and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ViewError("no display here: give --out DIR (PNG frames) or --out FILE.mp4")
+        if out is not None and not self.mp4:
+            os.makedirs(out, exist_ok=True)
+        self.written: list[str] = []
+        self.video = None
+        self.n = 0
+
+    @property
+    def full(self) -> bool:
+        return self.max_frames is not None and len(self.written) >= self.max_frames
+
+    def write(self, frames) -> bool:
+        """Write what is due of ``frames``; True once ``max_frames`` were written."""
+        cv2 = self.cv2
+        for _t, img in frames:
+            if self.full:
+                return True
+            if self.n % self.every == 0:
+                if self.out is None:
+                    try:
+                        cv2.imshow("npulse", img)
+                        cv2.waitKey(1)
+                    except cv2.error as exc:
+                        raise ViewError(f"cannot open a window ({exc}): give --out DIR or --out FILE.mp4") from None
+                    self.written.append("window")
+                elif self.mp4:
+                    if self.video is None:
+                        self.video = cv2.VideoWriter(self.out, cv2.VideoWriter_fourcc(*"mp4v"),
+                                                     1e6 / self.frame_us, (img.shape[1], img.shape[0]))
+                        if not self.video.isOpened():
+                            raise ViewError(f"{self.out}: cannot write MP4")
+                    self.video.write(img)
+                    self.written.append(self.out)
+                else:
+                    path = os.path.join(self.out, f"frame_{len(self.written):06d}.png")
+                    if not cv2.imwrite(path, img):
+                        raise ViewError(f"{path}: cannot write PNG")
+                    self.written.append(path)
+            self.n += 1
+        return self.full
+
+    def close(self) -> None:
+        if self.video is not None:
+            self.video.release()
+            self.video = None
+        if self.out is None and self.written:
+            self.cv2.destroyAllWindows()
+
+
 def run(args) -> int:
-    import cv2
-
-    if args.every < 1 or args.frame_us <= 0:
-        raise ViewError("--every must be >= 1 and --frame-us > 0")
-    mp4 = args.out.lower().endswith(".mp4")
-    if not mp4:
-        os.makedirs(args.out, exist_ok=True)
-    written: list[str] = []
-    video = None
-    n = 0
+    sink = FrameSink(args.out, args.frame_us, args.every, args.max_frames)
     stop = False
-    with open_source(args.file, topic=args.topic, fmt=args.fmt) as stream:
-        rx = receiver_for(args, stream.meta)
-        geo = stream.meta.get("geometry") or [rx.cfg.width, rx.cfg.height]
-        r = FrameRenderer(rx, geo[0], geo[1], args.frame_us, scale=args.scale)
-
-        def write(frames) -> bool:
-            nonlocal video, n
-            for _t, img in frames:
-                if args.max_frames is not None and len(written) >= args.max_frames:
-                    return True
-                if n % args.every == 0:
-                    if mp4:
-                        if video is None:
-                            video = cv2.VideoWriter(args.out, cv2.VideoWriter_fourcc(*"mp4v"),
-                                                    1e6 / args.frame_us, (img.shape[1], img.shape[0]))
-                            if not video.isOpened():
-                                raise ViewError(f"{args.out}: cannot write MP4")
-                        video.write(img)
-                        written.append(args.out)
-                    else:
-                        path = os.path.join(args.out, f"frame_{len(written):06d}.png")
-                        if not cv2.imwrite(path, img):
-                            raise ViewError(f"{path}: cannot write PNG")
-                        written.append(path)
-                n += 1
-            return False
-
-        for chunk in stream:
-            if write(r.feed(chunk)):
-                stop = True
-                break
-        if not stop:
-            write(r.flush())
-    if video is not None:
-        video.release()
+    try:
+        with open_source(args.file, topic=args.topic, fmt=args.fmt) as stream:
+            rx = receiver_for(args, stream.meta)
+            geo = stream.meta.get("geometry") or [rx.cfg.width, rx.cfg.height]
+            r = FrameRenderer(rx, geo[0], geo[1], args.frame_us, scale=args.scale)
+            for chunk in stream:
+                frames = r.feed(chunk)
+                r.take_messages()
+                if sink.write(frames):
+                    stop = True
+                    break
+            if not stop:
+                sink.write(r.flush())
+    finally:
+        sink.close()
+    written = sink.written
     summary = {"summary": True, "file": args.file, "out": args.out, "rendered": r.stats["frames"],
                "messages": r.stats["messages"], "events": r.stats["events"], "frames": len(written)}
     if args.json:

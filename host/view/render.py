@@ -8,6 +8,8 @@ lines at the bottom (``T<track>: <content>``), and the frame's time at the top.
 
 ``FrameRenderer.feed(events)`` returns the frames completed by those events (a frame is complete
 once an event at or after its end arrived) as ``(t_start_us, image)``; ``flush()`` the last one.
+The renderer feeds the receiver itself; ``take_messages()`` hands out the receiver's messages since
+the last call, in order (``npulse receive --view`` publishes them).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class FrameRenderer:
         self.t0: int | None = None  # start of the frame being filled
         self.img = self._blank()
         self.stats = {"frames": 0, "messages": 0, "events": 0}
+        self.messages: list = []  # every receiver message since the last take_messages()
 
     def _blank(self) -> np.ndarray:
         return np.zeros((self.h, self.w, 3), dtype=np.uint8)
@@ -69,7 +72,12 @@ class FrameRenderer:
         self.stats["frames"] += 1
         return self.t0, img
 
+    def take_messages(self) -> list:
+        out, self.messages = self.messages, []
+        return out
+
     def _note(self, msgs) -> None:
+        self.messages.extend(msgs)
         for m in msgs:
             if m.status == "ok":
                 who = f"T{m.track}" if m.kind == "led" else "vote " + ",".join(map(str, m.tracks))
