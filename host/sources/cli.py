@@ -7,8 +7,10 @@ sends and waits until its queue is drained, then closes (the receivers see the e
 
 dv-processing 2.1's ``NetworkWriter`` destructor deadlocks while a client is connected (it holds
 the GIL while its I/O thread waits for it), so replay never destroys it: after its summary it
-flushes its output and ends the process with ``os._exit`` (the OS closes the connection, which is
-how the receivers see the end of the stream).
+flushes its output and ends the process with ``os._exit``. Before that it waits until every byte
+was acknowledged by the receivers and shuts the connections down for writing (``DvServer.finish``;
+``finished`` in the summary), so the last packet is not cut off; the receivers see the end of the
+stream at the FIN.
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ def register(sub) -> None:
     r.add_argument("file", metavar="SOURCE")
     r.add_argument("--to", required=True, metavar="dv://HOST:PORT")
     r.add_argument("--realtime", action="store_true", help="pace the events at their own time")
+    r.add_argument("--speed", type=float, default=1.0, metavar="F",
+                   help="with --realtime: pace at F times the events' own time (default 1). Without "
+                        "--realtime packets go out as fast as they are built, in bursts that can overrun a "
+                        "dv-processing reader's queue (it drops silently)")
     r.add_argument("--batch-us", type=int, default=1000, help="event time per packet (default 1000 µs)")
     r.add_argument("--clients", type=int, default=1, help="receivers to wait for before sending (default 1)")
     r.add_argument("--clients-timeout", type=float, default=30.0, metavar="S")
@@ -94,10 +100,12 @@ def run_replay(args) -> int:
             time.sleep(0.01)
         wall0 = time.monotonic()
         with open_source(args.file, topic=args.topic, fmt=args.fmt) as s:
-            counts = serve_events(server, s, batch_us=args.batch_us, realtime=args.realtime)
+            counts = serve_events(server, s, batch_us=args.batch_us, realtime=args.realtime, speed=args.speed)
         drained = server.drain()
+        finished = server.finish() if drained else False
         counts.update({"summary": True, "file": args.file, "to": args.to, "realtime": args.realtime,
-                       "wall_s": round(time.monotonic() - wall0, 3), "drained": drained})
+                       "speed": args.speed if args.realtime else None,
+                       "wall_s": round(time.monotonic() - wall0, 3), "drained": drained, "finished": finished})
     except BaseException:
         _exit_now(1 if not isinstance(sys.exc_info()[1], KeyboardInterrupt) else 130, sys.exc_info()[1])
     if args.json:

@@ -15,6 +15,7 @@ numpy writes (``dvstore.StoreMaker``), on a prefetch thread ahead of the paced s
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 import time
@@ -136,8 +137,72 @@ class DvServer:
             time.sleep(0.005)
         return True
 
+    def finish(self, timeout_s: float = 10.0, settle_s: float = 0.1) -> bool:
+        """End the stream without destroying the writer (its destructor deadlocks, see sources/cli.py):
+        wait until the writer's queue is empty and every byte on our TCP connections was acknowledged
+        by its receiver (Linux ``/proc/net/tcp`` tx_queue 0), both for ``settle_s`` on end (the
+        writer's I/O thread writes a packet after taking it off its queue), then shut the connections
+        down for writing (a FIN after the data). Without this, ``os._exit`` right after ``drain`` cut the last packet off (measured: the
+        last 1 ms packet of the uav-mode2 replay lost). True when done; False where /proc is missing
+        or ``timeout_s`` passed."""
+        import socket
+
+        port = parse_dv_url(self.url)[1]
+        end = time.monotonic() + timeout_s
+        quiet_since = None
+        while True:  # the writer's queue empty and nothing unacknowledged, for `settle_s` on end
+            conns = _tcp_conns(port)
+            if conns is None:
+                return False
+            now = time.monotonic()
+            if self.writer.getQueuedPacketCount() == 0 and all(tx == 0 for tx in conns.values()):
+                quiet_since = now if quiet_since is None else quiet_since
+                if now - quiet_since >= settle_s:
+                    break
+            else:
+                quiet_since = None
+            if now > end:
+                return False
+            time.sleep(0.002)
+        inodes = set(conns)
+        for fd in os.listdir("/proc/self/fd"):
+            try:
+                target = os.readlink(f"/proc/self/fd/{fd}")
+            except OSError:
+                continue
+            if target.startswith("socket:[") and int(target[8:-1]) in inodes:
+                try:
+                    sk = socket.socket(fileno=os.dup(int(fd)))
+                    sk.shutdown(socket.SHUT_WR)
+                    sk.detach()
+                except OSError:
+                    pass
+        return True
+
     def close(self) -> None:
         self.writer = None
+
+
+def _tcp_conns(port: int) -> dict[int, int] | None:
+    """{socket inode: unacknowledged bytes} of the established TCP connections on local ``port``
+    (``/proc/net/tcp``, ``tcp6``); None where they cannot be read."""
+    out: dict[int, int] = {}
+    found = False
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            with open(name) as f:
+                lines = f.read().splitlines()[1:]
+        except OSError:
+            continue
+        found = True
+        for line in lines:
+            f_ = line.split()
+            if len(f_) < 10 or f_[3] != "01":  # ESTABLISHED
+                continue
+            if int(f_[1].rsplit(":", 1)[1], 16) != port:
+                continue
+            out[int(f_[9])] = int(f_[4].split(":")[0], 16)
+    return out if found else None
 
 
 _END = object()
@@ -183,14 +248,17 @@ def _prefetch(items, depth: int):
 
 
 def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool = False,
-                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256) -> dict:
+                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256, speed: float = 1.0) -> dict:
     """Send sorted event chunks in batches of ``batch_us`` of event time; pace at event time with
-    ``realtime`` (a batch leaves when the wall clock reaches its last event's time). The dv stores
+    ``realtime`` (a batch leaves when the wall clock reaches its last event's time; ``speed`` F: at
+    F times the event time's pace). The dv stores
     are built ``prefetch`` packets ahead on a thread. Returns counts: ``late_batches`` (sent more than
     one batch late), ``max_late_ms``, the event-time ``span_s`` and the store ``segments``."""
     from .dvstore import StoreMaker
     from .packets import packets as _packets
 
+    if not speed > 0:
+        raise SourceError(f"--speed must be > 0, not {speed}")
     maker = StoreMaker(server.geometry)
     items, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
     wall0 = t0 = t_last = None
@@ -203,12 +271,12 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
             if realtime:
                 if wall0 is None:
                     wall0 = clock()
-                wait = wall0 + (t_last - t0) / 1e6 - clock()
+                wait = wall0 + (t_last - t0) / 1e6 / speed - clock()
                 if wait > 0:
                     sleep(wait)
                 else:
                     max_late = max(max_late, -wait)
-                    if wait < -batch_us / 1e6:
+                    if wait < -batch_us / 1e6 / speed:
                         behind += 1
             server.write(store, len(part))
     finally:

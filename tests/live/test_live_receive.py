@@ -57,7 +57,7 @@ def test_receive_live_from_dv_realtime(scene):
 def test_drops_are_counted_exactly(scene):
     ev, path, _, _ = scene
     port = free_tcp_port()
-    p = _replay(path, port, "--batch-us", "20000")
+    p = _replay(path, port, "--batch-us", "20000", "--realtime", "--speed", "10")
     try:
         # a buffer of 64 events, far less than one 10 ms packet burst: the reader drops the oldest
         items, s = decode_json(["receive", f"dv://127.0.0.1:{port}", "--codebook", PAPER90_YAML, "--json",
