@@ -16,14 +16,13 @@ timestamp µs, int16 x, int16 y, uint8 polarity, 3 pad bytes). npulse ``p > 0`` 
 Each store read back is checked against its packet (size, first and last timestamp); a mismatch
 raises ``SourceError`` (never a silently altered stream). Segments are cut at ``max_events`` events
 or ``max_packets`` packets, whichever comes first, so building one stays short (the sender's pacing
-jitter). The segment file lives in a private temporary folder (``/dev/shm`` when writable) that
-``close`` removes.
+jitter). Each segment is a new temporary file (``/dev/shm`` when writable) removed as soon as it
+was read back, so nothing is left behind even when the process is killed between segments.
 """
 
 from __future__ import annotations
 
 import os
-import shutil
 import struct
 import tempfile
 
@@ -96,9 +95,8 @@ class StoreMaker:
         self.geometry = (w, h)
         self.header = io_header(self.geometry)
         self.max_events, self.max_packets = int(max_events), int(max_packets)
-        base = "/dev/shm" if os.access("/dev/shm", os.W_OK) else None
-        self.dir = tempfile.mkdtemp(prefix="npulse-dv-", dir=base)
-        self.path = os.path.join(self.dir, "segment.aedat4")
+        self.dir = "/dev/shm" if os.access("/dev/shm", os.W_OK) else tempfile.gettempdir()
+        self.last_path: str | None = None
         self.segments = 0
 
     def _check(self, packets) -> None:
@@ -112,21 +110,26 @@ class StoreMaker:
         self._check(packets)
         rec = dv_events(concat_events(packets))
         view = memoryview(rec).cast("B")
-        with open(self.path, "wb") as f:
-            f.write(self.header)
-            at = 0
-            for p in packets:
-                f.write(packet_head(len(p)))
-                f.write(view[at: at + 16 * len(p)])
-                at += 16 * len(p)
-        rec = self.dv.io.MonoCameraRecording(self.path)
-        stores = []
-        while len(stores) < len(packets):
-            s = rec.getNextEventBatch()
-            if s is None:
-                break
-            stores.append(s)
-        del rec
+        fd, path = tempfile.mkstemp(prefix="npulse-dv-", suffix=".aedat4", dir=self.dir)
+        self.last_path = path
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(self.header)
+                at = 0
+                for p in packets:
+                    f.write(packet_head(len(p)))
+                    f.write(view[at: at + 16 * len(p)])
+                    at += 16 * len(p)
+            reader = self.dv.io.MonoCameraRecording(path)
+            stores = []
+            while len(stores) < len(packets):
+                s = reader.getNextEventBatch()
+                if s is None:
+                    break
+                stores.append(s)
+            del reader
+        finally:
+            os.unlink(path)
         self.segments += 1
         if len(stores) != len(packets):
             raise SourceError(f"dv-processing read {len(stores)} of {len(packets)} packets of a segment back")
@@ -151,7 +154,7 @@ class StoreMaker:
             yield from zip(run, self.segment(run))
 
     def close(self) -> None:
-        shutil.rmtree(self.dir, ignore_errors=True)
+        """Nothing to remove (each segment file is gone once read); kept for the ``with`` form."""
 
     def __enter__(self):
         return self

@@ -31,8 +31,7 @@ def test_stores_are_bit_identical_and_cut_by_the_rule(seed):
     parts = list(packets([ev[:17_000], ev[17_000:]], 1000))  # a packet spans the two chunks
     with StoreMaker((w, h), max_events=5_000, max_packets=4) as m:
         out = list(m.stores(parts))
-        folder = m.dir
-        assert os.path.isdir(folder)
+        assert m.last_path and not os.path.exists(m.last_path)  # each segment file removed once read
         got = np.concatenate([s.numpy() for _, s in out])
         # segments: cut before a packet that would pass 5000 events or a 5th packet
         n_seg, n, k = 0, 0, 0
@@ -41,7 +40,6 @@ def test_stores_are_bit_identical_and_cut_by_the_rule(seed):
                 n_seg, n, k = n_seg + 1, 0, 0
             n, k = n + len(p), k + 1
         assert m.segments == n_seg + 1 > 1
-    assert not os.path.exists(folder)  # close removed the temporary folder
     assert [len(p) for p, _ in out] == [s.size() for _, s in out] == [len(p) for p in parts]
     assert len(got) == len(ev)
     assert (got["timestamp"] == ev["t"]).all() and (got["x"] == ev["x"]).all() and (got["y"] == ev["y"]).all()
