@@ -15,6 +15,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from .auth import AuthParams
 from .check import is_prime
 from .errors import CodebookError, EncodeError
 from .yamlsrc import Located, load_located
@@ -33,7 +34,8 @@ _LINK_INT_KEYS = (
     "redundancy",
     "leds",
 )
-_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus"}
+_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus", "auth"}
+_AUTH_KEYS = {"tag_bits", "counter_bits", "bits_per_symbol"}
 _SYMBOL_KEYS = {"name", "kind", "pulses", "text", "weight"}
 _SENSOR_KEYS = {"code", "name", "unit", "channels"}
 _LED_NAME = re.compile(r"^LED_([1-9][0-9]*)$")
@@ -53,6 +55,7 @@ class Link:
     leds: int
     jitter_tolerance: float = 0.3
     check_modulus: int | None = None  # q of the checked framing (protocol/check.py); None: no check
+    auth: AuthParams | None = None  # authentication (protocol/auth.py); None: none
 
     @property
     def t_p(self) -> int:
@@ -232,6 +235,8 @@ class Codebook:
         link["jitter_tolerance"] = float(self.link.jitter_tolerance)
         if self.link.check_modulus is not None:  # absent key: codebooks without a check keep their fingerprint
             link["check_modulus"] = self.link.check_modulus
+        if self.link.auth is not None:  # likewise: codebooks without authentication keep their fingerprint
+            link["auth"] = self.link.auth.canonical()
         return {
             "modes": list(self.modes),
             "link": link,
@@ -349,6 +354,8 @@ class _Validator:
             modes = tuple(seen)
         if link.check_modulus is not None:
             self.check_modulus(link, symbols, top["link"].children["check_modulus"])
+        if link.auth is not None:
+            self.auth(link, symbols, top["link"].children["auth"])
         cb = Codebook(name, link, symbols, sensors, axes, modes, description, source=self.path)
         for i, m in enumerate(modes):
             missing = cb.missing_for_mode(m)
@@ -363,6 +370,8 @@ class _Validator:
             vals["jitter_tolerance"] = self.number(kids["jitter_tolerance"], "link.jitter_tolerance", 0.0, 0.49)
         if "check_modulus" in kids:
             vals["check_modulus"] = self.integer(kids["check_modulus"], "link.check_modulus", 3, 255)
+        if "auth" in kids:
+            vals["auth"] = self.auth_params(kids["auth"])
         link = Link(**vals)
         if link.t_on >= link.t_p:
             self.fail(kids["pulse_on_us"].line, f"pulse_on_us ({link.t_on}) must be < pulse_period_us ({link.t_p})")
@@ -472,6 +481,29 @@ class _Validator:
                     self.fail(item.line, f"message text {s.text!r} also used by {texts[key]!r}")
                 texts[key] = s.name
         return tuple(out)
+
+    def auth_params(self, node: Located) -> AuthParams:
+        kids = self.mapping(node, "link.auth", _AUTH_KEYS, {"tag_bits", "counter_bits"})
+        b = self.integer(kids["bits_per_symbol"], "link.auth.bits_per_symbol", 1, 6) if "bits_per_symbol" in kids else 3
+        t = self.integer(kids["tag_bits"], "link.auth.tag_bits", 8, 64)
+        c = self.integer(kids["counter_bits"], "link.auth.counter_bits", 8, 32)
+        for key, v in (("tag_bits", t), ("counter_bits", c)):
+            if v % b:
+                self.fail(kids[key].line, f"link.auth.{key} ({v}) must be a multiple of bits_per_symbol ({b})")
+        return AuthParams(t, c, b)
+
+    def auth(self, link: Link, symbols: tuple[Symbol, ...], node: Located) -> None:
+        """Auth symbols are the codebook's symbols of 1..2^b pulses, and some data must still fit."""
+        a = link.auth
+        have = {s.pulses for s in symbols}
+        missing = [p for p in range(1, a.max_pulses + 1) if p not in have]
+        if missing:
+            self.fail(node.line, f"link.auth needs symbols of 1..{a.max_pulses} pulses (bits_per_symbol "
+                                 f"{a.bits_per_symbol}); none has {missing}")
+        limit = 32 if link.check_modulus is None else link.check_modulus - 2
+        if a.symbols >= limit:
+            self.fail(node.line, f"link.auth takes {a.symbols} symbols per copy: no room for data "
+                                 f"(at most {limit} symbols per copy)")
 
     def check_modulus(self, link: Link, symbols: tuple[Symbol, ...], node: Located) -> None:
         """q prime, larger than every within-kind count span (swaps), and fits a fixed frame."""

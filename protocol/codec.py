@@ -11,6 +11,7 @@ from functools import lru_cache
 from typing import Sequence
 
 from . import decoder, messages, timeline
+from .auth import AuthParams
 from .codebook import Codebook, Link, Sensor, Symbol
 
 
@@ -63,7 +64,7 @@ class GeneratedCodec:
 def _build(cls: type[GeneratedCodec]) -> Codebook:
     cb = Codebook(
         cls.NAME,
-        Link(**cls.LINK),
+        Link(**{k: AuthParams(**v) if k == "auth" else v for k, v in cls.LINK.items()}),
         tuple(Symbol(*s) for s in cls.SYMBOLS),
         tuple(Sensor(c, n, u, tuple(ch)) for c, n, u, ch in cls.SENSORS),
         tuple(cls.AXES),

@@ -63,7 +63,7 @@ def python_module(cb: Codebook, source: str) -> str:
     lines += ["    }",
               f"    PULSE_PERIOD_US = {L.t_p}", f"    PULSE_ON_US = {L.t_on}", f"    PULSE_OFF_US = {L.t_off}",
               f"    SYMBOL_OFF_US = {L.B}", f"    MESSAGE_GAP_US = {L.G}", f"    TRANSMISSION_GAP_US = {L.G_T}",
-              f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}", f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
+              f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}", *([f"    AUTH = {L.auth.canonical()!r}"] if L.auth else []), f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
               f"    SYMBOL_COUNT = {cb.N}", f"    FIXED_FRAME_US = {cb.frame_periods * L.t_p}",
               "    SENSORS = ("]
     for s in cb.sensors:
@@ -111,7 +111,12 @@ def cpp_header(cb: Codebook, source: str) -> str:
            f"constexpr uint64_t kFingerprint = 0x{cb.fingerprint}ULL;",
            "// checked framing (SPEC.md 1): q, 0 = none; else every copy ends with a check symbol of k pulses,",
            "// 1 <= k <= q, k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_n, n <= q - 2",
-           f"constexpr uint8_t kCheckModulus = {cb.link.check_modulus or 0};", "",
+           f"constexpr uint8_t kCheckModulus = {cb.link.check_modulus or 0};",
+           "// authentication (SPEC.md 1): 0 = none; else counter then tag symbols after the data, b bits each",
+           "// as 1..2^b pulses, tag = first kAuthTagBits of HMAC-SHA-256 (protocol/auth.py)",
+           f"constexpr uint8_t kAuthTagBits = {cb.link.auth.tag_bits if cb.link.auth else 0};",
+           f"constexpr uint8_t kAuthCounterBits = {cb.link.auth.counter_bits if cb.link.auth else 0};",
+           f"constexpr uint8_t kAuthBitsPerSymbol = {cb.link.auth.bits_per_symbol if cb.link.auth else 0};", "",
            "enum Symbol : uint8_t {"]
     for i in range(cb.N):
         out.append(f"  SYM_{enum_name(cb, i)} = {i},")

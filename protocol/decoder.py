@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import auth as _auth
 from . import check
 from .codebook import Codebook
 from .messages import Content, interpret
@@ -33,6 +34,7 @@ class DecodedCopy:
     symbols: tuple[str | None, ...]
     status: str
     reason: str | None = None
+    counter: int | None = None  # authenticated framing: the message counter of a copy whose tag matched
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,7 @@ class DecodedMessage:
     agree: int
     reason: str | None = None
     vote: str = "sequence"  # sequence | positional | none
+    counter: int | None = None  # authenticated framing: the counter of the ok copies (protocol/auth.py)
 
     @property
     def led(self) -> int | None:
@@ -86,8 +89,14 @@ class _Bands:
 
 
 def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
-                 end_us: int | None = None, start_us: int | None = None) -> DecodeResult:
+                 end_us: int | None = None, start_us: int | None = None, auth=None,
+                 replay=None) -> DecodeResult:
     """Decode every LED's edges.
+
+    ``auth``: an ``auth.Verifier`` (its key) for a codebook with ``link.auth``; without one such a
+    codebook's copies are ``unauthenticated``. ``replay``: the ``auth.ReplayGuard`` whose state
+    carries over between calls (None: a fresh one for this call); an ok message whose counter it has
+    accepted before becomes ``replayed``.
 
     ``end_us`` is where observation stopped, ``start_us`` where it began (None: the stream is
     taken to begin and end in a long enough dark). A first copy with less than the symbol-gap band
@@ -108,9 +117,15 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=True)
         if start_us is not None and copies and e.size:
             copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us))
+        if ecb.link.auth is not None:  # strip and verify the counter and tag symbols (protocol/auth.py)
+            verifier = auth if auth is not None else _auth.Verifier(None)
+            copies = [verifier.copy(ecb, c) for c in copies]
         result.copies.extend(copies)
         result.messages.extend(vote_copies(ecb, copies))
     result.messages.sort(key=lambda m: (m.start_us, m.leds))
+    if ecb.link.auth is not None:  # anti-replay, in time order (protocol/auth.py ReplayGuard)
+        guard = replay if replay is not None else _auth.ReplayGuard.for_codebook(ecb)
+        result.messages = [guard.message(m) for m in result.messages]
     return result
 
 
@@ -337,25 +352,27 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     start, end = min(c.start_us for c in cs), max(c.end_us for c in cs)
     ok = [c for c in cs if c.status == OK and interpret(cb, c.symbols).kind not in (INCOMPLETE, INVALID)]
     if ok:
-        tally = Counter(c.symbols for c in ok)
+        tally = Counter((c.symbols, c.counter) for c in ok)  # counter: None unless authenticated
         best = max(tally.values())
-        winner = next(c.symbols for c in ok if tally[c.symbols] == best)
-        agree = sum(1 for c in cs if c.symbols == winner)
-        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
+        winner, counter = next((c.symbols, c.counter) for c in ok if tally[(c.symbols, c.counter)] == best)
+        agree = sum(1 for c in cs if c.symbols == winner and c.counter == counter)
+        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, counter=counter)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.
     # With the checked framing only copies that passed their check are voted: a positional majority
     # would build a sequence that no copy's check covered.
     positional = (_positional(cs) if len(cs) <= cb.link.redundancy * len(leds)
-                  and cb.link.check_modulus is None else None)
+                  and cb.link.check_modulus is None and cb.link.auth is None else None)
     if positional is not None:
         content = interpret(cb, positional)
         if content.kind not in (INCOMPLETE, INVALID):
             agree = sum(1 for c in cs if c.symbols == positional)
             return DecodedMessage(leds, start, end, positional, content, OK, len(cs), agree, vote="positional")
-    first = cs[0]
+    first = next((c for c in cs if c.status == _auth.UNAUTHENTICATED), cs[0])
     content = interpret(cb, [s for s in first.symbols if s is not None])
-    if any(c.status == INCOMPLETE for c in cs):
+    if first.status == _auth.UNAUTHENTICATED:  # a good frame whose tag does not match
+        status = _auth.UNAUTHENTICATED
+    elif any(c.status == INCOMPLETE for c in cs):
         status = INCOMPLETE
     elif all(c.status == INVALID for c in cs):
         status = INVALID

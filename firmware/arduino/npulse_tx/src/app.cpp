@@ -53,6 +53,7 @@ void App::init(Scheduler* sched, ByteReader user_rd, const void* user_ctx, uint1
   host_bytes_ = mavlink_bytes_ = readings_ = imu_faults_ = link_lost_ = host_tx_ = stale_ = unavail_ = 0;
   imu_avg_.reset();
   imu_sample_ms_ = 0;
+  auth_.init(nullptr, 0);
 }
 
 void App::on_host_byte(uint8_t b) {
@@ -236,14 +237,14 @@ void App::poll(uint32_t now_ms) {
     host_.pop();
     ++host_tx_;
     anchored_ = false;
-    sched_->submit();
+    submit_signed(*tx);
     return;
   }
   if (phase_ == PHASE_DONE) return;
   if (phase_ == PHASE_SCRIPT) {
     ScriptStep st = script_.step(*tx, link);
     if (st == STEP_TX) {
-      sched_->submit();
+      submit_signed(*tx);
       return;
     }
     if (st == STEP_END) {
@@ -288,6 +289,11 @@ void App::poll(uint32_t now_ms) {
     next_due_ms_ = now_ms + kOnlineAnchorMs + online_period_ms_;
     anchored_ = true;
   }
+  submit_signed(*tx);
+}
+
+void App::submit_signed(Transmission& tx) {
+  auth_.sign(tx);
   sched_->submit();
 }
 

@@ -5,6 +5,7 @@
 // src/board.cpp wires it to the hardware, time comes in as a parameter (ms).
 #pragma once
 #include <stdint.h>
+#include "auth.h"
 #include "hostlink.h"
 #include "icm20948.h"
 #include "imu_avg.h"
@@ -71,6 +72,11 @@ class App {
   // SET_MAVLINK_SOURCE: the system/component the flight-controller values come from (0, 0: the
   // first autopilot heartbeat; Telemetry::set_source).
   void host_set_mavlink_source(uint8_t sysid, uint8_t compid) { telemetry_.set_source(sysid, compid); }
+  // SET_AUTH_KEY: the authentication key (src/auth.h), stored in EEPROM.
+  void host_set_auth_key(const uint8_t* key) { auth_.set_key(key); }
+  // The authenticated framing (src/auth.h): every transmission is signed as it is handed to the
+  // scheduler. init() leaves it without EEPROM; the board calls auth().init(store, base).
+  Auth& auth() { return auth_; }
   // STATUS fields the app knows (mode, scheme, fingerprint, MAVLink counters, IMU, uptime,
   // transmissions); HostLink fills in its own counters and queue.
   void host_status(HostStatus& s) const;
@@ -110,6 +116,8 @@ class App {
   uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_, host_tx_, stale_, unavail_;
   ImuAverage imu_avg_;  // IMU samples since the previous online reading (src/imu_avg.h)
   uint32_t imu_sample_ms_;
+  Auth auth_;
+  void submit_signed(Transmission& tx);  // auth_.sign (no-op without link.auth), then the scheduler
 };
 
 }  // namespace npulse

@@ -94,6 +94,14 @@ static uint8_t read_eeprom(uint16_t addr, const void*) {
   return eeprom_read_byte((const uint8_t*)(uintptr_t)addr);
 }
 
+// the authentication key and counter reservation (src/auth.h) at the end of the EEPROM
+static uint8_t auth_eeprom_read(uint16_t addr, void*) { return eeprom_read_byte((const uint8_t*)(uintptr_t)addr); }
+static void auth_eeprom_write(uint16_t addr, uint8_t v, void*) { eeprom_update_byte((uint8_t*)(uintptr_t)addr, v); }
+static const npulse::AuthStore g_auth_store = {auth_eeprom_read, auth_eeprom_write, nullptr};
+// the script may use the EEPROM below it (all of it without link.auth)
+static constexpr uint16_t kScriptEepromBytes =
+    (uint16_t)(E2END + 1 - (npulse::kAuthEnabled ? npulse::kAuthEepromBytes : 0));
+
 namespace npulse {
 
 void board_setup() {
@@ -105,7 +113,8 @@ void board_setup() {
   g_sched.init();
   g_i2c.begin(400000);
   g_imu.init(&g_i2c);
-  g_app.init(&g_sched, read_eeprom, nullptr, (uint16_t)(E2END + 1), &g_imu);
+  g_app.init(&g_sched, read_eeprom, nullptr, kScriptEepromBytes, &g_imu);
+  if (kAuthEnabled) g_app.auth().init(&g_auth_store, kScriptEepromBytes);
   g_app.poll(0);  // first transmission pending before the timer starts
 
   uint8_t sreg = SREG;

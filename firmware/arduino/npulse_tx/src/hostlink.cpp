@@ -178,6 +178,7 @@ uint8_t body_len(uint8_t type) {
     case hl::SET_TIMING: return 10;
     case hl::QUERY_STATUS: return 0;
     case hl::SET_MAVLINK_SOURCE: return 2;
+    case hl::SET_AUTH_KEY: return kAuthKeyBytes;
     case hl::SEND_PREDEFINED:
     case hl::SEND_SYMBOLS: return 0xFF;
     default: return 0xFE;  // not a command
@@ -288,6 +289,10 @@ uint8_t HostLink::execute(uint8_t type, uint8_t seq, const uint8_t* body, uint8_
       h->link.scheme = scheme;
       return hl::OK;
     }
+    case hl::SET_AUTH_KEY:  // the key of the authenticated framing (EEPROM), from the next transmission on
+      if (!kAuthEnabled) return hl::BAD_VALUE;
+      app.host_set_auth_key(body);
+      return hl::OK;
     case hl::SET_MAVLINK_SOURCE: {
       const uint8_t sysid = body[0], compid = body[1];
       if (sysid == 0 && compid != 0) return hl::BAD_VALUE;

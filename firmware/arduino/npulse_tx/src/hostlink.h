@@ -23,7 +23,8 @@
 //     t_on is not a multiple of 10 µs (kTimeQuantumUs), whose gcd(t_on, t_p - t_on) is under 150 µs
 //     (kMinEdgeGapUs), or beyond link_params_valid's bounds;
 //     SEND_SYMBOLS with no symbol or more than kMaxSymbols (32), an LED mask of 0 or with bits
-//     beyond P, or an index >= the codebook size.
+//     beyond P, or an index >= the codebook size; SET_AUTH_KEY (32-byte key, src/auth.h) when the
+//     codebook has no link.auth.
 //   - BUSY: kHostQueueLen (4) host transmissions are waiting to be handed to the LED scheduler.
 // Accepted sends (and SET_MODE mode 3, the LED IDs) are queued with the link parameters in force
 // when they arrive; the app hands them to the scheduler ahead of its own script / online readings.
@@ -38,7 +39,8 @@ class App;
 namespace hl {
 enum Type : uint8_t {
   SET_MODE = 0x01, SEND_PREDEFINED = 0x02, SEND_VALUE1 = 0x03, SEND_VALUE3 = 0x04, SET_TIMING = 0x05,
-  QUERY_STATUS = 0x06, SEND_SYMBOLS = 0x07, SET_MAVLINK_SOURCE = 0x08, ACK = 0x80, STATUS = 0x81,
+  QUERY_STATUS = 0x06, SEND_SYMBOLS = 0x07, SET_MAVLINK_SOURCE = 0x08, SET_AUTH_KEY = 0x0A, ACK = 0x80,
+  STATUS = 0x81,
 };
 enum Result : uint8_t { OK = 0, BAD_LENGTH = 1, BAD_VALUE = 2, BUSY = 3, UNKNOWN_COMMAND = 4 };
 constexpr uint8_t kMaxPayload = 64;  // type + seq + body + CRC

@@ -32,6 +32,11 @@ constexpr uint64_t kFingerprint = 0xcd0160714ff9cd85ULL;
 // checked framing (SPEC.md 1): q, 0 = none; else every copy ends with a check symbol of k pulses,
 // 1 <= k <= q, k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_n, n <= q - 2
 constexpr uint8_t kCheckModulus = 0;
+// authentication (SPEC.md 1): 0 = none; else counter then tag symbols after the data, b bits each
+// as 1..2^b pulses, tag = first kAuthTagBits of HMAC-SHA-256 (protocol/auth.py)
+constexpr uint8_t kAuthTagBits = 0;
+constexpr uint8_t kAuthCounterBits = 0;
+constexpr uint8_t kAuthBitsPerSymbol = 0;
 
 enum Symbol : uint8_t {
   SYM_LED_1 = 0,
