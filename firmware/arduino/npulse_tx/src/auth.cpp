@@ -2,13 +2,22 @@
 
 #include <string.h>
 
-#include "hostlink.h"
 
 namespace npulse {
 
 // counter values 0 .. kAuthCounterLimit - 1 are usable
 constexpr uint32_t kAuthCounterLimit =
     cb::kAuthCounterBits >= 32 ? 0xFFFFFFFFUL : (uint32_t)((1UL << (cb::kAuthCounterBits & 31)) & 0xFFFFFFFFUL);
+
+// the key's check bytes in EEPROM: the first 4 bytes of SHA-256(key)
+static void key_check(const uint8_t key[kAuthKeyBytes], uint8_t out[4]) {
+  Sha256 s;
+  uint8_t d[kSha256Bytes];
+  s.init();
+  s.update(key, kAuthKeyBytes);
+  s.finish(d);
+  for (uint8_t i = 0; i < 4; ++i) out[i] = d[i];
+}
 
 uint32_t Auth::read32(uint16_t addr) const {
   uint32_t v = 0;
@@ -40,9 +49,10 @@ void Auth::init(const AuthStore* store, uint16_t base) {
   memset(key, 0, sizeof key);
   if (st_) {
     for (uint8_t i = 0; i < kAuthKeyBytes; ++i) key[i] = st_->read((uint16_t)(base_ + i), st_->ctx);
-    const uint16_t crc = (uint16_t)(st_->read((uint16_t)(base_ + 32), st_->ctx) |
-                                    ((uint16_t)st_->read((uint16_t)(base_ + 33), st_->ctx) << 8));
-    keyed_ = crc == hl_crc16(key, kAuthKeyBytes);
+    uint8_t want[4];
+    key_check(key, want);
+    keyed_ = true;
+    for (uint8_t i = 0; i < 4; ++i) keyed_ = keyed_ && st_->read((uint16_t)(base_ + 32 + i), st_->ctx) == want[i];
     if (!keyed_) memset(key, 0, sizeof key);
     for (uint8_t s = 0; s < 2; ++s) {  // the larger valid reservation
       const uint16_t at = (uint16_t)(36 + 8 * s);
@@ -62,9 +72,9 @@ void Auth::set_key(const uint8_t key[kAuthKeyBytes]) {
   if (!kAuthEnabled) return;
   if (st_) {
     for (uint8_t i = 0; i < kAuthKeyBytes; ++i) st_->write((uint16_t)(base_ + i), key[i], st_->ctx);
-    const uint16_t crc = hl_crc16(key, kAuthKeyBytes);
-    st_->write((uint16_t)(base_ + 32), (uint8_t)crc, st_->ctx);
-    st_->write((uint16_t)(base_ + 33), (uint8_t)(crc >> 8), st_->ctx);
+    uint8_t chk[4];
+    key_check(key, chk);
+    for (uint8_t i = 0; i < 4; ++i) st_->write((uint16_t)(base_ + 32 + i), chk[i], st_->ctx);
   }
   hmac_sha256_prepare(hk_, key, kAuthKeyBytes);
   keyed_ = true;

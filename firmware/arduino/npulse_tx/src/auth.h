@@ -10,7 +10,7 @@
 // message takes the next one, in LED order.
 //
 // EEPROM (kAuthEepromBytes at the base the board gives, the end of the EEPROM):
-//   +0  key, 32 bytes            +32 CRC-16/CCITT-FALSE of the key, u16le (mismatch: no key)
+//   +0  key, 32 bytes            +32 the first 4 bytes of SHA-256(key) (mismatch: no key)
 //   +36 slot A: reservation R u32le, ~R u32le     +44 slot B: the same
 // Counter rule: R = the larger valid slot; every counter below R may have been used. At init the
 // counter starts at R and R + kAuthCounterBlock is written to the older slot before any counter >= R
