@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
-from construct import Array, Byte, Const, Float32l, Int16ul, Int32ul, Int64ul, Struct, Switch, this
+from construct import Array, Byte, Bytes, Const, Float32l, Int16ul, Int32ul, Int64ul, Struct, Switch, this
 from construct import ConstructError
 
 from .errors import NpulseError
@@ -37,6 +37,7 @@ class Cmd(IntEnum):
     QUERY_STATUS = 0x06
     SEND_SYMBOLS = 0x07
     SET_MAVLINK_SOURCE = 0x08
+    SET_AUTH_KEY = 0x0A
     ACK = 0x80
     STATUS = 0x81
 
@@ -62,6 +63,9 @@ BODIES = {
     # the flight controller the transmitter takes MAVLink values from: sysid 0 (with compid 0) =
     # automatic, the first autopilot heartbeat; compid 0 = any component of sysid that is an autopilot
     Cmd.SET_MAVLINK_SOURCE: Struct("sysid" / Byte, "compid" / Byte),
+    # the 32-byte key of the authenticated framing (SPEC.md 1, Authentication), kept in EEPROM;
+    # BAD_VALUE when the transmitter's codebook has no link.auth
+    Cmd.SET_AUTH_KEY: Struct("key" / Bytes(32)),
     Cmd.ACK: Struct("type" / Byte, "seq" / Byte, "result" / Byte),
     Cmd.STATUS: Struct("mode" / Byte, "scheme" / Byte, "fingerprint" / Int64ul, "frames_ok" / Int16ul,
                        "frames_rejected" / Int16ul, "mavlink_ok" / Int16ul, "mavlink_bad" / Int16ul,

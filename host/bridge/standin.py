@@ -53,7 +53,7 @@ from npulse.protocol.messages import Transmission
 from npulse.protocol.timeline import Timeline, build_timeline
 
 COMMANDS = {Cmd.SET_MODE, Cmd.SEND_PREDEFINED, Cmd.SEND_VALUE1, Cmd.SEND_VALUE3, Cmd.SET_TIMING, Cmd.QUERY_STATUS,
-            Cmd.SEND_SYMBOLS, Cmd.SET_MAVLINK_SOURCE}
+            Cmd.SEND_SYMBOLS, Cmd.SET_MAVLINK_SOURCE, Cmd.SET_AUTH_KEY}
 SCHEMES = {v: k for k, v in SCHEME_CODES.items()}
 _SENDS = {Cmd.SEND_PREDEFINED, Cmd.SEND_VALUE1, Cmd.SEND_VALUE3, Cmd.SEND_SYMBOLS}
 
@@ -86,6 +86,7 @@ class StandIn:
         self.t_start = clock()
         self.link = codebook.link
         self.mode = 2
+        self.auth_key: bytes | None = None  # SET_AUTH_KEY (codebooks with link.auth)
         self.mavlink_source = (0, 0)  # SET_MAVLINK_SOURCE (sysid, compid); 0, 0: automatic
         self.scheme = "dynamic"
         self.online_period_ms = 3000
@@ -185,6 +186,11 @@ class StandIn:
             if body["mode"] == 3:
                 return self._queue(cmd, seq, body, messages.mode3_ids(cb), now, SCHEMES[body["scheme"]])
             self.mode, self.scheme = body["mode"], SCHEMES[body["scheme"]]
+            return Result.OK
+        if cmd == Cmd.SET_AUTH_KEY:  # stored only; the stand-in's timeline is not signed
+            if cb.link.auth is None:
+                raise _BadValue("the codebook has no link.auth")
+            self.auth_key = bytes(body["key"])
             return Result.OK
         if cmd == Cmd.SET_MAVLINK_SOURCE:
             if body["sysid"] == 0 and body["compid"] != 0:

@@ -163,6 +163,10 @@ def cases() -> list[tuple]:
     add("mavlink_source_sys_any_comp", Cmd.SET_MAVLINK_SOURCE, 66, dict(sysid=7, compid=0), Result.OK)
     add("mavlink_source_comp_without_sys", Cmd.SET_MAVLINK_SOURCE, 67, dict(sysid=0, compid=1), Result.BAD_VALUE)
     add_raw("mavlink_source_short", bytes([8, 68, 1]), Result.BAD_LENGTH)
+    # SET_AUTH_KEY: the shipped firmware (paper-90) has no link.auth (tests/firmware/test_firmware_auth.py
+    # sets a key in the authenticated build)
+    add("auth_key_without_link_auth", Cmd.SET_AUTH_KEY, 69, dict(key=bytes(range(32))), Result.BAD_VALUE)
+    add_raw("auth_key_short", bytes([0x0A, 75]) + bytes(range(1, 32)), Result.BAD_LENGTH)
     # QUERY_STATUS with a body
     add_raw("query_status_with_body", bytes([6, 70, 0]), Result.BAD_LENGTH)
     # SEND_SYMBOLS
