@@ -12,6 +12,7 @@ from dataclasses import replace
 
 from npulse.data import resolve
 from npulse.host.sources import open_source
+from npulse.protocol.auth import read_key_file
 from npulse.protocol.codebook import load_codebook
 
 from .ghosts import GhostFilter
@@ -29,6 +30,9 @@ def add_receiver_args(p) -> None:
     p.add_argument("--beta", type=float, default=1.0, help="random downsampling factor for detection")
     p.add_argument("--seed", type=int, default=0, help="seed of the downsampling (recorded in the output)")
     p.add_argument("--format", dest="fmt", default=None, help="event file format (default: detect)")
+    p.add_argument("--key-file", metavar="FILE", default=None,
+                   help="authentication key (one line of 64 hex digits) for a codebook with link.auth; without "
+                        "it such messages are 'unauthenticated' (SPEC.md 1, Authentication)")
 
 
 def receiver_for(args, meta: dict) -> Receiver:
@@ -38,7 +42,8 @@ def receiver_for(args, meta: dict) -> Receiver:
     geom = meta.get("geometry")
     if geom:
         cfg = replace(cfg, width=int(geom[0]), height=int(geom[1]))
-    return Receiver(cb, cfg)
+    key = read_key_file(args.key_file) if getattr(args, "key_file", None) else None
+    return Receiver(cb, cfg, key=key)
 
 
 def register(sub) -> None:

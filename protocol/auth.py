@@ -191,9 +191,14 @@ def sign_transmissions(cb: "Codebook", transmissions: Iterable["Transmission"], 
 
 @dataclass
 class Verifier:
-    """Checks the tags of decoded copies (``key`` None: no key given, nothing authenticates)."""
+    """Checks the tags of decoded copies (``key`` None: no key given, nothing authenticates).
+
+    ``fingerprint``: the codebook's as the transmitter has it (the tag covers it); None: that of the
+    codebook passed to ``copy``. A receiver that adjusts the link (its own tolerances) or a decoder
+    of an effective scheme codebook passes the original one's."""
 
     key: bytes | None
+    fingerprint: str | None = None
 
     def copy(self, cb: "Codebook", c: "DecodedCopy") -> "DecodedCopy":
         """The copy with its auth symbols stripped and verified: ``ok`` stays ok only with a
@@ -221,7 +226,7 @@ class Verifier:
         if self.key is None:
             return replace(c, symbols=symbols, status=UNAUTHENTICATED, counter=counter,
                            reason="no key given: the tag cannot be checked")
-        want = tag(self.key, params, cb.fingerprint, counter, data_counts)
+        want = tag(self.key, params, self.fingerprint or cb.fingerprint, counter, data_counts)
         if not hmac.compare_digest(got.to_bytes(8, "big"), want.to_bytes(8, "big")):
             return replace(c, symbols=symbols, status=UNAUTHENTICATED, counter=counter,
                            reason=f"tag does not match (counter {counter})")

@@ -119,6 +119,8 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
             copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us))
         if ecb.link.auth is not None:  # strip and verify the counter and tag symbols (protocol/auth.py)
             verifier = auth if auth is not None else _auth.Verifier(None)
+            if verifier.fingerprint is None:  # the tag covers the codebook's own fingerprint
+                verifier = replace(verifier, fingerprint=cb.fingerprint)
             copies = [verifier.copy(ecb, c) for c in copies]
         result.copies.extend(copies)
         result.messages.extend(vote_copies(ecb, copies))

@@ -23,6 +23,7 @@ import numpy as np
 
 from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.protocol.codebook import Codebook
+from npulse.protocol import auth as _auth
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
@@ -57,7 +58,9 @@ class Receiver:
 
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
 
-    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
+    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, key: bytes | None = None):
+        """``key``: the 32-byte key of a codebook with ``link.auth`` (SPEC.md 1, Authentication);
+        without it such a codebook's messages are ``unauthenticated``, never ok."""
         cfg = config or ReceiverConfig()
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
@@ -86,6 +89,11 @@ class Receiver:
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
                       "messages": 0}
+        self.auth = self.replay = None
+        if codebook.link.auth is not None:  # tags checked per copy, replays per receiver run
+            self.auth = _auth.Verifier(key, codebook.fingerprint)  # self.cb's link is the receiver's
+            self.replay = _auth.ReplayGuard.for_codebook(self.cb)
+            self.stats.update(unauthenticated=0, replayed=0)
         self.warnings: list[str] = []
         self._warned: set[str] = set()
         self._quiet = 0  # empty steps processed in a row
@@ -302,7 +310,7 @@ class Receiver:
             if self.pulses.full():
                 self._compact()
             row = self.pulses.add_row(tid)
-            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme)
+            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme, self.auth)
         return row
 
     def _compact(self) -> None:
@@ -371,6 +379,14 @@ class Receiver:
                 # one lone copy is weak evidence (a single stray pulse reads as LED_1): not "ok"
                 # on its own, though it still takes part in the vote across LEDs (mode 1)
                 status, reason = "incomplete", f"only {agree} of {self.cb.link.redundancy} copies agree"
+            if self.replay is not None:
+                if status == "ok" and m.counter is not None:
+                    why = self.replay.check(m.counter, m.start_us, tuple(m.symbols))
+                    if why:
+                        status, reason = _auth.REPLAYED, why
+                        m = replace(m, status=status, reason=why)
+                if status in (_auth.UNAUTHENTICATED, _auth.REPLAYED):
+                    self.stats[status] += 1
             if status == "ok" and m.content.kind == "led_id" and track is not None:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,

@@ -15,8 +15,9 @@ from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
 
 class StreamDecoder:
-    def __init__(self, cb: Codebook, scheme: str):
+    def __init__(self, cb: Codebook, scheme: str, auth=None):
         self.cb, self.scheme = cb, scheme
+        self.auth = auth  # protocol auth.Verifier (codebooks with link.auth); replays: the receiver's guard
         L = cb.link
         self.thr_msg = L.t_off + (L.B + L.G) / 2
         self.thr_tx = L.t_off + (L.G + L.G_T) / 2
@@ -52,7 +53,7 @@ class StreamDecoder:
         if len(self.parts) > 1:
             self.parts = [np.concatenate(self.parts)]
         edges = self.parts[0]
-        result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None)
+        result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None, auth=self.auth)
         R = self.cb.link.redundancy
         groups = sorted({c.group for c in result.copies})
         last = groups[-1] if groups else 0
