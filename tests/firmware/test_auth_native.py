@@ -172,3 +172,11 @@ def test_random_seeded_batch(driver):
         s, e = out.split("|")
         assert [list(map(int, x.split()))[1:] for x in s.split(";")] == syms
         assert [list(map(int, x.split())) for x in e.split(";")] == edges
+
+
+def test_new_key_restarts_the_counter_same_key_keeps_it(driver):
+    (out,) = run(driver, ["K"])
+    counters, reboot = out.split(" | ")
+    assert list(map(int, counters.split())) == [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 0, 1, 2, 3, 4]
+    keyed, counter = map(int, reboot.split())
+    assert keyed == 1 and counter == 1024  # key B kept; the counter resumes at its reservation

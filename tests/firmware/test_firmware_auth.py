@@ -11,9 +11,11 @@ firmware is built with paper-90), `make firmware FW_SKETCH=build/auth-sketch FW_
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 import struct
 
+import numpy as np
 import pytest
 
 import fwsim
@@ -36,6 +38,7 @@ IDX = CB.index_of
 SKETCH = ROOT / "build" / "auth-sketch"
 ELF = ROOT / "build" / "firmware-auth" / "npulse_tx.elf"
 KEY = bytes.fromhex("5c0ffee0" * 8)
+KEY2 = bytes.fromhex("0badcafe" * 8)
 EEPROM_BYTES = 4096
 AUTH_BASE = EEPROM_BYTES - 64  # src/auth.h kAuthEepromBytes at the end of the EEPROM
 TOL_US = 10.0
@@ -57,50 +60,64 @@ def built():
     build_auth_firmware()
 
 
-def eeprom_image(reservation: int | None) -> bytes:
+def eeprom_image(reservation: int | None, key: bytes | None = None) -> bytes:
     """The empty script (the firmware blinks only what the host sends), erased EEPROM up to the auth
-    area, and there slot A = ``reservation`` (None: erased, the counter starts at 0)."""
+    area, and there (src/auth.h) the key with its check (the first 4 bytes of SHA-256(key); None:
+    erased, no key) and slot A = ``reservation`` (None: erased, the counter starts at 0)."""
     img = bytearray(b"\xff" * EEPROM_BYTES)
     script = fwsim.script_bytes(b"")
     img[:len(script)] = script
+    if key is not None:
+        img[AUTH_BASE:AUTH_BASE + 36] = key + hashlib.sha256(key).digest()[:4]
     if reservation is not None:
         img[AUTH_BASE + 36:AUTH_BASE + 44] = struct.pack("<II", reservation, ~reservation & 0xFFFFFFFF)
     return bytes(img)
 
 
-def run(tmp_path, time_us, timed, reservation):
+def run(tmp_path, time_us, timed, reservation, key=None):
     (tmp_path / "u0.bin").write_bytes(fwsim.timed_chunks(timed))
     args = ["--uart0-out", str(tmp_path / "u0out.bin"), "--uart0-timed", str(tmp_path / "u0.bin")]
-    sim = fwsim.run_harness(tmp_path, time_us, eeprom=eeprom_image(reservation), extra=args, elf=ELF)
+    sim = fwsim.run_harness(tmp_path, time_us, eeprom=eeprom_image(reservation, key), extra=args, elf=ELF)
     frames = FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
     return sim, [(f.body["type"], f.seq, f.body["result"]) for f in frames if f.type == Cmd.ACK]
 
 
 def test_key_over_host_link_then_authenticated_edges_equal_python(tmp_path):
+    """EEPROM: KEY stored, counter reservation 5000 (a reboot after 5000 messages). SET_AUTH_KEY with
+    the same key keeps the counter; then the sends; then another key restarts it at 0."""
     four = [IDX[n] for n in ("LANDING", "ARMED", "HOVERING", "LANDING")]
     cmds = [encode_frame(Cmd.SEND_VALUE1, 2, sensor=2, axis=1, value=0.258),
-            encode_frame(Cmd.SEND_PREDEFINED, 3, mode=2, count=4, symbols=four),
-            encode_frame(Cmd.SEND_SYMBOLS, 4, led_mask=0b0101, count=2, symbols=[IDX["O"], IDX["K"]])]
-    txs = [messages.mode1_value(CB, 2, 1, 0.258),
-           messages.offline(CB, [CB.symbols[i].text for i in four], 2),
-           Transmission(tuple(("O", "K") if k in (0, 2) else () for k in range(P)))]
+            encode_frame(Cmd.SEND_PREDEFINED, 3, mode=2, count=4, symbols=four)]
+    txs = [messages.mode1_value(CB, 2, 1, 0.258), messages.offline(CB, [CB.symbols[i].text for i in four], 2)]
     signed, nxt = auth.sign_transmissions(CB, txs, KEY, 5000)
-    assert nxt == 5000 + 1 + 3 + 1  # mode 1: one counter; LANDING twice in mode 2: one; OK on 2 LEDs: one
-    tl = build_timeline(CB, signed)
+    assert nxt == 5000 + 1 + 3  # mode 1: one counter for all LEDs; LANDING twice in mode 2: one
+    later = [messages.offline(CB, ["Armed"], 1)]
+    signed2, _ = auth.sign_transmissions(CB, later, KEY2, 0)
+    tl = build_timeline(CB, signed + signed2)
+    t_new = 300_000 + tl.transmission_starts[1] + 100_000  # KEY2 arrives while the 2nd transmission blinks
     sim, acks = run(tmp_path, tl.end_us + 400_000,
-                    [(5_000, encode_frame(Cmd.SET_AUTH_KEY, 1, key=KEY)), (300_000, b"".join(cmds))], 5000)
-    # SET_AUTH_KEY writes 36 EEPROM bytes (~3.4 ms each) before its ACK: the host waits for the ACK
-    assert acks == [(int(Cmd.SET_AUTH_KEY), 1, 0), (3, 2, 0), (2, 3, 0), (7, 4, 0)]
+                    [(5_000, encode_frame(Cmd.SET_AUTH_KEY, 1, key=KEY)), (300_000, b"".join(cmds)),
+                     (t_new, encode_frame(Cmd.SET_AUTH_KEY, 4, key=KEY2) +
+                      encode_frame(Cmd.SEND_PREDEFINED, 5, mode=1, count=1, symbols=[IDX["ARMED"]]))],
+                    5000, KEY)
+    # SET_AUTH_KEY writes up to 52 EEPROM bytes (~3.4 ms each) before its ACK: a host waits for it
+    assert acks == [(int(Cmd.SET_AUTH_KEY), 1, 0), (3, 2, 0), (2, 3, 0), (int(Cmd.SET_AUTH_KEY), 4, 0), (2, 5, 0)]
     worst = fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US)
     assert worst <= 2.0, worst
-    edges = [fwsim.np.rint(e).astype(fwsim.np.int64) for e in sim.per_led]
-    good = decode_edges(CB, edges, auth=auth.Verifier(KEY))
-    assert len(good.messages) == 4 + 4 + 2 and all(m.status == "ok" for m in good.messages), \
+    edges = [np.rint(e).astype(np.int64) for e in sim.per_led]
+    split = min(int(e[0]) for e in edges if len(e)) + tl.transmission_starts[2] - CB.link.G_T // 2
+    first = [e[e < split] for e in edges]
+    second = [e[e >= split] for e in edges]
+    good = decode_edges(CB, first, auth=auth.Verifier(KEY))
+    assert len(good.messages) == 4 + 4 and all(m.status == "ok" for m in good.messages), \
         [(m.status, m.reason) for m in good.messages]
-    assert sorted({m.counter for m in good.messages}) == [5000, 5001, 5002, 5003, 5004]
-    for key in (bytes(32), None):
-        bad = decode_edges(CB, edges, auth=auth.Verifier(key))
+    assert sorted({m.counter for m in good.messages}) == [5000, 5001, 5002, 5003]
+    for key in (bytes(32), KEY2, None):
+        bad = decode_edges(CB, first, auth=auth.Verifier(key))
         assert {m.status for m in bad.messages} == {"unauthenticated"}
+    new = decode_edges(CB, second, auth=auth.Verifier(KEY2))
+    assert [(m.status, m.counter) for m in new.messages] == [("ok", 0)] * P
+    assert {m.status for m in decode_edges(CB, second, auth=auth.Verifier(KEY)).messages} == {"unauthenticated"}
 
 
 def test_unkeyed_firmware_is_unauthenticated_and_starts_at_0(tmp_path):
@@ -110,6 +127,6 @@ def test_unkeyed_firmware_is_unauthenticated_and_starts_at_0(tmp_path):
     sim, acks = run(tmp_path, tl.end_us + 60_000, [(5_000, cmd)], None)
     assert acks == [(2, 7, int(Result.OK))]
     fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US)
-    edges = [fwsim.np.rint(e).astype(fwsim.np.int64) for e in sim.per_led]
+    edges = [np.rint(e).astype(np.int64) for e in sim.per_led]
     r = decode_edges(CB, edges, auth=auth.Verifier(KEY))
     assert r.messages and {m.status for m in r.messages} == {"unauthenticated"}

@@ -7,6 +7,7 @@
 //           the LedEdgeGen edge times (µs), ';'-separated; the counter starts at counter0 (EEPROM slot)
 //   P <messages> <reboots>  -> a fresh EEPROM, that many single-LED messages signed between reboots:
 //        per boot "first_counter last_counter writes reserved", ';'-separated
+//   K                       -> counters of 5 messages after each of SET_AUTH_KEY A, A, B; "| keyed counter" after a reboot
 #include <stdio.h>
 #include <string.h>
 
@@ -71,6 +72,11 @@ int main() {
       int scheme = 0;
       if (scanf("%19999s %lu %d", g_a, &c0, &scheme) != 3) return 2;
       memset(g_eeprom, 0xFF, sizeof g_eeprom);
+      uint8_t key[kAuthKeyBytes];
+      unhex(g_a, key, sizeof key);
+      Auth k;  // the key set over the host link, then a reboot with the counter reservation at c0
+      k.init(&kStore, kBase);
+      k.set_key(key);
       const uint32_t r = (uint32_t)c0;
       for (uint8_t i = 0; i < 4; ++i) {
         g_eeprom[kBase + 36 + i] = (uint8_t)(r >> (8 * i));
@@ -78,9 +84,7 @@ int main() {
       }
       Auth a;
       a.init(&kStore, kBase);
-      uint8_t key[kAuthKeyBytes];
-      unhex(g_a, key, sizeof key);
-      a.set_key(key);
+      if (!a.keyed() || a.counter() != r) return 4;
       LinkParams p = default_link_params();
       p.scheme = (uint8_t)scheme;
       Transmission tx;
@@ -137,6 +141,29 @@ int main() {
                (unsigned long)a.reserved());
       }
       printf("\n");
+    } else if (cmd[0] == 'K') {  // K: keys A, A, B set in turn, 5 messages after each: the counters
+      memset(g_eeprom, 0xFF, sizeof g_eeprom);
+      Auth a;
+      a.init(&kStore, kBase);
+      uint8_t ka[kAuthKeyBytes], kb[kAuthKeyBytes];
+      memset(ka, 0x11, sizeof ka);
+      memset(kb, 0x22, sizeof kb);
+      const uint8_t* order[3] = {ka, ka, kb};
+      LinkParams p = default_link_params();
+      for (int k = 0; k < 3; ++k) {
+        a.set_key(order[k]);
+        for (int i = 0; i < 5; ++i) {
+          Transmission tx;
+          tx_clear(tx, p);
+          uint8_t s = (uint8_t)i;
+          tx_set_led(tx, 0, &s, 1);
+          printf("%s%lu", k || i ? " " : "", (unsigned long)a.counter());
+          a.sign(tx);
+        }
+      }
+      Auth b;  // reboot: key B and its counter come back from EEPROM
+      b.init(&kStore, kBase);
+      printf(" | %d %lu\n", b.keyed() ? 1 : 0, (unsigned long)b.counter());
     } else {
       return 3;
     }

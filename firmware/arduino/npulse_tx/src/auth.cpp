@@ -70,6 +70,19 @@ void Auth::init(const AuthStore* store, uint16_t base) {
 
 void Auth::set_key(const uint8_t key[kAuthKeyBytes]) {
   if (!kAuthEnabled) return;
+  // another key than the one in force: its counter starts again at 0 (the old key's recordings fail
+  // the new tag); the same key again keeps the counter (else its own recordings would replay)
+  bool same = keyed_ && st_;
+  for (uint8_t i = 0; same && i < kAuthKeyBytes; ++i) same = st_->read((uint16_t)(base_ + i), st_->ctx) == key[i];
+  if (!same) {
+    next_ = 0;
+    reserved_ = 0;
+    if (st_)
+      for (uint8_t s = 0; s < 2; ++s) {  // both slots: reservation 0 (the next sign reserves a block)
+        write32((uint16_t)(36 + 8 * s), 0);
+        write32((uint16_t)(40 + 8 * s), 0xFFFFFFFFUL);
+      }
+  }
   if (st_) {
     for (uint8_t i = 0; i < kAuthKeyBytes; ++i) st_->write((uint16_t)(base_ + i), key[i], st_->ctx);
     uint8_t chk[4];

@@ -47,7 +47,9 @@ class Auth {
  public:
   // Loads the key and the counter reservation from `store` at `base` (nullptr: no EEPROM, RAM only).
   void init(const AuthStore* store, uint16_t base);
-  // SET_AUTH_KEY: stores the key (EEPROM) and uses it from the next transmission on.
+  // SET_AUTH_KEY: stores the key (EEPROM) and uses it from the next transmission on. Another key
+  // than the stored one restarts the counter at 0 (both reservation slots written 0); the same key
+  // keeps it.
   void set_key(const uint8_t key[kAuthKeyBytes]);
   bool keyed() const { return keyed_; }
   uint32_t counter() const { return next_; }       // the next counter value to be sent
