@@ -76,7 +76,7 @@ class App {
   void host_set_auth_key(const uint8_t* key) { auth_.set_key(key); }
   // The authenticated framing (src/auth.h): every transmission is signed as it is handed to the
   // scheduler. init() leaves it without EEPROM; the board calls auth().init(store, base).
-  Auth& auth() { return auth_; }
+  AuthFor& auth() { return auth_; }
   // STATUS fields the app knows (mode, scheme, fingerprint, MAVLink counters, IMU, uptime,
   // transmissions); HostLink fills in its own counters and queue.
   void host_status(HostStatus& s) const;
@@ -116,7 +116,7 @@ class App {
   uint32_t host_bytes_, mavlink_bytes_, readings_, imu_faults_, link_lost_, host_tx_, stale_, unavail_;
   ImuAverage imu_avg_;  // IMU samples since the previous online reading (src/imu_avg.h)
   uint32_t imu_sample_ms_;
-  Auth auth_;
+  AuthFor auth_;
   void submit_signed(Transmission& tx);  // auth_.sign (no-op without link.auth), then the scheduler
 };
 

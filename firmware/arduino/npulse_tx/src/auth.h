@@ -73,4 +73,19 @@ class Auth {
   uint8_t sym_of_[1u << kAuthBits];  // codebook symbol index of v + 1 pulses
 };
 
+// A build without link.auth holds this instead (no RAM for the key state, no SHA-256 code linked).
+class AuthOff {
+ public:
+  void init(const AuthStore*, uint16_t) {}
+  void set_key(const uint8_t*) {}
+  bool keyed() const { return false; }
+  uint32_t counter() const { return 0; }
+  uint32_t reserved() const { return 0; }
+  uint16_t eeprom_writes() const { return 0; }
+  bool sign(Transmission&) { return true; }
+};
+template <bool On> struct AuthSelect { typedef Auth type; };
+template <> struct AuthSelect<false> { typedef AuthOff type; };
+typedef AuthSelect<kAuthEnabled>::type AuthFor;  // what the app holds
+
 }  // namespace npulse
