@@ -32,7 +32,7 @@ static const uint32_t kH0[8] = {0x6a09e667UL, 0xbb67ae85UL, 0x3c6ef372UL, 0xa54f
 static inline uint32_t rotr(uint32_t x, uint8_t n) { return (x >> n) | (x << (32 - n)); }
 
 // Sect. 6.2.2, with the message schedule W kept as a rolling window of 16 words (64 bytes of RAM)
-void sha256_compress(uint32_t h[8], const uint8_t block[kSha256Block]) {
+__attribute__((optimize("O2"))) void sha256_compress(uint32_t h[8], const uint8_t block[kSha256Block]) {
   uint32_t w[16];
   for (uint8_t i = 0; i < 16; ++i)
     w[i] = ((uint32_t)block[4 * i] << 24) | ((uint32_t)block[4 * i + 1] << 16) | ((uint32_t)block[4 * i + 2] << 8) |
