@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from npulse.data import resolve
 from npulse.protocol import messages
+from npulse.protocol.auth import read_key_file, sign_transmissions
 from npulse.protocol.codebook import Codebook, load_codebook
 from npulse.protocol.errors import EncodeError
 from npulse.protocol.messages import Transmission
@@ -28,6 +29,9 @@ def register(sub) -> None:
     p.add_argument("--saturate", action="store_true", help="clamp out-of-range values instead of failing")
     p.add_argument("--json", action="store_true")
     p.add_argument("--timeline", metavar="OUT.csv", help="write the LED edges as CSV led,t_us,level")
+    p.add_argument("--key-file", metavar="FILE", help="codebooks with link.auth: the key (64 hex digits) the "
+                   "counter and tag symbols are made with (SPEC.md 1, Authentication)")
+    p.add_argument("--counter", type=int, default=0, help="codebooks with link.auth: the first message counter")
     p.set_defaults(func=run)
 
 
@@ -65,6 +69,10 @@ def run(args) -> int:
     check_output_file(args.timeline, "--timeline")
     cb = load_codebook(resolve("codebook", args.codebook))
     tr = transmission_from_args(cb, args)
+    if cb.link.auth is not None:  # authenticated framing: counter and tag symbols after the data
+        if not args.key_file:
+            raise EncodeError(f"codebook {cb.name!r} has link.auth: give --key-file")
+        (tr,), _ = sign_transmissions(cb, [tr], read_key_file(args.key_file), args.counter)
     ecb, _ = effective(cb, args.scheme)
     tl = build_timeline(cb, [tr], args.scheme)
     leds = []

@@ -191,3 +191,18 @@ def test_random_messages_round_trip():
     assert [m.status for m in r.messages] == ["ok"] * 24
     assert [m.counter for m in r.messages[::4]] == list(range(4000, 4006))
     assert all(np.all(np.diff(e) > 0) for e in tl.edges)
+
+
+def test_encode_cli_signs_with_the_key_file(tmp_path, capsys):
+    from npulse.host.cli import main
+
+    key = tmp_path / "k.hex"
+    key.write_text(KEY.hex() + "\n")
+    out = tmp_path / "t.csv"
+    assert main(["encode", "--codebook", "paper-90-auth", "--mode", "1", "--message", "Landing", "--key-file",
+                 str(key), "--counter", "77", "--timeline", str(out)]) == 0
+    edges = timeline.read_edges_csv(out, CB.link.leds)
+    r = _decode(edges)
+    assert [(m.status, m.counter, m.symbols) for m in r.messages] == [("ok", 77, ("LANDING",))] * 4
+    assert main(["encode", "--codebook", "paper-90-auth", "--mode", "1", "--message", "Landing"]) != 0
+    assert "give --key-file" in capsys.readouterr().err
