@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
+from npulse.protocol.auth import read_key_file
 from npulse.protocol.errors import NpulseError
 
 from . import evaluate as E
@@ -44,6 +45,8 @@ def register(sub) -> None:
     p.add_argument("--codebook", metavar="FILE", help="codebook YAML for the simulated transmitter and the "
                    "receiver (default: paper-90), e.g. codebooks/fast/paper-90-tp500us.yaml")
     p.add_argument("--sensor-preset", metavar="NAME", help="simulator sensor bias preset (npulse simulate --help)")
+    p.add_argument("--key-file", metavar="FILE", help="--codebook with link.auth: the key the simulated transmitter "
+                   "signs with and the receiver verifies with (default: the all-zero key); SPEC.md 1, Authentication")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -51,13 +54,14 @@ def register(sub) -> None:
 def _run_one(job):
     """One (scenario, seed) run, without its messages and truth (small enough to return from a process)."""
     name, seed, duration, detector, *more = job
-    codebook, preset = (more + [None, None])[:2]
+    codebook, preset, key_hex = (more + [None, None, None])[:3]
     cb = None
     if codebook is not None:
         from npulse.protocol.codebook import load_codebook
 
         cb = load_codebook(codebook)
-    r = E.run_scenario(name, seed, duration, codebook=cb, sensor_preset=preset, detector=detector)
+    r = E.run_scenario(name, seed, duration, codebook=cb, sensor_preset=preset, detector=detector,
+                       auth_key=bytes.fromhex(key_hex) if key_hex else None)
     return replace(r, messages=[], truth={})
 
 
@@ -70,10 +74,11 @@ def seeds_text(seeds: list[int]) -> str:
     return f"seeds {seeds[0]}..{seeds[-1]}" if len(seeds) > 1 else f"seed {seeds[0]}"
 
 
-def _runs(names, seeds, duration, detector, progress, jobs=1, scheduler=None, codebook=None, sensor_preset=None):
+def _runs(names, seeds, duration, detector, progress, jobs=1, scheduler=None, codebook=None, sensor_preset=None,
+          key_hex=None):
     """Every (scenario, seed) run for ``seeds`` (a list), in that order, on Dask (``host/sweep.py``):
     the results do not depend on ``jobs`` or ``scheduler``."""
-    work = [(name, seed, duration, detector, codebook, sensor_preset) for name in names for seed in seeds]
+    work = [(name, seed, duration, detector, codebook, sensor_preset, key_hex) for name in names for seed in seeds]
     return run_jobs(_run_one, work, jobs, scheduler, progress)
 
 
@@ -110,7 +115,8 @@ def run(args) -> int:
 
             preset_overrides(args.sensor_preset)
         results = _runs(args.scenarios, seeds, args.duration, args.detector, progress, args.jobs,
-                        args.scheduler, args.codebook, args.sensor_preset)
+                        args.scheduler, args.codebook, args.sensor_preset,
+                        read_key_file(args.key_file).hex() if args.key_file else None)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])

@@ -108,16 +108,18 @@ def receiver_config(truth: dict, **overrides) -> ReceiverConfig:
 
 
 def run_scenario(name: str, seed: int = 0, duration_s: float | None = None, *, codebook=None,
-                 sensor_preset: str | None = None, **cfg_overrides) -> RunResult:
+                 sensor_preset: str | None = None, auth_key: bytes | None = None, **cfg_overrides) -> RunResult:
     """Simulate ``name`` and decode it; ``codebook`` (a ``Codebook``, default paper-90) is used by
-    both the simulated transmitter and the receiver; ``sensor_preset`` names a sim bias preset."""
+    both the simulated transmitter and the receiver; ``sensor_preset`` names a sim bias preset;
+    ``auth_key``: a codebook with link.auth is signed and verified with it (SPEC.md 1)."""
     from .sim.engine import World
 
     cb = codebook if codebook is not None else Paper90Codec.codebook()
     t0 = time.perf_counter()
-    world = World(name, seed, duration_s, codebook=cb, sensor_preset=sensor_preset)
+    world = World(name, seed, duration_s, codebook=cb, sensor_preset=sensor_preset, auth_key=auth_key)
     truth0 = {"camera": world.cam.to_dict(), "scheme": world.scn.scheme, "leds": {"count": world.P}}
-    rx = Receiver(cb, receiver_config(truth0, **cfg_overrides))
+    rx = Receiver(cb, receiver_config(truth0, **cfg_overrides),
+                  key=(auth_key if auth_key is not None else bytes(32)) if cb.link.auth else None)
     msgs = []
     sim_s = dec_s = 0.0
     n = 0

@@ -206,3 +206,18 @@ def test_encode_cli_signs_with_the_key_file(tmp_path, capsys):
     assert [(m.status, m.counter, m.symbols) for m in r.messages] == [("ok", 77, ("LANDING",))] * 4
     assert main(["encode", "--codebook", "paper-90-auth", "--mode", "1", "--message", "Landing"]) != 0
     assert "give --key-file" in capsys.readouterr().err
+
+
+def test_simulated_transmitter_signs_truth_keeps_the_data():
+    from npulse.host.sim.engine import World
+
+    w = World("indoor-dark", seed=5, duration_s=3.0, codebook=CB, auth_key=KEY)
+    truth = w.truth()
+    sent = [tuple(m) for tr in truth["transmissions"] for m in tr["per_led"] if m]
+    assert sent and all(len(m) <= auth.max_data_symbols(CB) for m in sent)
+    assert all(c["symbols"] == tr["per_led"][c["led"]] for tr in truth["transmissions"] for c in tr["copies"])
+    r = _decode(w.edges)
+    done = [m for m in r.messages if m.status == "ok"]
+    assert done and [m.counter for m in done] == sorted(m.counter for m in done)
+    assert {m.symbols for m in done} <= set(sent)
+    assert {m.status for m in _decode(w.edges, key=bytes(32)).messages} <= {"unauthenticated", "incomplete"}

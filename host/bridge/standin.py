@@ -15,6 +15,8 @@ match or the spec should say otherwise):
   is not a ``message`` symbol; SEND_VALUE1/3 with an unknown sensor or axis code, a NaN/inf
   SEND_VALUE1 value, an inf SEND_VALUE3 component or three NaN ones (a NaN component is
   "unavailable": its LED stays dark, SPEC Sect. 3); SET_MAVLINK_SOURCE with sysid 0, compid != 0;
+  SET_AUTH_KEY when the codebook has no link.auth (otherwise the key is stored, ``auth_key``; the
+  stand-in's timeline is not signed);
   SET_TIMING that is not a valid link (t_on >= t_p, B < 1, G <= B, G_T <= G, R < 1); SEND_SYMBOLS
   with an empty or out-of-range LED mask or symbol index. Values beyond float5's range saturate.
 - BUSY (3): ``queue_max`` (default 4) transmissions are waiting or being sent. A transmission

@@ -98,11 +98,30 @@ def _load_edges(edges, leds: int) -> list[np.ndarray]:
     return out
 
 
+def _signed_timeline(cb, trs, scheme: str, key: bytes | None):
+    """The timeline; a codebook with link.auth signs every message (key None: the all-zero key,
+    counters from 0; SPEC.md 1, Authentication). The truth keeps the data symbols: the transmissions
+    and copies of the returned timeline are the unsigned ones, its edges the signed ones."""
+    if cb.link.auth is None:
+        return build_timeline(cb, trs, scheme)
+    from dataclasses import replace as _replace
+
+    from npulse.protocol.auth import sign_transmissions
+
+    signed, _ = sign_transmissions(cb, trs, key if key is not None else bytes(32), 0)
+    tl = build_timeline(cb, signed, scheme)
+    a = cb.link.auth.symbols
+    tl.transmissions = list(trs)
+    tl.copies = [_replace(c, symbols=c.symbols[:len(c.symbols) - a]) for c in tl.copies]
+    return tl
+
+
 class World:
     """Everything one simulation run needs; ``iter_events`` runs it."""
 
     def __init__(self, scenario, seed: int = 0, duration_s=None, edges=None,
-                 slice_us: int = DEFAULT_SLICE_US, codebook=None, sensor_preset: str | None = None):
+                 slice_us: int = DEFAULT_SLICE_US, codebook=None, sensor_preset: str | None = None,
+                 auth_key: bytes | None = None):
         scn: Scenario = get_scenario(scenario)
         self.scn = scn
         self.seed = _check_seed(seed)
@@ -170,7 +189,7 @@ class World:
         if edges is None:
             trs = schedule(scn, self.cb, np.random.default_rng(s_sched), self.duration_us,
                            self.altitude_m or 0.0)
-            self.timeline = build_timeline(self.cb, trs, scn.scheme)
+            self.timeline = _signed_timeline(self.cb, trs, scn.scheme, auth_key)
             self.edges = [np.asarray(e, dtype=np.int64) for e in self.timeline.edges]
         else:
             self.edges_source = f"edges-csv:{os.fspath(edges)}" if isinstance(edges, (str, os.PathLike)) else "edges"
