@@ -102,6 +102,7 @@ def test_decode_cli_key_file(tmp_path, events, capsys):
     lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
     status = sorted(d["status"] for d in lines if not d.get("summary"))
     assert status == ["ok", "replayed", "unauthenticated", "unauthenticated"], status
+    assert [d["counter"] for d in lines if d.get("status") == "ok"] == [0]  # the genuine message's counter
     summary = lines[-1]
     assert summary["stats"]["unauthenticated"] == 2 and summary["stats"]["replayed"] == 1
     key.write_text("# short\nabcd\n")

@@ -52,4 +52,6 @@ class Message:
             d["position_us"] = self.position_us
         if self.reason:
             d["reason"] = self.reason
+        if self.decoded is not None and self.decoded.counter is not None:  # authenticated framing
+            d["counter"] = self.decoded.counter
         return d
