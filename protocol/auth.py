@@ -167,8 +167,6 @@ def sign_transmissions(cb: "Codebook", transmissions: Iterable["Transmission"], 
                        counter: int = 0) -> tuple[list["Transmission"], int]:
     """The transmissions with auth symbols appended to every LED's message, and the next unused
     counter. Counter rule (module docstring): LEDs with the same message share one value."""
-    from .messages import Transmission  # noqa: F401  (type only)
-
     out = []
     for tr in transmissions:
         seen: dict[tuple[str, ...], tuple[str, ...]] = {}

@@ -29,6 +29,9 @@ def effective(cb: Codebook, scheme: str) -> tuple[Codebook, str]:
     if scheme not in SCHEMES:
         raise EncodeError(f"unknown scheme {scheme!r} (schemes: {', '.join(SCHEMES)})")
     if scheme == "optimized":
+        if cb.link.auth is not None:  # SPEC.md 1, Authentication
+            raise EncodeError("the optimized scheme re-assigns pulse counts; the authenticated framing's counter "
+                              "and tag symbols need the codebook's own counts (use dynamic or fixed)")
         return cb.with_counts(optimized_counts(cb)), "dynamic"
     return cb, scheme
 

@@ -221,3 +221,8 @@ def test_simulated_transmitter_signs_truth_keeps_the_data():
     assert done and [m.counter for m in done] == sorted(m.counter for m in done)
     assert {m.symbols for m in done} <= set(sent)
     assert {m.status for m in _decode(w.edges, key=bytes(32)).messages} <= {"unauthenticated", "incomplete"}
+
+
+def test_optimized_scheme_is_refused():
+    with pytest.raises(EncodeError, match="optimized scheme"):
+        timeline.build_timeline(CB, [messages.mode3_ids(CB)], "optimized")
