@@ -28,6 +28,8 @@ def effective(cb: Codebook, scheme: str) -> tuple[Codebook, str]:
     """(codebook with the counts actually sent, timing kind in {'fixed', 'dynamic', 'ascii'})."""
     if scheme not in SCHEMES:
         raise EncodeError(f"unknown scheme {scheme!r} (schemes: {', '.join(SCHEMES)})")
+    if scheme == "ascii" and cb.link.auth is not None:
+        raise EncodeError("the ASCII baseline carries no counter and tag symbols: a codebook with link.auth cannot use it")
     if scheme == "optimized":
         if cb.link.auth is not None:  # SPEC.md 1, Authentication
             raise EncodeError("the optimized scheme re-assigns pulse counts; the authenticated framing's counter "

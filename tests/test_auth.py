@@ -223,6 +223,8 @@ def test_simulated_transmitter_signs_truth_keeps_the_data():
     assert {m.status for m in _decode(w.edges, key=bytes(32)).messages} <= {"unauthenticated", "incomplete"}
 
 
-def test_optimized_scheme_is_refused():
+def test_optimized_and_ascii_schemes_are_refused():
     with pytest.raises(EncodeError, match="optimized scheme"):
         timeline.build_timeline(CB, [messages.mode3_ids(CB)], "optimized")
+    with pytest.raises(EncodeError, match="ASCII"):
+        decode_edges(CB, [np.array([0, 1000])], "ascii")
