@@ -50,8 +50,12 @@ def build_auth_firmware() -> None:
         shutil.rmtree(SKETCH)
     shutil.copytree(src, SKETCH)
     gen = SKETCH / "src" / "generated"
-    (gen / codegen.CPP_HEADER).write_text(codegen.cpp_header(CB, YAML))
-    (gen / codegen.CPP_SOURCE).write_text(codegen.cpp_source(CB, YAML))
+    cache = ROOT / "build" / "auth-generated"  # the tables as last written: unchanged ones keep their mtime,
+    cache.mkdir(parents=True, exist_ok=True)   # so make rebuilds only what changed
+    for name, text in ((codegen.CPP_HEADER, codegen.cpp_header(CB, YAML)), (codegen.CPP_SOURCE, codegen.cpp_source(CB, YAML))):
+        if not (cache / name).exists() or (cache / name).read_text() != text:
+            (cache / name).write_text(text)
+        shutil.copy2(cache / name, gen / name)
     fwsim.make("firmware", "simavr-harness", f"FW_SKETCH={SKETCH.relative_to(ROOT)}", "FW_BUILD=build/firmware-auth")
 
 
