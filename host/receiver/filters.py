@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .prefetch import prefetch
+
 NEVER = np.int32(-(2**31) + 1)
 REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int32 never overflows
 
@@ -47,10 +49,26 @@ class PixelState:
         return self.rows[:, 3]
 
 
-@njit(cache=True, inline="never")
-def _near(rows, xi, yi, ti, width, height, neighbour) -> bool:
+# the filter kernel's parameter record (``filter_params``): int64, by these indices
+F_WIDTH, F_HEIGHT, F_REFRACTORY, F_HIGHPASS, F_HIGHPASS_MIN, F_NEIGHBOUR = range(6)
+NFPARAM = 6
+PREFETCH_AHEAD = 32  # events: the pixel state of event i + this is prefetched while event i is filtered
+
+
+def filter_params(cfg, width: int, height: int) -> np.ndarray:
+    """The kernel's parameter record from a config with the filter fields (µs, px)."""
+    prm = np.zeros(NFPARAM, dtype=np.int64)
+    prm[F_WIDTH], prm[F_HEIGHT] = width, height
+    prm[F_REFRACTORY], prm[F_NEIGHBOUR] = cfg.refractory_us, cfg.neighbour_us
+    prm[F_HIGHPASS], prm[F_HIGHPASS_MIN] = cfg.highpass_us, cfg.highpass_min_us
+    return prm
+
+
+@njit(cache=True, inline="never", nogil=True)
+def _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour) -> bool:
     """Whether one of the 8 neighbours of (xi, yi) kept an event within ``neighbour`` of ``ti``
-    (a function of its own: the main loop stays small)."""
+    (a function of its own: the main loop stays small). Pixel rows ``y0 - 1`` and ``y1`` (just
+    outside the band the caller owns) are read from the band's own copies ``halo_lo``, ``halo_hi``."""
     for dy in range(-1, 2):
         yy = yi + dy
         if yy < 0 or yy >= height:
@@ -59,27 +77,64 @@ def _near(rows, xi, yi, ti, width, height, neighbour) -> bool:
             xx = xi + dx
             if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
                 continue
-            if ti - rows[yy * width + xx, 2] <= neighbour:
+            if yy < y0:
+                last = halo_lo[xx, 2]
+            elif yy >= y1:
+                last = halo_hi[xx, 2]
+            else:
+                last = rows[yy * width + xx, 2]
+            if ti - last <= neighbour:
                 return True
     return False
 
 
-@njit(cache=True)
-def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpass_min, neighbour, hot, rows,
-                   keep_raw, keep_det):
+@njit(cache=True, nogil=True)
+def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_raw, keep_det):
+    """Filter the events of pixel rows ``y0 <= y < y1`` (one band of the sensor; the whole sensor
+    when ``y0 == 0`` and ``y1 == height``) in stream order; returns the count of events outside
+    the sensor that this band answers for (x off the sensor in its rows; y off the sensor when it
+    is the last band). Writes ``keep_raw``/``keep_det`` of its own events only.
+
+    The events of the pixel rows just outside the band (``y0 - 1``, ``y1``) update the band's
+    copies of those rows (``halo_lo``, ``halo_hi``: copies of ``rows`` at the start of the call)
+    by the same per-pixel rule as their own band does, so the neighbour test reads exactly what
+    it would in one pass over the whole sensor: bands can run at once, on threads (nogil), and
+    give the same result. ``flat``: ``rows`` as 1-D (for the prefetch)."""
+    width, height = prm[F_WIDTH], prm[F_HEIGHT]
+    refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
+    highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
+    lo, hi = y0 - 1, y1  # the halo rows (may lie outside the sensor: then no event has them)
     outside = 0
-    for i in range(t.size):
+    n = t.size
+    for i in range(n):
+        j = i + PREFETCH_AHEAD
+        if j < n:
+            xj = np.int64(x[j])
+            yj = np.int64(y[j])
+            if xj < width and lo <= yj <= hi and yj < height:
+                prefetch(flat, (yj * width + xj) * 4)
+                prefetch(hot, yj * width + xj)
         xi = np.int64(x[i])
         yi = np.int64(y[i])
         if xi >= width or yi >= height:
-            keep_raw[i] = False
-            keep_det[i] = False
-            outside += 1
+            if (y0 <= yi < y1) or (yi >= height and y1 == height):
+                keep_raw[i] = False
+                keep_det[i] = False
+                outside += 1
             continue
-        k = yi * width + xi
-        rows[k, 3] += 1
+        if yi < lo or yi > hi:
+            continue
         ti = np.int32(t[i] - base)
         pi = 1 if p[i] > 0 else 0
+        k = yi * width + xi
+        if yi == lo or yi == hi:  # a halo row: keep the band's copy of its pixel state
+            h = halo_lo if yi == lo else halo_hi
+            last = max(h[xi, 0], h[xi, 1])
+            h[xi, pi] = ti
+            if not (hot[k] or (refractory > 0 and ti - last < refractory)):
+                h[xi, 2] = ti
+            continue
+        rows[k, 3] += 1
         last = max(rows[k, 0], rows[k, 1])
         if hot[k] or (refractory > 0 and ti - last < refractory):
             rows[k, pi] = ti
@@ -92,25 +147,61 @@ def _filter_kernel(x, y, t, p, base, width, height, refractory, highpass, highpa
         rows[k, pi] = ti
         near = False
         if fast:
-            near = _near(rows, xi, yi, ti, width, height, neighbour)
+            near = _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour)
         rows[k, 2] = ti
         keep_det[i] = near
     return outside
 
 
-def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus") -> tuple[np.ndarray, np.ndarray, int]:
+_NO_HALO = np.zeros((1, 4), dtype=np.int32)
+
+
+def band_edges(y: np.ndarray, height: int, bands: int) -> list[int]:
+    """Pixel-row bounds of ``bands`` bands with about as many of these events each (a cut never
+    splits a row; each band at least one row; bounds change nothing but the balance)."""
+    bands = max(1, min(bands, height))
+    if bands == 1:
+        return [0, height]
+    counts = np.bincount(np.minimum(y, height - 1).astype(np.int64), minlength=height)
+    cum = np.cumsum(counts)
+    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, bands) / bands, side="left") + 1
+    edges = [0]
+    for c in cuts.tolist():
+        edges.append(min(max(int(c), edges[-1] + 1), height - (bands - len(edges))))
+    edges.append(height)
+    return edges
+
+
+def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus", pool=None, bands: int = 1,
+                  prm: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """(keep for decoding, keep for detection, events outside the sensor); updates ``state`` and
-    the census counts. Events outside the sensor are never kept."""
+    the census counts. Events outside the sensor are never kept.
+
+    ``bands`` > 1 with ``pool`` (a ``concurrent.futures`` executor): the sensor is cut into that
+    many bands of pixel rows, filtered at once (``_filter_band``); the result is the same."""
     n = ev.size
     keep_raw = np.empty(n, dtype=np.bool_)
     keep_det = np.empty(n, dtype=np.bool_)
     outside = 0
     if n:
+        if prm is None:
+            prm = filter_params(cfg, state.width, state.height)
         state.rebase(int(ev["t"][0]))
-        outside = _filter_kernel(ev["x"], ev["y"], ev["t"], ev["p"], state.base, state.width, state.height,
-                                 cfg.refractory_us, cfg.highpass_us, cfg.highpass_min_us, cfg.neighbour_us,
-                                 hot.mask, state.rows,
-                                 keep_raw, keep_det)
+        x, y, t, p = ev["x"], ev["y"], ev["t"], ev["p"]
+        rows, W, H = state.rows, state.width, state.height
+        flat = rows.reshape(-1)
+        if bands <= 1 or pool is None:
+            outside = _filter_band(x, y, t, p, state.base, prm, hot.mask, rows, flat, 0, H, _NO_HALO, _NO_HALO,
+                                   keep_raw, keep_det)
+        else:
+            edges = band_edges(y, H, bands)
+            jobs = []
+            for y0, y1 in zip(edges[:-1], edges[1:]):
+                lo = rows[(y0 - 1) * W:y0 * W].copy() if y0 > 0 else _NO_HALO
+                hi = rows[y1 * W:(y1 + 1) * W].copy() if y1 < H else _NO_HALO
+                jobs.append((x, y, t, p, state.base, prm, hot.mask, rows, flat, y0, y1, lo, hi, keep_raw, keep_det))
+            futures = [pool.submit(_filter_band, *job) for job in jobs[1:]]
+            outside = _filter_band(*jobs[0]) + sum(f.result() for f in futures)
     return keep_raw, keep_det, int(outside)
 
 
@@ -157,14 +248,19 @@ class FilterStage:
     ``run(ev, k, t_start) -> (keep_raw, det, outside)``: the mask of events kept for decoding,
     the events for detection, and the count of events outside the sensor."""
 
-    def __init__(self, cfg, width: int, height: int):
+    BAND_MIN_EVENTS = 4096  # a step with fewer events is filtered in one band (threads cost more than they save)
+
+    def __init__(self, cfg, width: int, height: int, workers: int = 1, pool=None):
         self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
         self.pixels = PixelState(width, height)
         self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
+        self.prm = filter_params(cfg, width, height)
+        self.workers, self.pool = workers, pool  # bands of the sensor filtered at once (same result)
 
     def run(self, ev: np.ndarray, k: int, t_start: int):
         self.hot.tick(t_start)
-        keep_raw, keep_det, outside = filter_events(ev, self.pixels, self.cfg, self.hot)
+        bands = self.workers if ev.size >= self.BAND_MIN_EVENTS else 1
+        keep_raw, keep_det, outside = filter_events(ev, self.pixels, self.cfg, self.hot, self.pool, bands, self.prm)
         det = ev[keep_det]
         cfg = self.cfg
         if cfg.beta > 1.0 and det.size:
