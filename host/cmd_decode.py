@@ -17,6 +17,7 @@ from npulse.protocol.codebook import load_codebook
 from .ghosts import GhostFilter
 from .output import emit_json, ms, warn
 from .receiver import Receiver, ReceiverConfig
+from .receiver.readahead import read_ahead
 
 DETECTORS = ("grid", "dbscan", "pointnet")
 
@@ -29,6 +30,21 @@ def add_receiver_args(p) -> None:
     p.add_argument("--beta", type=float, default=1.0, help="random downsampling factor for detection")
     p.add_argument("--seed", type=int, default=0, help="seed of the downsampling (recorded in the output)")
     p.add_argument("--format", dest="fmt", default=None, help="event file format (default: detect)")
+    p.add_argument("--workers", type=_workers, default=1, metavar="N",
+                   help="threads for the receiver (the filter over bands of the sensor; a file is read "
+                        "ahead on one more); the messages do not depend on it (default 1)")
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        import argparse
+
+        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, not {text!r}")
+    return n
 
 
 def receiver_for(args, meta: dict) -> Receiver:
@@ -38,7 +54,7 @@ def receiver_for(args, meta: dict) -> Receiver:
     geom = meta.get("geometry")
     if geom:
         cfg = replace(cfg, width=int(geom[0]), height=int(geom[1]))
-    return Receiver(cb, cfg)
+    return Receiver(cb, cfg, workers=getattr(args, "workers", 1))
 
 
 def register(sub) -> None:
@@ -61,11 +77,13 @@ def register(sub) -> None:
 def decode_file(args, on_message, path=None) -> Receiver:
     with open_source(path or args.file, topic=getattr(args, "topic", None), fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
-        for chunk in stream:
+        chunks = read_ahead(stream) if rx.workers > 1 else stream
+        for chunk in chunks:
             for m in rx.feed(chunk):
                 on_message(m)
         for m in rx.flush():
             on_message(m)
+        rx.close()
     return rx
 
 
@@ -108,7 +126,7 @@ def run(args) -> int:
         warn(w, "decode")
     summary = {"summary": True, "file": args.file, "stats": rx.stats, "warnings": rx.warnings,
                "config": rx.cfg.to_dict(), "seed": args.seed, "fingerprint": rx.cb.fingerprint,
-               "ghosts": ghosts.summary()}
+               "ghosts": ghosts.summary(), "workers": rx.workers}
     if args.json:
         emit_json(summary)
     else:

@@ -99,7 +99,8 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     copies of those rows (``halo_lo``, ``halo_hi``: copies of ``rows`` at the start of the call)
     by the same per-pixel rule as their own band does, so the neighbour test reads exactly what
     it would in one pass over the whole sensor: bands can run at once, on threads (nogil), and
-    give the same result. ``flat``: ``rows`` as 1-D (for the prefetch)."""
+    give the same result. ``flat``: ``rows`` as 1-D (for the prefetch); ``hot``: the hot-pixel
+    mask as bits (``HotPixelCensus.bits``: 115 kB for 1280 x 720, it stays in the cache)."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
     refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
     highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
@@ -113,7 +114,6 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
             yj = np.int64(y[j])
             if xj < width and lo <= yj <= hi and yj < height:
                 prefetch(flat, (yj * width + xj) * 4)
-                prefetch(hot, yj * width + xj)
         xi = np.int64(x[i])
         yi = np.int64(y[i])
         if xi >= width or yi >= height:
@@ -131,12 +131,12 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
             h = halo_lo if yi == lo else halo_hi
             last = max(h[xi, 0], h[xi, 1])
             h[xi, pi] = ti
-            if not (hot[k] or (refractory > 0 and ti - last < refractory)):
+            if not ((hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory)):
                 h[xi, 2] = ti
             continue
         rows[k, 3] += 1
         last = max(rows[k, 0], rows[k, 1])
-        if hot[k] or (refractory > 0 and ti - last < refractory):
+        if (hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory):
             rows[k, pi] = ti
             keep_raw[i] = False
             keep_det[i] = False
@@ -191,7 +191,7 @@ def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus",
         rows, W, H = state.rows, state.width, state.height
         flat = rows.reshape(-1)
         if bands <= 1 or pool is None:
-            outside = _filter_band(x, y, t, p, state.base, prm, hot.mask, rows, flat, 0, H, _NO_HALO, _NO_HALO,
+            outside = _filter_band(x, y, t, p, state.base, prm, hot.bits, rows, flat, 0, H, _NO_HALO, _NO_HALO,
                                    keep_raw, keep_det)
         else:
             edges = band_edges(y, H, bands)
@@ -199,7 +199,7 @@ def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus",
             for y0, y1 in zip(edges[:-1], edges[1:]):
                 lo = rows[(y0 - 1) * W:y0 * W].copy() if y0 > 0 else _NO_HALO
                 hi = rows[y1 * W:(y1 + 1) * W].copy() if y1 < H else _NO_HALO
-                jobs.append((x, y, t, p, state.base, prm, hot.mask, rows, flat, y0, y1, lo, hi, keep_raw, keep_det))
+                jobs.append((x, y, t, p, state.base, prm, hot.bits, rows, flat, y0, y1, lo, hi, keep_raw, keep_det))
             futures = [pool.submit(_filter_band, *job) for job in jobs[1:]]
             outside = _filter_band(*jobs[0]) + sum(f.result() for f in futures)
     return keep_raw, keep_det, int(outside)
@@ -214,6 +214,7 @@ class HotPixelCensus:
         self.width, self.height = state.width, state.height
         self.period, self.ratio, self.min_count = period_us, ratio, min_count
         self.mask = np.zeros(self.width * self.height, dtype=np.bool_)
+        self.bits = np.packbits(self.mask, bitorder="little")  # the mask, 8 pixels a byte (the kernel reads it)
         self.period_index: int | None = None
         self.masked_total = 0
 
@@ -237,6 +238,7 @@ class HotPixelCensus:
                     neigh = np.maximum(neigh, pad[1 + dy:1 + dy + self.height, 1 + dx:1 + dx + self.width])
         hot = (c >= self.min_count) & (c > self.ratio * neigh)
         self.mask |= hot.ravel()
+        self.bits = np.packbits(self.mask, bitorder="little")
         self.masked_total = int(self.mask.sum())
         self.state.rows[:, 3] = 0
 

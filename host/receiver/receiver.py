@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from bisect import bisect_right
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import numpy as np
@@ -53,14 +55,25 @@ class Receiver:
     (t, x, y, p); aliases ``ts``/``timestamp``, ``polarity``). Bad input is counted, not raised
     (``stats``: out of view, late, unsorted) and each kind gives one line in ``warnings``. Every
     decoded copy is reported; a message that is not certain has ``status`` other than ``"ok"``.
+
+    ``workers``: threads that share a step's work (the filter kernel over bands of the sensor's pixel
+    rows, ``filters.filter_events``); the messages do not depend on it. ``close()`` (or dropping the
+    receiver) ends the threads.
     """
 
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
 
-    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
+    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, workers: int = 1):
         cfg = config or ReceiverConfig()
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
+        if not isinstance(workers, int) or workers < 1:
+            raise ReceiverError(f"workers must be an integer >= 1, not {workers!r}")
+        self.workers = workers
+        self._pool = None
+        if workers > 1:  # the calling thread does one share of each step, the pool the others
+            self._pool = ThreadPoolExecutor(workers - 1, thread_name_prefix="npulse-receiver")
+            self._close = weakref.finalize(self, self._pool.shutdown, wait=False)
         res = cfg.resolve(codebook.link)
         self.res = res
         # the config as run: the high-pass bounds resolved (reported in summaries)
@@ -73,7 +86,7 @@ class Receiver:
             self.detect = DetectStage(cfg.detect, W, H, res.n_hist)
         except DetectorError as exc:
             raise ReceiverError(str(exc)) from None
-        self.filter = FilterStage(cfg.filter, W, H)
+        self.filter = FilterStage(cfg.filter, W, H, workers, self._pool)
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
@@ -99,6 +112,13 @@ class Receiver:
     @property
     def pixels(self):
         return self.filter.pixels
+
+    def close(self) -> None:
+        """End the worker threads (``workers`` > 1); the receiver then runs on one thread."""
+        if self._pool is not None:
+            self._close()
+            self._pool = self.filter.pool = None
+            self.filter.workers = 1
 
     def profile(self) -> None:
         """Record the wall time of each stage from now on (``stage_s``; ``npulse bench --stages``)."""

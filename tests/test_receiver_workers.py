@@ -1,0 +1,132 @@
+"""``workers``: the receiver's filter kernel over bands of the sensor's pixel rows on threads gives
+exactly what one pass gives (``filters.filter_events``), and so the same messages; ``--workers`` on
+the CLI. No timing here (speed: README's benchmark table, ``npulse bench --workers``)."""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from npulse.host.events.dtype import EVENT_DTYPE
+from npulse.host.receiver import Receiver, ReceiverConfig
+from npulse.host.receiver.filters import FilterStage, HotPixelCensus, PixelState, band_edges, filter_events
+from npulse.host.receiver.receiver import ReceiverError
+from npulse.protocol import messages
+from npulse.protocol.generated import Paper90Codec
+from npulse.protocol.timeline import build_timeline
+
+from receiver_synth import render
+
+CB = Paper90Codec.codebook()
+POOL = ThreadPoolExecutor(4)
+
+
+def _events(rng, n, w, h, span_us):
+    ev = np.empty(n, dtype=EVENT_DTYPE)
+    ev["x"] = rng.integers(0, w + 2, n)  # a few off the sensor (counted, never kept)
+    ev["y"] = rng.integers(0, h + 2, n)
+    ev["t"] = np.sort(rng.integers(0, span_us, n))
+    ev["p"] = rng.integers(0, 2, n)
+    return ev
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(2, 7), st.sampled_from([0, 150, 900]), st.integers(1, 4))
+def test_bands_filter_exactly_as_one_pass(seed, bands, refractory, calls):
+    """Random events on a small sensor (every band edge has neighbours firing across it), hot
+    pixels masked, any refractory time, several calls carrying state: every keep mask, the
+    outside count and the pixel state equal those of one pass over the whole sensor."""
+    rng = np.random.default_rng(seed)
+    w, h = 9, 11
+    cfg = ReceiverConfig(refractory_us=refractory, highpass_us=3000, highpass_min_us=200, neighbour_us=2000)
+    states = []
+    for b in (1, bands):
+        px = PixelState(w, h)
+        hot = HotPixelCensus(px, 10**12, 20.0, 200)
+        hot.mask[np.random.default_rng(seed + 1).random(w * h) < 0.1] = True
+        hot.bits = np.packbits(hot.mask, bitorder="little")
+        out = []
+        r = np.random.default_rng(seed)
+        for c in range(calls):
+            ev = _events(r, 400, w, h, 20_000)
+            ev["t"] += c * 20_000
+            out.append(filter_events(ev, px, cfg, hot, POOL, b))
+        states.append((out, px.rows.copy()))
+    (one, rows1), (many, rows_b) = states
+    for (r1, d1, o1), (rb, db, ob) in zip(one, many):
+        assert np.array_equal(r1, rb) and np.array_equal(d1, db) and o1 == ob
+    assert np.array_equal(rows1, rows_b)
+    assert any(d.any() for _, d, _ in one)  # the neighbour test did keep events
+
+
+def test_band_edges_balance_and_cover():
+    y = np.r_[np.zeros(100, int), np.full(100, 50), np.arange(720)]
+    e = band_edges(y, 720, 3)
+    assert e[0] == 0 and e[-1] == 720 and all(a < b for a, b in zip(e, e[1:])) and len(e) == 4
+    assert band_edges(np.zeros(5, int), 3, 8) == [0, 1, 2, 3]  # never more bands than rows
+
+
+def _scene():
+    trs = [messages.mode1_value(CB, "gyroscope", "x", 0.258), messages.mode3_ids(CB),
+           messages.offline(CB, ["Low battery"])]
+    return render(build_timeline(CB, trs).edges, [(400, 300), (480, 300), (400, 380), (470, 390)], seed=7,
+                  noise_hz=200_000)
+
+
+SCENE = _scene()
+
+
+def _decode(workers, chunks=(50_000, 200_000)):
+    rx = Receiver(CB, ReceiverConfig(), workers=workers)
+    out = []
+    for part in np.split(SCENE, list(chunks)):
+        out += rx.feed(part)
+    out += rx.flush()
+    rx.close()
+    return [m.to_dict() for m in out], rx.stats
+
+
+def test_two_workers_give_the_messages_of_one(monkeypatch):
+    monkeypatch.setattr(FilterStage, "BAND_MIN_EVENTS", 1)  # bands in every step of this small scene
+    calls = []
+    real = filter_events.__globals__["_filter_band"]
+
+    def counted(*a):
+        calls.append(a[9:11])
+        return real(*a)
+
+    msgs1, stats1 = _decode(1)
+    monkeypatch.setitem(filter_events.__globals__, "_filter_band", counted)
+    msgs2, stats2 = _decode(2)
+    assert {c for c in calls if c[0] > 0}, "two bands were filtered"
+    assert msgs2 == msgs1 and stats2 == stats1
+    assert sum(m["status"] == "ok" for m in msgs1) >= 3
+
+
+def test_workers_must_be_a_positive_integer():
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ReceiverError, match="workers"):
+            Receiver(CB, workers=bad)
+
+
+def test_decode_cli_workers(tmp_path, capsys):
+    """``npulse decode --workers 2`` prints what ``--workers 1`` prints; ``--workers 0`` is an error
+    (in process: the CLI's ``main``)."""
+    from npulse.host.cli import main
+    from npulse.host.events.npyfmt import write_npy
+
+    write_npy(tmp_path / "scene.npy", SCENE)
+    outs = []
+    for w in ("1", "2"):
+        assert main(["decode", str(tmp_path / "scene.npy"), "--codebook", "paper-90", "--json", "--workers", w]) == 0
+        lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+        assert lines[-1]["workers"] == int(w)
+        outs.append((lines[:-1], lines[-1]["stats"]))
+    assert outs[0] == outs[1] and any(m["status"] == "ok" for m in outs[0][0])
+    with pytest.raises(SystemExit) as exc:
+        main(["decode", str(tmp_path / "scene.npy"), "--codebook", "paper-90", "--workers", "0"])
+    assert exc.value.code != 0 and "--workers must be an integer >= 1" in capsys.readouterr().err
