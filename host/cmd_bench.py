@@ -10,6 +10,9 @@
    bench and the simulation run in a child process).
 4. ``--stages``: each stage's share of the end-to-end wall time (filter, detect, track, pulses,
    decode, vote, reading the file, the rest).
+5. ``--workers N`` (N > 1): the receiver on N threads (``Receiver(workers=N)``, the file read ahead
+   on a thread), after a one-worker run on the same file in the same process: the speed-up over one
+   worker, and whether the messages are identical.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from npulse.protocol.generated import Paper90Codec
 
 from .output import emit_json
 from .receiver import Receiver, ReceiverConfig
+from .receiver.readahead import read_ahead
 
 
 def register(sub) -> None:
@@ -42,6 +46,8 @@ def register(sub) -> None:
     p.add_argument("--evt3-events", type=int, default=5_000_000, help="events for the EVT 3.0 decode bench")
     p.add_argument("--stages", action="store_true", help="also time each stage of the receiver and print its "
                    "share of the receiver's time (adds a little timing overhead)")
+    p.add_argument("--workers", type=_workers, default=1, metavar="N",
+                   help="threads for the receiver (N > 1: also a one-worker run for the speed-up)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -54,6 +60,39 @@ class _TimedReceiver(Receiver):
         out = super()._run_step(final)
         self.step_times.append(time.perf_counter() - a)
         return out
+
+
+def _workers(text: str) -> int:
+    from .cmd_decode import _workers as parse
+
+    return parse(text)
+
+
+def _decode(path, cb, cfg, workers: int, stages: bool):
+    """(messages, wall s, events, s spent waiting for the reader, receiver): ``path`` decoded in
+    chunks, the reading timed apart (with ``workers`` > 1 it runs ahead on a thread: the wait)."""
+    rx = _TimedReceiver(cb, cfg, workers=workers)
+    rx.step_times = []
+    if stages:
+        rx.profile()
+    msgs = []
+    t0 = time.perf_counter()
+    n = 0
+    read_s = 0.0
+    with iter_events(path) as st:
+        it = iter(read_ahead(st) if workers > 1 else st)
+        while True:
+            a = time.perf_counter()
+            chunk = next(it, None)
+            read_s += time.perf_counter() - a
+            if chunk is None:
+                break
+            n += chunk.size
+            msgs += rx.feed(chunk)
+    msgs += rx.flush()
+    wall = time.perf_counter() - t0
+    rx.close()
+    return msgs, wall, n, read_s, rx
 
 
 def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str):
@@ -84,26 +123,13 @@ def run(args) -> int:
     with iter_events(path, chunk_events=50_000) as st:
         warm = next(iter(st))
     Receiver(cb, ReceiverConfig(detector=args.detector)).feed(warm)
-    rx = _TimedReceiver(cb, ReceiverConfig(detector=args.detector, scheme=truth["scheme"]))
-    rx.step_times = []
-    if args.stages:
-        rx.profile()
-    msgs = []
-    t0 = time.perf_counter()
-    n = 0
-    read_s = 0.0
-    with iter_events(path) as st:
-        it = iter(st)
-        while True:
-            a = time.perf_counter()
-            chunk = next(it, None)
-            read_s += time.perf_counter() - a
-            if chunk is None:
-                break
-            n += chunk.size
-            msgs += rx.feed(chunk)
-    msgs += rx.flush()
-    wall = time.perf_counter() - t0
+    cfg = ReceiverConfig(detector=args.detector, scheme=truth["scheme"])
+    one = None
+    if args.workers > 1:  # the one-worker reference, same file, same process
+        msgs1, wall1, _, _, _ = _decode(path, cb, cfg, 1, False)
+        one = {"end_to_end_mev_s": n_file / wall1 / 1e6, "wall_s": wall1}
+        Receiver(cb, cfg, workers=args.workers).feed(warm)  # the band kernel's threads warm too
+    msgs, wall, n, read_s, rx = _decode(path, cb, cfg, args.workers, args.stages)
     ok = [m for m in msgs if m.status == "ok" and m.kind == "led"]
     lat = np.array([m.t_us - m.end_us for m in ok], dtype=float)
     steps = np.array(rx.step_times) * 1e6
@@ -121,7 +147,12 @@ def run(args) -> int:
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,  # this process: reader + receiver
         "steps": rx.stats["steps"], "steps_run": rx.stats["steps_run"],
         "read_s": read_s, "ratio_end_to_end_vs_evt3_kernel": n / wall / 1e6 / evt3["kernel_mev_s"],
+        "workers": args.workers,
     }
+    if one is not None:
+        report["one_worker"] = one
+        report["speedup_vs_one_worker"] = one["wall_s"] / wall
+        report["messages_identical_to_one_worker"] = ([m.to_dict() for m in msgs] == [m.to_dict() for m in msgs1])
     if args.stages:
         rx_s = sum(rx.stage_s.values())
         report["stages_s"] = dict(rx.stage_s)
@@ -139,8 +170,13 @@ def run(args) -> int:
           f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}")
     print(f"EVT 3.0 decode alone ({args.evt3_events:,} synthetic events): kernel {evt3['kernel_mev_s']:.0f} Mev/s, "
           f"read_evt3 {evt3['read_mev_s']:.0f} Mev/s")
-    print(f"end to end, EVT 3.0 file -> messages, one core: {report['end_to_end_mev_s']:.1f} Mev/s "
+    who = "one core" if args.workers == 1 else f"{args.workers} workers"
+    print(f"end to end, EVT 3.0 file -> messages, {who}: {report['end_to_end_mev_s']:.1f} Mev/s "
           f"({report['realtime_factor']:.2f}x real time)")
+    if one is not None:
+        print(f"one worker, same file, same run: {one['end_to_end_mev_s']:.1f} Mev/s: {args.workers} workers "
+              f"{report['speedup_vs_one_worker']:.2f}x that; messages "
+              f"{'identical' if report['messages_identical_to_one_worker'] else 'DIFFERENT'}")
     l = report["latency_stream_us"]
     if lat.size:
         print(f"latency (end of last pulse -> emission, stream time): median {l['median'] / 1000:.1f} ms, "

@@ -130,3 +130,14 @@ def test_decode_cli_workers(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["decode", str(tmp_path / "scene.npy"), "--codebook", "paper-90", "--workers", "0"])
     assert exc.value.code != 0 and "--workers must be an integer >= 1" in capsys.readouterr().err
+
+
+def test_bench_workers_reports_the_one_worker_run():
+    """``npulse bench --workers 2``: a one-worker run on the same file in the same run, the
+    speed-up over it (a measurement: not asserted) and whether the messages are identical (they are)."""
+    from test_cli import npulse
+
+    rep = json.loads(npulse("bench", "--scenario", "indoor-dark", "--duration", "0.3", "--evt3-events", "50000",
+                            "--workers", "2", "--json").stdout)
+    assert rep["workers"] == 2 and rep["messages_identical_to_one_worker"] is True
+    assert rep["speedup_vs_one_worker"] > 0 and rep["one_worker"]["end_to_end_mev_s"] > 0

@@ -43,9 +43,7 @@ def _clusters_from_cells(ys, xs, counts, labels, n, bin_px, min_events) -> list[
     sy = np.bincount(labels, weights=counts * cy, minlength=n + 1)
     sxx = np.bincount(labels, weights=counts * cx * cx, minlength=n + 1)
     syy = np.bincount(labels, weights=counts * cy * cy, minlength=n + 1)
-    for lab in range(1, n + 1):
-        if w[lab] < min_events:
-            continue
+    for lab in (np.flatnonzero(w[1:] >= min_events) + 1).tolist():  # the labels with enough events
         mx, my = sx[lab] / w[lab], sy[lab] / w[lab]
         var = max(sxx[lab] / w[lab] - mx * mx + syy[lab] / w[lab] - my * my, 0.0)
         out.append(Cluster(float(mx), float(my), int(w[lab]), float(np.sqrt(var))))

@@ -195,7 +195,7 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: n
     the radius around it of the LED's own pixels (px); ``prm``: ``PulseParams.kernel_params()``. A
     good pulse (its time kept in ``S_GOOD``) is a rise and a fall, both found from bursts,
     ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED."""
-    cap = 2 * int(keep.sum()) + 2
+    cap = 2 * int(np.count_nonzero(keep)) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
@@ -310,22 +310,24 @@ class PulseStage:
         index = {tr.id: i for i, tr in enumerate(others)}
         order = sorted(tracks, key=lambda tr: locked[tr.id])
         n = len(order)
-        pcx, pcy, pr = np.empty(n), np.empty(n), np.empty(n)
-        prow = np.empty(n, dtype=np.int32)
-        for j, tr in enumerate(order):
-            i = index[tr.id]
-            cx, cy = xy[i]
-            r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
-            near = lock_mask.copy() if locked[tr.id] else np.ones(len(others), dtype=bool)
-            near[i] = False
-            if near.any():
-                r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))
-            row = self.rows[tr.id]
-            self.cx[row], self.cy[row] = cx, cy
-            self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
-            pcx[j], pcy[j], pr[j], prow[j] = cx, cy, r, row
         if n == 0:
             return painted
+        # all discs at once (element by element the same arithmetic as one disc at a time)
+        oi = np.array([index[tr.id] for tr in order], dtype=np.int64)
+        pcx, pcy = xy[oi, 0].copy(), xy[oi, 1].copy()
+        r = np.minimum(np.maximum(cfg.radius_px, 2.0 * np.array([tr.radius for tr in order], dtype=float) + 1.0),
+                       cfg.radius_max_px)
+        own_locked = np.array([locked[tr.id] for tr in order], dtype=bool)
+        near = np.where(own_locked[:, None], lock_mask[None, :], True)  # which others bound each disc
+        near[np.arange(n), oi] = False
+        if near.any():
+            d = np.hypot(xy[None, :, 0] - pcx[:, None], xy[None, :, 1] - pcy[:, None])
+            dmin = np.where(near, d, np.inf).min(axis=1)
+            r = np.where(near.any(axis=1), np.minimum(r, 0.45 * dmin), r)
+        pr = r
+        prow = np.array([self.rows[tr.id] for tr in order], dtype=np.int32)
+        self.cx[prow], self.cy[prow] = pcx, pcy
+        self.offset[prow] = np.maximum(cfg.burst_offset_min_px, cfg.burst_offset_ratio * pr)
         cap = int(np.sum((2 * np.ceil(pr) + 2) ** 2))
         idx = np.empty(cap, dtype=np.int64)
         blocks = np.empty(cap, dtype=np.int64)

@@ -272,7 +272,7 @@ class Receiver:
         if outside:
             self.stats["out_of_view"] += outside
             self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
-        self.stats["kept_raw"] += int(keep_raw.sum())
+        self.stats["kept_raw"] += int(np.count_nonzero(keep_raw))
         self.stats["kept_detect"] += int(det.size)
         if prof is not None:
             t1 = time.perf_counter()
