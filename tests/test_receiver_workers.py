@@ -90,7 +90,9 @@ def _decode(workers, chunks=(50_000, 200_000)):
     return [m.to_dict() for m in out], rx.stats
 
 
-def test_two_workers_give_the_messages_of_one(monkeypatch):
+def test_two_and_three_workers_give_the_messages_of_one(monkeypatch):
+    """2 workers: the filter goes ahead on a thread of its own; 3: also in 2 bands. Messages and
+    stats equal one worker's, fed in chunks."""
     monkeypatch.setattr(FilterStage, "BAND_MIN_EVENTS", 1)  # bands in every step of this small scene
     calls = []
     real = filter_events.__globals__["_filter_band"]
@@ -101,9 +103,21 @@ def test_two_workers_give_the_messages_of_one(monkeypatch):
 
     msgs1, stats1 = _decode(1)
     monkeypatch.setitem(filter_events.__globals__, "_filter_band", counted)
+    ahead = []
+    real_ahead = Receiver._filter_ahead
+
+    def counted_ahead(self):
+        real_ahead(self)
+        if self._ahead is not None:
+            ahead.append(self._ahead[0])
+
+    monkeypatch.setattr(Receiver, "_filter_ahead", counted_ahead)
     msgs2, stats2 = _decode(2)
+    assert len(ahead) > 100 and not {c for c in calls if c[0] > 0}, "filtered ahead, in one band"
+    msgs3, stats3 = _decode(3)
     assert {c for c in calls if c[0] > 0}, "two bands were filtered"
     assert msgs2 == msgs1 and stats2 == stats1
+    assert msgs3 == msgs1 and stats3 == stats1
     assert sum(m["status"] == "ok" for m in msgs1) >= 3
 
 
@@ -141,3 +155,31 @@ def test_bench_workers_reports_the_one_worker_run():
                             "--workers", "2", "--json").stdout)
     assert rep["workers"] == 2 and rep["messages_identical_to_one_worker"] is True
     assert rep["speedup_vs_one_worker"] > 0 and rep["one_worker"]["end_to_end_mev_s"] > 0
+
+
+def _with_gaps(ev, gaps):
+    t = ev["t"].copy()
+    for cut, gap in gaps:
+        t = np.where(ev["t"] >= cut, t + gap, t)
+    out = ev.copy()
+    out["t"] = t
+    return out
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 1_500_000), st.integers(1, 3_000_000)), max_size=3),
+       st.lists(st.integers(1, SCENE.size - 1), max_size=5, unique=True))
+def test_filter_ahead_with_idle_jumps_and_any_chunks(gaps, cuts):
+    """Silences (idle jumps, hot-pixel census periods passing) and any chunking: 2 workers give
+    the messages and stats of 1."""
+    ev = _with_gaps(SCENE, gaps)
+    res = []
+    for w in (1, 2):
+        rx = Receiver(CB, ReceiverConfig(hot_pixel_period_us=300_000), workers=w)
+        out = []
+        for part in np.split(ev, sorted(cuts)):
+            out += rx.feed(part)
+        out += rx.flush()
+        rx.close()
+        res.append(([m.to_dict() for m in out], rx.stats))
+    assert res[0] == res[1]

@@ -56,9 +56,11 @@ class Receiver:
     (``stats``: out of view, late, unsorted) and each kind gives one line in ``warnings``. Every
     decoded copy is reported; a message that is not certain has ``status`` other than ``"ok"``.
 
-    ``workers``: threads that share a step's work (the filter kernel over bands of the sensor's pixel
-    rows, ``filters.filter_events``); the messages do not depend on it. ``close()`` (or dropping the
-    receiver) ends the threads.
+    ``workers``: threads that share the work; the messages do not depend on it. With 2 or more, the
+    filter of the next step with events runs on a thread of its own while this step goes through
+    detect ... vote (``_filter_ahead``: the filter needs only the pixel state its previous step
+    left); with 3 or more, that filter also cuts the sensor into ``workers - 1`` bands of pixel rows
+    filtered at once (``filters.filter_events``). ``close()`` (or dropping the receiver) ends the threads.
     """
 
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
@@ -70,10 +72,15 @@ class Receiver:
         if not isinstance(workers, int) or workers < 1:
             raise ReceiverError(f"workers must be an integer >= 1, not {workers!r}")
         self.workers = workers
-        self._pool = None
-        if workers > 1:  # the calling thread does one share of each step, the pool the others
-            self._pool = ThreadPoolExecutor(workers - 1, thread_name_prefix="npulse-receiver")
+        self._pool = self._band_pool = None  # the filter-ahead thread; the other bands' threads
+        self._ahead = None  # (step, future of the filter's result) of the step filtered ahead
+        self._complete_until = -math.inf  # stream time up to which buffered steps run in this call
+        if workers > 1:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="npulse-receiver-filter")
             self._close = weakref.finalize(self, self._pool.shutdown, wait=False)
+        if workers > 2:
+            self._band_pool = ThreadPoolExecutor(workers - 2, thread_name_prefix="npulse-receiver-band")
+            self._close_bands = weakref.finalize(self, self._band_pool.shutdown, wait=False)
         res = cfg.resolve(codebook.link)
         self.res = res
         # the config as run: the high-pass bounds resolved (reported in summaries)
@@ -86,7 +93,7 @@ class Receiver:
             self.detect = DetectStage(cfg.detect, W, H, res.n_hist)
         except DetectorError as exc:
             raise ReceiverError(str(exc)) from None
-        self.filter = FilterStage(cfg.filter, W, H, workers, self._pool)
+        self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool)
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
@@ -115,9 +122,15 @@ class Receiver:
 
     def close(self) -> None:
         """End the worker threads (``workers`` > 1); the receiver then runs on one thread."""
+        if self._ahead is not None:
+            self._ahead[1].result()  # (none is pending between feed calls)
+            self._ahead = None
         if self._pool is not None:
             self._close()
-            self._pool = self.filter.pool = None
+            self._pool = None
+        if self._band_pool is not None:
+            self._close_bands()
+            self._band_pool = self.filter.pool = None
             self.filter.workers = 1
 
     def profile(self) -> None:
@@ -165,6 +178,7 @@ class Receiver:
         else:
             self.chunks.append((events, t))
         last = int(self.chunks[-1][1][-1])
+        self._complete_until = last  # the steps that end by this run in this call (the filter may go ahead to them)
         out: list[Message] = []
         while (self.step + 1) * self.cfg.step_us <= last:
             if self._skip_idle() and (self.step + 1) * self.cfg.step_us > last:
@@ -177,6 +191,7 @@ class Receiver:
         out: list[Message] = []
         if self.step is None:
             return out
+        self._complete_until = math.inf
         while self.chunks:
             self._skip_idle()
             out += self._run_step()
@@ -254,6 +269,35 @@ class Receiver:
             return np.zeros(0, dtype=EVENT_DTYPE)
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
+    def _peek_step_events(self, k: int) -> np.ndarray:
+        """The buffered events of step ``k`` when they lead the buffer, left there (what
+        ``_take_step_events`` gives when step ``k`` runs)."""
+        end = (k + 1) * self.cfg.step_us
+        parts = []
+        for ev, t in self.chunks:
+            i = int(np.searchsorted(t, end, side="left"))
+            parts.append(ev[:i])
+            if i < t.size:
+                break
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def _filter(self, ev: np.ndarray, k: int):
+        """The filter stage of step ``k``: (keep_raw, det, outside, hot pixels masked so far)."""
+        keep_raw, det, outside = self.filter.run(ev, k, k * self.cfg.step_us)
+        return keep_raw, det, outside, self.filter.hot.masked_total
+
+    def _filter_ahead(self) -> None:
+        """Start the filter of the next step with events on the filter thread (``workers`` > 1),
+        when all its events are buffered and it runs in this call. The filter's result depends on
+        its events and the pixel state only; the empty steps before it are not filtered (their
+        hot-pixel census has no new counts: the one at the step filtered ahead gives the same mask)."""
+        if self._pool is None or self._ahead is not None or not self.chunks:
+            return
+        k = int(self.chunks[0][1][0]) // self.cfg.step_us
+        if (k + 1) * self.cfg.step_us > self._complete_until:
+            return
+        self._ahead = (k, self._pool.submit(self._filter, self._peek_step_events(k), k))
+
     def _run_step(self, final: bool = False) -> list[Message]:
         cfg, prof = self.cfg, self.stage_s
         ev = self._take_step_events()
@@ -266,9 +310,18 @@ class Receiver:
         self._quiet = self._quiet + 1 if ev.size == 0 else 0
         if prof is not None:
             t0 = time.perf_counter()
-        # filter
-        keep_raw, det, outside = self.filter.run(ev, k, end - cfg.step_us)
-        self.stats["hot_pixels"] = self.filter.hot.masked_total
+        # filter (gone ahead on the filter thread when workers > 1)
+        if self._ahead is None:
+            keep_raw, det, outside, hot = self._filter(ev, k)
+        elif self._ahead[0] == k:
+            keep_raw, det, outside, hot = self._ahead[1].result()
+            self._ahead = None
+        else:  # an empty step before the one filtered ahead
+            if ev.size:
+                raise ReceiverError(f"step {k} has events but the filter went ahead to step {self._ahead[0]}")
+            keep_raw, det, outside, hot = np.zeros(0, dtype=bool), ev, 0, self.stats["hot_pixels"]
+        self._filter_ahead()
+        self.stats["hot_pixels"] = hot
         if outside:
             self.stats["out_of_view"] += outside
             self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
