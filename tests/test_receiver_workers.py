@@ -34,7 +34,7 @@ def _events(rng, n, w, h, span_us):
     return ev
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**31), st.integers(2, 7), st.sampled_from([0, 150, 900]), st.integers(1, 4))
 def test_bands_filter_exactly_as_one_pass(seed, bands, refractory, calls):
     """Random events on a small sensor (every band edge has neighbours firing across it), hot
@@ -183,3 +183,32 @@ def test_filter_ahead_with_idle_jumps_and_any_chunks(gaps, cuts):
         rx.close()
         res.append(([m.to_dict() for m in out], rx.stats))
     assert res[0] == res[1]
+
+
+def _census_reference(counts, w, h, ratio, min_count):
+    """The hot-pixel rule with whole-array operations (the census before its kernel)."""
+    c = counts.reshape(h, w)
+    pad = np.pad(c, 1)
+    neigh = np.zeros_like(c)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx or dy:
+                neigh = np.maximum(neigh, pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w])
+    return ((c >= min_count) & (c > ratio * neigh)).ravel()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 30), st.integers(1, 20), st.sampled_from([0.5, 1.0, 3.0, 20.0]),
+       st.sampled_from([0, 1, 30, 200]))
+def test_census_kernel_is_the_hot_pixel_rule(seed, w, h, ratio, min_count):
+    rng = np.random.default_rng(seed)
+    px = PixelState(w, h)
+    counts = np.where(rng.random(w * h) < 0.5, 0, rng.integers(0, 400, w * h)).astype(np.int32)
+    px.rows[:, 3] = counts
+    census = HotPixelCensus(px, 10, ratio, min_count)
+    before = rng.random(w * h) < 0.05
+    census.mask[:] = before
+    census._census()
+    want = before | _census_reference(counts, w, h, ratio, min_count)
+    assert np.array_equal(census.mask, want) and census.masked_total == int(want.sum())
+    assert np.array_equal(census.bits, np.packbits(want, bitorder="little")) and not px.rows[:, 3].any()

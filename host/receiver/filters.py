@@ -229,18 +229,34 @@ class HotPixelCensus:
             self.period_index = idx
 
     def _census(self) -> None:
-        c = self.state.counts.reshape(self.height, self.width)
-        pad = np.pad(c, 1)
-        neigh = np.zeros_like(c)
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                if dx or dy:
-                    neigh = np.maximum(neigh, pad[1 + dy:1 + dy + self.height, 1 + dx:1 + dx + self.width])
-        hot = (c >= self.min_count) & (c > self.ratio * neigh)
-        self.mask |= hot.ravel()
+        _census_kernel(self.state.rows, self.width, self.height, float(self.ratio), self.min_count, self.mask)
         self.bits = np.packbits(self.mask, bitorder="little")
-        self.masked_total = int(self.mask.sum())
-        self.state.rows[:, 3] = 0
+        self.masked_total = int(np.count_nonzero(self.mask))
+
+
+@njit(cache=True, nogil=True)
+def _census_kernel(rows, width, height, ratio, min_count, mask):
+    """Mask each pixel whose count (``rows[:, 3]``) is at least ``min_count`` and more than
+    ``ratio`` x the largest count of its 8 neighbours (none beyond the sensor's edge); then zero
+    the counts. One pass, in place of a dozen whole-sensor array operations."""
+    for yi in range(height):
+        for xi in range(width):
+            c = rows[yi * width + xi, 3]
+            if c < min_count:
+                continue
+            neigh = 0
+            for dy in range(-1, 2):
+                yy = yi + dy
+                if yy < 0 or yy >= height:
+                    continue
+                for dx in range(-1, 2):
+                    xx = xi + dx
+                    if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
+                        continue
+                    neigh = max(neigh, rows[yy * width + xx, 3])
+            if c > ratio * neigh:
+                mask[yi * width + xi] = True
+    rows[:, 3] = 0
 
 
 class FilterStage:
