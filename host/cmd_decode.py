@@ -31,8 +31,9 @@ def add_receiver_args(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the downsampling (recorded in the output)")
     p.add_argument("--format", dest="fmt", default=None, help="event file format (default: detect)")
     p.add_argument("--workers", type=_workers, default=1, metavar="N",
-                   help="threads for the receiver (the filter over bands of the sensor; a file is read "
-                        "ahead on one more); the messages do not depend on it (default 1)")
+                   help="threads for the receiver (2: the filter of the next step runs beside this step's "
+                        "detect..vote, and a file is read ahead; 3+: the filter also in bands of the sensor); "
+                        "the messages do not depend on it (default 1)")
 
 
 def _workers(text: str) -> int:
