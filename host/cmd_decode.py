@@ -79,9 +79,13 @@ def decode_file(args, on_message, path=None) -> Receiver:
     with open_source(path or args.file, topic=getattr(args, "topic", None), fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
         chunks = read_ahead(stream) if rx.workers > 1 else stream
-        for chunk in chunks:
-            for m in rx.feed(chunk):
-                on_message(m)
+        try:
+            for chunk in chunks:
+                for m in rx.feed(chunk):
+                    on_message(m)
+        finally:
+            if chunks is not stream:
+                chunks.close()  # the reading thread stops before the source closes
         for m in rx.flush():
             on_message(m)
         rx.close()

@@ -212,3 +212,37 @@ def test_census_kernel_is_the_hot_pixel_rule(seed, w, h, ratio, min_count):
     want = before | _census_reference(counts, w, h, ratio, min_count)
     assert np.array_equal(census.mask, want) and census.masked_total == int(want.sum())
     assert np.array_equal(census.bits, np.packbits(want, bitorder="little")) and not px.rows[:, 3].any()
+
+
+def test_read_ahead_keeps_order_raises_where_the_source_failed_and_stops_early():
+    import threading
+
+    from npulse.host.receiver.readahead import read_ahead
+
+    assert list(read_ahead(iter(range(50)), depth=3)) == list(range(50))
+
+    def failing():
+        yield from range(3)
+        raise ValueError("bad word at byte 12")
+
+    got = []
+    with pytest.raises(ValueError, match="byte 12"):
+        for x in read_ahead(failing()):
+            got.append(x)
+    assert got == [0, 1, 2]
+
+    pulled = []
+
+    def endless():
+        i = 0
+        while True:
+            pulled.append(i)
+            yield i
+            i += 1
+
+    gen = read_ahead(endless(), depth=2)
+    assert next(gen) == 0
+    gen.close()  # the reading thread is joined here
+    n = len(pulled)
+    assert not any(t.name == "npulse-read-ahead" for t in threading.enumerate())
+    assert len(pulled) == n <= 5
