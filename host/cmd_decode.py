@@ -18,6 +18,7 @@ from npulse.protocol.codebook import load_codebook
 from .ghosts import GhostFilter
 from .output import emit_json, ms, warn
 from .receiver import Receiver, ReceiverConfig
+from .receiver.readahead import read_ahead
 
 DETECTORS = ("grid", "dbscan", "pointnet")
 
@@ -33,6 +34,22 @@ def add_receiver_args(p) -> None:
     p.add_argument("--key-file", metavar="FILE", default=None,
                    help="authentication key (one line of 64 hex digits) for a codebook with link.auth; without "
                         "it such messages are 'unauthenticated' (SPEC.md 1, Authentication)")
+    p.add_argument("--workers", type=_workers, default=1, metavar="N",
+                   help="threads for the receiver (2: the filter of the next step runs beside this step's "
+                        "detect..vote, and a file is read ahead; 3+: the filter also in bands of the sensor); "
+                        "the messages do not depend on it (default 1)")
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        import argparse
+
+        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, not {text!r}")
+    return n
 
 
 def receiver_for(args, meta: dict) -> Receiver:
@@ -43,7 +60,7 @@ def receiver_for(args, meta: dict) -> Receiver:
     if geom:
         cfg = replace(cfg, width=int(geom[0]), height=int(geom[1]))
     key = read_key_file(args.key_file) if getattr(args, "key_file", None) else None
-    return Receiver(cb, cfg, key=key)
+    return Receiver(cb, cfg, key=key, workers=getattr(args, "workers", 1))
 
 
 def register(sub) -> None:
@@ -66,11 +83,17 @@ def register(sub) -> None:
 def decode_file(args, on_message, path=None) -> Receiver:
     with open_source(path or args.file, topic=getattr(args, "topic", None), fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
-        for chunk in stream:
-            for m in rx.feed(chunk):
-                on_message(m)
+        chunks = read_ahead(stream) if rx.workers > 1 else stream
+        try:
+            for chunk in chunks:
+                for m in rx.feed(chunk):
+                    on_message(m)
+        finally:
+            if chunks is not stream:
+                chunks.close()  # the reading thread stops before the source closes
         for m in rx.flush():
             on_message(m)
+        rx.close()
     return rx
 
 
@@ -113,7 +136,7 @@ def run(args) -> int:
         warn(w, "decode")
     summary = {"summary": True, "file": args.file, "stats": rx.stats, "warnings": rx.warnings,
                "config": rx.cfg.to_dict(), "seed": args.seed, "fingerprint": rx.cb.fingerprint,
-               "ghosts": ghosts.summary()}
+               "ghosts": ghosts.summary(), "workers": rx.workers}
     if args.json:
         emit_json(summary)
     else:

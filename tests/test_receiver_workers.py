@@ -1,0 +1,248 @@
+"""``workers``: the receiver's filter kernel over bands of the sensor's pixel rows on threads gives
+exactly what one pass gives (``filters.filter_events``), and so the same messages; ``--workers`` on
+the CLI. No timing here (speed: README's benchmark table, ``npulse bench --workers``)."""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from npulse.host.events.dtype import EVENT_DTYPE
+from npulse.host.receiver import Receiver, ReceiverConfig
+from npulse.host.receiver.filters import FilterStage, HotPixelCensus, PixelState, band_edges, filter_events
+from npulse.host.receiver.receiver import ReceiverError
+from npulse.protocol import messages
+from npulse.protocol.generated import Paper90Codec
+from npulse.protocol.timeline import build_timeline
+
+from receiver_synth import render
+
+CB = Paper90Codec.codebook()
+POOL = ThreadPoolExecutor(4)
+
+
+def _events(rng, n, w, h, span_us):
+    ev = np.empty(n, dtype=EVENT_DTYPE)
+    ev["x"] = rng.integers(0, w + 2, n)  # a few off the sensor (counted, never kept)
+    ev["y"] = rng.integers(0, h + 2, n)
+    ev["t"] = np.sort(rng.integers(0, span_us, n))
+    ev["p"] = rng.integers(0, 2, n)
+    return ev
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31), st.integers(2, 7), st.sampled_from([0, 150, 900]), st.integers(1, 4))
+def test_bands_filter_exactly_as_one_pass(seed, bands, refractory, calls):
+    """Random events on a small sensor (every band edge has neighbours firing across it), hot
+    pixels masked, any refractory time, several calls carrying state: every keep mask, the
+    outside count and the pixel state equal those of one pass over the whole sensor."""
+    rng = np.random.default_rng(seed)
+    w, h = 9, 11
+    cfg = ReceiverConfig(refractory_us=refractory, highpass_us=3000, highpass_min_us=200, neighbour_us=2000)
+    states = []
+    for b in (1, bands):
+        px = PixelState(w, h)
+        hot = HotPixelCensus(px, 10**12, 20.0, 200)
+        hot.mask[np.random.default_rng(seed + 1).random(w * h) < 0.1] = True
+        hot.bits = np.packbits(hot.mask, bitorder="little")
+        out = []
+        r = np.random.default_rng(seed)
+        for c in range(calls):
+            ev = _events(r, 400, w, h, 20_000)
+            ev["t"] += c * 20_000
+            out.append(filter_events(ev, px, cfg, hot, POOL, b))
+        states.append((out, px.rows.copy()))
+    (one, rows1), (many, rows_b) = states
+    for (r1, d1, o1), (rb, db, ob) in zip(one, many):
+        assert np.array_equal(r1, rb) and np.array_equal(d1, db) and o1 == ob
+    assert np.array_equal(rows1, rows_b)
+    assert any(d.any() for _, d, _ in one)  # the neighbour test did keep events
+
+
+def test_band_edges_balance_and_cover():
+    y = np.r_[np.zeros(100, int), np.full(100, 50), np.arange(720)]
+    e = band_edges(y, 720, 3)
+    assert e[0] == 0 and e[-1] == 720 and all(a < b for a, b in zip(e, e[1:])) and len(e) == 4
+    assert band_edges(np.zeros(5, int), 3, 8) == [0, 1, 2, 3]  # never more bands than rows
+
+
+def _scene():
+    trs = [messages.mode1_value(CB, "gyroscope", "x", 0.258), messages.mode3_ids(CB),
+           messages.offline(CB, ["Low battery"])]
+    return render(build_timeline(CB, trs).edges, [(400, 300), (480, 300), (400, 380), (470, 390)], seed=7,
+                  noise_hz=200_000)
+
+
+SCENE = _scene()
+
+
+def _decode(workers, chunks=(50_000, 200_000)):
+    rx = Receiver(CB, ReceiverConfig(), workers=workers)
+    out = []
+    for part in np.split(SCENE, list(chunks)):
+        out += rx.feed(part)
+    out += rx.flush()
+    rx.close()
+    return [m.to_dict() for m in out], rx.stats
+
+
+def test_two_and_three_workers_give_the_messages_of_one(monkeypatch):
+    """2 workers: the filter goes ahead on a thread of its own; 3: also in 2 bands. Messages and
+    stats equal one worker's, fed in chunks."""
+    monkeypatch.setattr(FilterStage, "BAND_MIN_EVENTS", 1)  # bands in every step of this small scene
+    calls = []
+    real = filter_events.__globals__["_filter_band"]
+
+    def counted(*a):
+        calls.append(a[9:11])
+        return real(*a)
+
+    msgs1, stats1 = _decode(1)
+    monkeypatch.setitem(filter_events.__globals__, "_filter_band", counted)
+    ahead = []
+    real_ahead = Receiver._filter_ahead
+
+    def counted_ahead(self):
+        real_ahead(self)
+        if self._ahead is not None:
+            ahead.append(self._ahead[0])
+
+    monkeypatch.setattr(Receiver, "_filter_ahead", counted_ahead)
+    msgs2, stats2 = _decode(2)
+    assert len(ahead) > 100 and not {c for c in calls if c[0] > 0}, "filtered ahead, in one band"
+    msgs3, stats3 = _decode(3)
+    assert {c for c in calls if c[0] > 0}, "two bands were filtered"
+    assert msgs2 == msgs1 and stats2 == stats1
+    assert msgs3 == msgs1 and stats3 == stats1
+    assert sum(m["status"] == "ok" for m in msgs1) >= 3
+
+
+def test_workers_must_be_a_positive_integer():
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ReceiverError, match="workers"):
+            Receiver(CB, workers=bad)
+
+
+def test_decode_cli_workers(tmp_path, capsys):
+    """``npulse decode --workers 2`` prints what ``--workers 1`` prints; ``--workers 0`` is an error
+    (in process: the CLI's ``main``)."""
+    from npulse.host.cli import main
+    from npulse.host.events.npyfmt import write_npy
+
+    write_npy(tmp_path / "scene.npy", SCENE)
+    outs = []
+    for w in ("1", "2"):
+        assert main(["decode", str(tmp_path / "scene.npy"), "--codebook", "paper-90", "--json", "--workers", w]) == 0
+        lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+        assert lines[-1]["workers"] == int(w)
+        outs.append((lines[:-1], lines[-1]["stats"]))
+    assert outs[0] == outs[1] and any(m["status"] == "ok" for m in outs[0][0])
+    with pytest.raises(SystemExit) as exc:
+        main(["decode", str(tmp_path / "scene.npy"), "--codebook", "paper-90", "--workers", "0"])
+    assert exc.value.code != 0 and "--workers must be an integer >= 1" in capsys.readouterr().err
+
+
+def test_bench_workers_reports_the_one_worker_run():
+    """``npulse bench --workers 2``: a one-worker run on the same file in the same run, the
+    speed-up over it (a measurement: not asserted) and whether the messages are identical (they are)."""
+    from test_cli import npulse
+
+    rep = json.loads(npulse("bench", "--scenario", "indoor-dark", "--duration", "0.3", "--evt3-events", "50000",
+                            "--workers", "2", "--json").stdout)
+    assert rep["workers"] == 2 and rep["messages_identical_to_one_worker"] is True
+    assert rep["speedup_vs_one_worker"] > 0 and rep["one_worker"]["end_to_end_mev_s"] > 0
+
+
+def _with_gaps(ev, gaps):
+    t = ev["t"].copy()
+    for cut, gap in gaps:
+        t = np.where(ev["t"] >= cut, t + gap, t)
+    out = ev.copy()
+    out["t"] = t
+    return out
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 1_500_000), st.integers(1, 3_000_000)), max_size=3),
+       st.lists(st.integers(1, SCENE.size - 1), max_size=5, unique=True))
+def test_filter_ahead_with_idle_jumps_and_any_chunks(gaps, cuts):
+    """Silences (idle jumps, hot-pixel census periods passing) and any chunking: 2 workers give
+    the messages and stats of 1."""
+    ev = _with_gaps(SCENE, gaps)
+    res = []
+    for w in (1, 2):
+        rx = Receiver(CB, ReceiverConfig(hot_pixel_period_us=300_000), workers=w)
+        out = []
+        for part in np.split(ev, sorted(cuts)):
+            out += rx.feed(part)
+        out += rx.flush()
+        rx.close()
+        res.append(([m.to_dict() for m in out], rx.stats))
+    assert res[0] == res[1]
+
+
+def _census_reference(counts, w, h, ratio, min_count):
+    """The hot-pixel rule with whole-array operations (the census before its kernel)."""
+    c = counts.reshape(h, w)
+    pad = np.pad(c, 1)
+    neigh = np.zeros_like(c)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx or dy:
+                neigh = np.maximum(neigh, pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w])
+    return ((c >= min_count) & (c > ratio * neigh)).ravel()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 30), st.integers(1, 20), st.sampled_from([0.5, 1.0, 3.0, 20.0]),
+       st.sampled_from([0, 1, 30, 200]))
+def test_census_kernel_is_the_hot_pixel_rule(seed, w, h, ratio, min_count):
+    rng = np.random.default_rng(seed)
+    px = PixelState(w, h)
+    counts = np.where(rng.random(w * h) < 0.5, 0, rng.integers(0, 400, w * h)).astype(np.int32)
+    px.rows[:, 3] = counts
+    census = HotPixelCensus(px, 10, ratio, min_count)
+    before = rng.random(w * h) < 0.05
+    census.mask[:] = before
+    census._census()
+    want = before | _census_reference(counts, w, h, ratio, min_count)
+    assert np.array_equal(census.mask, want) and census.masked_total == int(want.sum())
+    assert np.array_equal(census.bits, np.packbits(want, bitorder="little")) and not px.rows[:, 3].any()
+
+
+def test_read_ahead_keeps_order_raises_where_the_source_failed_and_stops_early():
+    import threading
+
+    from npulse.host.receiver.readahead import read_ahead
+
+    assert list(read_ahead(iter(range(50)), depth=3)) == list(range(50))
+
+    def failing():
+        yield from range(3)
+        raise ValueError("bad word at byte 12")
+
+    got = []
+    with pytest.raises(ValueError, match="byte 12"):
+        for x in read_ahead(failing()):
+            got.append(x)
+    assert got == [0, 1, 2]
+
+    pulled = []
+
+    def endless():
+        i = 0
+        while True:
+            pulled.append(i)
+            yield i
+            i += 1
+
+    gen = read_ahead(endless(), depth=2)
+    assert next(gen) == 0
+    gen.close()  # the reading thread is joined here
+    n = len(pulled)
+    assert not any(t.name == "npulse-read-ahead" for t in threading.enumerate())
+    assert len(pulled) == n <= 5
