@@ -5,11 +5,15 @@
    to an EVT 3.0 file (not timed), then read in chunks and decoded by the receiver on one core:
    million events per second of wall time.
 3. Latency: for every ok message, stream time of its emission minus the end of its last pulse
-   period (the bound is G + 2 ms); plus the wall time of the receiver's steps (p50, p99, max), which
+   period (the bound is G + t_p); plus the wall time of the receiver's steps (p50, p99, max), which
    adds to it when running live; peak RSS of the process that reads and decodes (the EVT 3.0
    bench and the simulation run in a child process).
 4. ``--stages``: each stage's share of the end-to-end wall time (filter, detect, track, pulses,
    decode, vote, reading the file, the rest).
+5. ``--codebook FILE|NAME`` (and ``--sensor-preset NAME``): the simulated LEDs send that codebook's
+   link and the receiver decodes it (its times follow the link), e.g. the fast codebooks'
+   ``--codebook paper-90-tp100us --scenario uav-mode2 --sensor-preset fast``: the event rates of
+   short pulses.
 """
 
 from __future__ import annotations
@@ -42,6 +46,9 @@ def register(sub) -> None:
     p.add_argument("--evt3-events", type=int, default=5_000_000, help="events for the EVT 3.0 decode bench")
     p.add_argument("--stages", action="store_true", help="also time each stage of the receiver and print its "
                    "share of the receiver's time (adds a little timing overhead)")
+    p.add_argument("--codebook", metavar="FILE|NAME", help="codebook the simulated LEDs send and the receiver "
+                   "decodes (default: paper-90), e.g. codebooks/fast/paper-90-tp100us.yaml")
+    p.add_argument("--sensor-preset", metavar="NAME", help="simulator sensor bias preset (npulse simulate --help)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -56,17 +63,32 @@ class _TimedReceiver(Receiver):
         return out
 
 
-def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str):
-    """(EVT 3.0 decode kernel speed, the simulation's truth), the simulation written to ``path``."""
+def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str, codebook: str | None = None,
+             sensor_preset: str | None = None):
+    """(EVT 3.0 decode kernel speed, the simulation's truth), the simulation written to ``path``
+    (``codebook``: a YAML path, None: paper-90)."""
     from npulse.host.events.bench import bench_evt3
     from npulse.host.sim import write_simulation
+    from npulse.protocol.codebook import load_codebook
 
     evt3 = bench_evt3(n_events=evt3_events, repeat=3)
-    return evt3, write_simulation(scenario, seed, duration, Path(path))
+    cb = load_codebook(codebook) if codebook else None
+    return evt3, write_simulation(scenario, seed, duration, Path(path), codebook=cb, sensor_preset=sensor_preset)
 
 
 def run(args) -> int:
+    cb_path = None
     cb = Paper90Codec.codebook()
+    if args.codebook:  # before the simulation: a bad file fails at once (file:line)
+        from npulse.data import resolve
+        from npulse.protocol.codebook import load_codebook
+
+        cb_path = str(resolve("codebook", args.codebook))
+        cb = load_codebook(cb_path)
+    if args.sensor_preset:
+        from .sim.presets import preset_overrides
+
+        preset_overrides(args.sensor_preset)
     tmpdir = None
     if args.keep:
         path = Path(args.keep)
@@ -77,7 +99,7 @@ def run(args) -> int:
     # peak RSS is the receiver's (with the reader), not the simulator's
     with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
         evt3, truth = pool.submit(_prepare, args.evt3_events, args.scenario, args.seed, args.duration,
-                                  str(path)).result()
+                                  str(path), cb_path, args.sensor_preset).result()
     n_file = int(truth["events_file"]["count"])
     size = os.path.getsize(path)
     # warm the numba kernels on a short prefix so compile time is not measured
@@ -109,13 +131,14 @@ def run(args) -> int:
     steps = np.array(rx.step_times) * 1e6
     report = {
         "scenario": args.scenario, "seed": args.seed, "duration_s": args.duration, "detector": args.detector,
+        "codebook": cb.name, "t_p_us": cb.link.t_p, "sensor_preset": args.sensor_preset,
         "events": n, "event_rate_mev_s": n / args.duration / 1e6, "file_bytes": size,
         "evt3_decode_mev_s": evt3,
         "end_to_end_mev_s": n / wall / 1e6, "wall_s": wall, "realtime_factor": args.duration / wall,
         "messages_ok": len(ok), "messages": len(msgs),
         "latency_stream_us": {"max": float(lat.max()) if lat.size else None,
                               "median": float(np.median(lat)) if lat.size else None},
-        "latency_bound_us": cb.link.G + 2000,
+        "latency_bound_us": cb.link.G + cb.link.t_p,
         "step_wall_us": {"p50": float(np.percentile(steps, 50)), "p99": float(np.percentile(steps, 99)),
                          "max": float(steps.max())},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,  # this process: reader + receiver
@@ -136,7 +159,8 @@ def run(args) -> int:
         emit_json(report)
         return 0
     print(f"scenario {args.scenario} (seed {args.seed}), {args.duration:g} s: {n:,} events "
-          f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}")
+          f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}, codebook {cb.name} "
+          f"(t_p {cb.link.t_p} us){', sensor preset ' + args.sensor_preset if args.sensor_preset else ''}")
     print(f"EVT 3.0 decode alone ({args.evt3_events:,} synthetic events): kernel {evt3['kernel_mev_s']:.0f} Mev/s, "
           f"read_evt3 {evt3['read_mev_s']:.0f} Mev/s")
     print(f"end to end, EVT 3.0 file -> messages, one core: {report['end_to_end_mev_s']:.1f} Mev/s "
@@ -144,7 +168,7 @@ def run(args) -> int:
     l = report["latency_stream_us"]
     if lat.size:
         print(f"latency (end of last pulse -> emission, stream time): median {l['median'] / 1000:.1f} ms, "
-              f"max {l['max'] / 1000:.1f} ms (bound G + 2 ms = {report['latency_bound_us'] / 1000:.0f} ms); "
+              f"max {l['max'] / 1000:.1f} ms (bound G + t_p = {report['latency_bound_us'] / 1000:g} ms); "
               f"{len(ok)} ok messages")
     s = report["step_wall_us"]
     print(f"receiver step ({rx.cfg.step_us / 1000:g} ms of stream) wall time: p50 {s['p50'] / 1000:.2f} ms, "

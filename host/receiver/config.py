@@ -87,6 +87,24 @@ class VoteConfig:
     hold_steps: int
 
 
+# Every receiver time that follows the codebook's link: field -> (rule, its value for a link). The
+# factors make the paper's link (t_p 2 ms, t_on 1 ms, B 10 ms, G 30 ms, G_T 100 ms) give the values
+# of its Table I (5 ms steps, 20 ms window, 400 µs bursts, ...); a field set by name wins.
+LINK_RULES = {
+    "step_us": ("B / 2", lambda L: L.B // 2),
+    "detect_window_us": ("2 B", lambda L: 2 * L.B),
+    "neighbour_us": ("t_p", lambda L: L.t_p),
+    "track_timeout_us": ("100 G_T", lambda L: 100 * L.G_T),
+    "tentative_timeout_us": ("G_T", lambda L: L.G_T),
+    "lock_us": ("2.5 G_T", lambda L: int(2.5 * L.G_T)),
+    "history_every_us": ("B", lambda L: L.B),
+    "reacquire_after_us": ("2 G_T", lambda L: 2 * L.G_T),
+    "follow_max_dt_us": ("5 B", lambda L: 5 * L.B),
+    "correct_max_dt_us": ("2 G_T", lambda L: 2 * L.G_T),
+    "burst_us": ("0.4 t_on", lambda L: max(1, int(0.4 * L.t_on))),
+}
+
+
 @dataclass(frozen=True)
 class Resolved:
     """The values derived from the link timing, each by the rule beside it (``ReceiverConfig.resolve``)."""
@@ -98,13 +116,16 @@ class Resolved:
     good_us: int  # good_pulse_tolerance x t_on
     n_hist: int  # steps in the detection window: max(1, detect_window_us // step_us)
     hold_us: int  # a vote group is closed this long after its last member: hold_steps x step_us
+    timing: dict | None = None  # the ``LINK_RULES`` fields as resolved (µs), field -> value
 
 
 @dataclass(frozen=True)
 class ReceiverConfig:
     """Every parameter of ``Receiver``, with the values used for the paper's Table I as defaults.
 
-    Times in µs, distances in pixels (of the sensor: ``width`` x ``height``). Groups: the time grid
+    Times in µs, distances in pixels (of the sensor: ``width`` x ``height``). A time left None follows
+    the codebook's link by the rule in ``LINK_RULES`` (written beside each field; ``resolved(link)``
+    fills them in, the ``Receiver`` runs that). Groups: the time grid
     (``step_us``, ``detect_window_us``), the filters (refractory, band-pass ``highpass_*``,
     neighbour, hot pixels, ``beta`` downsampling with ``seed``), detection (``detector`` grid /
     dbscan / pointnet, ``tau``, cluster limits), tracking (gate, timeouts, locking, the rigid-body
@@ -114,15 +135,17 @@ class ReceiverConfig:
     width: int = 1280
     height: int = 720
     # time grid: every stage runs once per step; detection uses the last detect_window_us
-    step_us: int = 5_000
-    detect_window_us: int = 20_000
+    step_us: int | None = None  # None: B / 2 (5 ms at the paper's link): a symbol gap spans two steps
+    detect_window_us: int | None = None  # None: 2 B (20 ms): ~10 pulses of a symbol in the window
     # filters (Sect. II-B)
     refractory_us: int = 0  # drop an event closer than this to the previous one of its pixel (0 = off)
     highpass_us: int | None = None  # detection: keep an event if its pixel fired the other polarity this
     # recently (None: 1.5 x the scheme's shortest ON/OFF interval: min(t_on, t_off), or t_p for ascii)
     highpass_min_us: int | None = None  # ... and at least this long ago (None: half the shortest interval)
-    neighbour_us: int = 2_000  # detection: keep an event only if a 3x3 neighbour fired this recently
-    hot_pixel_period_us: int = 1_000_000  # hot-pixel census period
+    neighbour_us: int | None = None  # detection: keep an event only if a 3x3 neighbour fired this recently
+    # (None: t_p, 2 ms: a neighbour that saw the same pulse)
+    hot_pixel_period_us: int = 1_000_000  # hot-pixel census period: a property of the sensor (a hot pixel's
+    # rate does not follow the link), not of the link; the ratio test below is what spares a LED's pixels
     hot_pixel_ratio: float = 20.0  # hot: count > ratio * the largest count of its 8 neighbours
     hot_pixel_min: int = 200  # ... and at least this many events in the period
     beta: float = 1.0  # detection keeps each event with probability 1 / beta (random downsampling)
@@ -140,9 +163,11 @@ class ReceiverConfig:
     leds: int = 4  # P: more clusters than this is reported as a warning
     # tracking
     gate_px: float = 10.0  # association gate: a LED moves < 1 px per step; farther is another source
-    track_timeout_us: int = 10_000_000  # a track that has shown a good pulse, unseen this long, ends
-    tentative_timeout_us: int = 100_000  # ... one that has not (clutter so far)
-    lock_us: int = 250_000  # a track is locked (its LED is transmitting) this long after a good pulse
+    track_timeout_us: int | None = None  # a track that has shown a good pulse, unseen this long, ends
+    # (None: 100 G_T, 10 s)
+    tentative_timeout_us: int | None = None  # ... one that has not (clutter so far; None: G_T, 100 ms)
+    lock_us: int | None = None  # a track is locked (its LED is transmitting) this long after a good pulse
+    # (None: 2.5 G_T, 250 ms: across the gaps inside a transmission and the one after it)
     good_pulse_tolerance: float = 0.25  # a good pulse: rise and fall from bursts, t_on ± this x t_on apart
     velocity_gain: float = 0.3
     position_gain: float = 0.6
@@ -150,15 +175,18 @@ class ReceiverConfig:
     # tracks within kite_px of it that pulsed (host/receiver/track.py; 0: off)
     kite_gain: float = 1.0
     kite_px: float = 150.0
-    history_every_us: int = 10_000  # a track's position history: at most one entry per this
+    history_every_us: int | None = None  # a track's position history: at most one entry per this (None: B)
     merge_px: float = 4.0  # two tracks closer than this are one LED
-    reacquire_after_us: int = 200_000  # a track re-found by a cluster after this long unseen jumps to it
-    follow_max_dt_us: int = 50_000  # a LED's own bursts update its velocity only across gaps shorter than this
-    correct_max_dt_us: int = 200_000  # ... and clusters across gaps shorter than this
+    reacquire_after_us: int | None = None  # a track re-found by a cluster after this long unseen jumps to it
+    # (None: 2 G_T, 200 ms)
+    follow_max_dt_us: int | None = None  # a LED's own bursts update its velocity only across gaps shorter than
+    # this (None: 5 B, 50 ms: longer than a message gap G, shorter than a transmission gap G_T)
+    correct_max_dt_us: int | None = None  # ... and clusters across gaps shorter than this (None: 2 G_T, 200 ms)
     # pulse extraction
     radius_px: float = 5.0  # pixels around a track whose events are its LED's (at least ...)
     radius_max_px: float = 8.0  # ... and at most: a LED is a few pixels; more only gathers clutter
-    burst_us: int = 400  # events of one polarity within this window form an edge
+    burst_us: int | None = None  # events of one polarity within this window form an edge (None: 0.4 t_on,
+    # 400 µs; always shorter than t_p - guard_us, so a burst never spans two edges of one level)
     burst_min: int = 2
     # a burst's centroid must lie within max(burst_offset_min_px, burst_offset_ratio x disc radius)
     # of the track's centre (propeller blades sweep the rim of a disc; a LED's burst is centred)
@@ -166,7 +194,7 @@ class ReceiverConfig:
     burst_offset_min_px: float = 2.0
     burst_strong_min: int = 8  # a strong burst (counted anywhere in the disc) has at least this many events
     guard_us: int | None = None  # ignore other-polarity events this soon after an edge (None: 0.3 t_on)
-    # decoding: edge jitter bound used by the decoder (None: the codebook's)
+    # decoding: edge jitter bound used by the decoder, a ratio: J = 0.45 x min(t_on, t_off) (None: the codebook's)
     jitter_tolerance: float | None = 0.45
     scheme: str = "dynamic"
     min_agree: int = 2  # a message is "ok" when at least this many of its R copies agree (else incomplete)
@@ -200,18 +228,25 @@ class ReceiverConfig:
     def vote(self) -> VoteConfig:
         return self._slice(VoteConfig, hold_steps="vote_hold_steps")
 
+    def resolved(self, link: LinkParams) -> "ReceiverConfig":
+        """This config with every time left None filled in from ``link`` by ``LINK_RULES``."""
+        fill = {k: rule(link) for k, (_, rule) in LINK_RULES.items() if getattr(self, k) is None}
+        return replace(self, **fill) if fill else self
+
     def resolve(self, link: LinkParams) -> Resolved:
-        """Every derived value, once (the rules: ``Resolved``'s fields)."""
-        if self.jitter_tolerance is not None:
-            link = replace(link, jitter_tolerance=self.jitter_tolerance)
+        """Every derived value, once (the rules: ``Resolved``'s fields and ``LINK_RULES``)."""
+        c = self.resolved(link)
+        if c.jitter_tolerance is not None:
+            link = replace(link, jitter_tolerance=c.jitter_tolerance)
         shortest = min(link.t_on, link.t_off)
-        band = link.t_p if self.scheme == "ascii" else shortest
+        band = link.t_p if c.scheme == "ascii" else shortest
         return Resolved(
             link=link,
-            highpass_us=int(1.5 * band) if self.highpass_us is None else self.highpass_us,
-            highpass_min_us=int(0.5 * shortest) if self.highpass_min_us is None else self.highpass_min_us,
-            guard_us=int(0.3 * shortest) if self.guard_us is None else self.guard_us,
-            good_us=int(self.good_pulse_tolerance * link.t_on),
-            n_hist=max(1, self.detect_window_us // self.step_us),
-            hold_us=self.vote_hold_steps * self.step_us,
+            highpass_us=int(1.5 * band) if c.highpass_us is None else c.highpass_us,
+            highpass_min_us=int(0.5 * shortest) if c.highpass_min_us is None else c.highpass_min_us,
+            guard_us=int(0.3 * shortest) if c.guard_us is None else c.guard_us,
+            good_us=int(c.good_pulse_tolerance * link.t_on),
+            n_hist=max(1, c.detect_window_us // c.step_us),
+            hold_us=c.vote_hold_steps * c.step_us,
+            timing={k: getattr(c, k) for k in LINK_RULES},
         )

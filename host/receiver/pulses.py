@@ -14,8 +14,9 @@ burst's tail (a new burst of that level cannot come sooner), and events of the o
 a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at
 least three quarters of the mean burst, uncapped: the slow decay after a transition, long in a dark
 room, is no burst) means an edge was missed: the missing edge is inserted ``t_on`` after (or before)
-the last one, so one lost burst does not merge two pulses. All state is carried across calls, so
-chunking does not change the result.
+the last one, so one lost burst does not merge two pulses. A burst makes one edge and is then spent
+(the next burst starts afresh), and every edge of a track is later than the one before: a track's
+edges strictly increase. All state is carried across calls, so chunking does not change the result.
 """
 
 from __future__ import annotations
@@ -157,6 +158,11 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
                 state[k, S_OSN] += n
                 edge_t = state[k, S_CAND_MID]
             level = state[k, S_LEVEL]
+            # edges strictly increase: an edge comes after the last one (and leaves room for a missed
+            # edge inserted between them); only events with equal times could break it
+            lo = state[k, S_LAST_EDGE] + (2 if pol == level else 1)
+            if edge_t < lo:
+                edge_t = lo
             if pol == level:
                 # the opposite edge was missed: insert it at its nominal place
                 fill = state[k, S_LAST_EDGE] + t_on if pol == 1 else edge_t - t_on
@@ -183,6 +189,10 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
             state[k, S_BURST_N] = state[k, S_CAND_N]
             state[k, S_LEVEL] = pol
             state[k, S_LAST_EDGE] = edge_t
+            # the burst is spent: the next one starts afresh (a burst that began before this edge and
+            # lived on, when burst_us is long against t_p, made edges before it: out of order)
+            state[k, S_CAND_POL] = -1
+            state[k, S_CAND_T] = -(2**62)
     return n_out
 
 

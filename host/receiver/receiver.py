@@ -58,12 +58,12 @@ class Receiver:
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
 
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
-        cfg = config or ReceiverConfig()
+        cfg = (config or ReceiverConfig()).resolved(codebook.link)  # the times that follow the link
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
         res = cfg.resolve(codebook.link)
         self.res = res
-        # the config as run: the high-pass bounds resolved (reported in summaries)
+        # the config as run: the link's times and the high-pass bounds resolved (reported in summaries)
         self.cfg = cfg = replace(cfg, highpass_us=res.highpass_us, highpass_min_us=res.highpass_min_us)
         self.cb = replace(codebook, link=res.link)
         self.n_hist = res.n_hist
