@@ -128,3 +128,49 @@ def test_receiver_decodes_at_t_p_100us():
     ok = [m for m in out if m.status == "ok" and m.kind == "voted"]
     assert ok and ok[0].text == "gyroscope x = 0.258"
     assert not [m for m in out if m.reason and "not increasing" in m.reason]
+
+
+def _dark_room_pulses(t_p: int, n: int, seed: int = 0):
+    """A LED in a dark room at a short t_p: its bright centre pixels follow each edge (ON events
+    through the ON half, OFF events after a fall), while the dim rim pixels keep decaying after a
+    fall, OFF events for longer than t_p, amid the next pulse's ON events (what the simulator's
+    indoor-dark does at t_p 500 µs: issue 14, LOW_BATTERY read as GPS_FIX_ACQUIRED)."""
+    rng = np.random.default_rng(seed)
+    t_on = t_p // 2
+    rises = 1000 + t_p * np.arange(n)
+    t, p, x, y = [], [], [], []
+
+    def add(t0, t1, rate_per_25us, pol, radius):
+        k = rng.poisson(rate_per_25us * (t1 - t0) / 25)
+        t.append(rng.integers(t0, t1, k))
+        p.append(np.full(k, pol))
+        ang = rng.random(k) * 2 * np.pi
+        x.append(np.round(20 + radius * np.cos(ang)).astype(int))
+        y.append(np.round(20 + radius * np.sin(ang)).astype(int))
+
+    for r in rises:
+        add(r + 10, r + 100, 16, 1, 1.0)  # the centre's rise
+        add(r + 100, r + t_on, 10, 1, 1.5)  # ... still rising (slow photoreceptor)
+        add(r + t_on + 10, r + t_on + 120, 10, 0, 1.0)  # the centre's fall
+        add(r + t_on + 20, r + t_on + t_p + t_on, 3, 0, 4.0)  # the rim's slow decay, through the next pulse
+    t = np.concatenate(t)
+    order = np.argsort(t, kind="stable")
+    ev = np.empty(t.size, dtype=EVENT_DTYPE)
+    ev["t"], ev["p"] = t[order], np.concatenate(p)[order]
+    ev["x"], ev["y"] = np.concatenate(x)[order], np.concatenate(y)[order]
+    return ev, rises
+
+
+def test_a_dark_rooms_slow_rim_does_not_split_pulses():
+    """A burst of the other polarity counts only while it outnumbers the current level's events:
+    the rim's decay (OFF amid ON) splits no pulse, so no symbol gains pulses (a wrong ok before)."""
+    cb = load_codebook(FAST / "paper-90-tp500us.yaml")
+    cfg = ReceiverConfig(width=64, height=64).resolved(cb.link)
+    r = cfg.resolve(cb.link)
+    prm = PulseParams(64, cfg.burst_us, cfg.burst_min, cfg.burst_strong_min, r.link.t_on, r.link.t_p, r.guard_us,
+                      r.good_us).kernel_params()
+    label, coarse, cx, cy, off = _one_track()
+    ev, rises = _dark_room_pulses(cb.link.t_p, 15)
+    _, t, lv = extract_edges(ev, np.ones(ev.size, dtype=bool), coarse, label, new_state(1), cx, cy, off, prm)
+    assert t.size == 2 * rises.size, np.diff(t).tolist()
+    assert np.all(np.abs(t[0::2] - rises) < 100) and np.all(lv[0::2] == 1)

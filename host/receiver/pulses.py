@@ -29,13 +29,14 @@ from numba import njit
 
 # state columns per track
 (S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN, S_CSX, S_CSY, S_RISE,
- S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY, S_OSX, S_OSY, S_OSN) = range(22)
-NSTATE = 22  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
+ S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY, S_OSX, S_OSY, S_OSN, S_CAND_OPP) = range(23)
+NSTATE = 23  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
 # own pixels); S_CSX, S_CSY: sums of x, y of the candidate burst's events; S_RISE: the last rising
 # edge found from a burst (not inserted); S_GOOD: the last fall that ended a good pulse; S_CAND_MID:
 # the time of the candidate's middle event of the first ``need`` (a strong burst's edge time);
 # S_CN, S_CMID, S_CCX, S_CCY: the same for its centred events (within ``offset_px`` of the centre);
-# S_OSX, S_OSY, S_OSN: sums of x, y and count of the events of accepted strong (off-centre) bursts
+# S_OSX, S_OSY, S_OSN: sums of x, y and count of the events of accepted strong (off-centre) bursts;
+# S_CAND_OPP: events of the current level in the disc since the candidate burst began
 
 
 BLOCK_SHIFT = 3  # the coarse table marks blocks of BLOCK_PX x BLOCK_PX pixels that hold a track's disc
@@ -103,6 +104,7 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
         since = ti - state[k, S_LAST_EDGE]
         centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]  # on the LED's own pixels
         if pol == state[k, S_LEVEL] and since < t_p - guard_us:
+            state[k, S_CAND_OPP] += 1  # the current level still shows: against a candidate of the other
             if since <= burst_us:
                 state[k, S_BURST_N] += 1  # size of the burst that made the current edge
                 if centred:
@@ -121,6 +123,7 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
             state[k, S_CN] = 0
             state[k, S_CCX] = 0
             state[k, S_CCY] = 0
+            state[k, S_CAND_OPP] = 0
         else:
             state[k, S_CAND_N] += 1
             state[k, S_CSX] += xi
@@ -142,11 +145,14 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
             state[k, S_CCY] += yi
             if state[k, S_CN] == mid:
                 state[k, S_CMID] = ti
-            on_led = state[k, S_CN] == need  # need events on the LED's own pixels: its burst
+            on_led = state[k, S_CN] >= need  # need events on the LED's own pixels: its burst
         # a strong burst (three quarters of the LED's mean burst) counts wherever it lies in the disc:
         # the LED moved
-        strong = n == max(need + 1, (3 * state[k, S_MEAN16]) // 64, strong_min)
-        if on_led or strong:
+        strong = n >= max(need + 1, (3 * state[k, S_MEAN16]) // 64, strong_min)
+        # a transition changes which polarity dominates the disc: a burst counts only while its events
+        # outnumber those of the current level since it began (in a dark room the dim rim pixels still
+        # decay from the last fall, OFF events amid the ON ones, for longer than a short t_p)
+        if (on_led or strong) and n > state[k, S_CAND_OPP]:
             if on_led:
                 state[k, S_SX] += state[k, S_CCX]  # the accepted burst's events are the LED's own pixels
                 state[k, S_SY] += state[k, S_CCY]
