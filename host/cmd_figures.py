@@ -1,7 +1,9 @@
-"""``npulse figures fig3|fig4 -o FILE.png [--csv FILE.csv]``: the paper's protocol figures.
+"""``npulse figures fig3|fig4|fig7|goodput -o FILE.png [--csv FILE.csv]``: the paper's protocol figures.
 
 fig3: the pulse trains of "HELLO" under fixed and dynamic N-pulse, drawn from the timeline itself.
 fig4: total transmission time vs number of symbols N for the three schemes (closed forms).
+goodput: payload bits/s and latency per value against t_p and distance, per mode (issue 14,
+host/goodput.py: the rule for the information per value, the airtime, the MAR >= 99.9 % target).
 """
 
 from __future__ import annotations
@@ -19,11 +21,11 @@ from npulse.protocol.timeline import build_timeline
 
 from .output import check_output_file
 
-FIGURES = ("fig3", "fig4", "fig7")
+FIGURES = ("fig3", "fig4", "fig7", "goodput")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("figures", help="draw the paper's figures (fig3, fig4, fig7)")
+    p = sub.add_parser("figures", help="draw the paper's figures (fig3, fig4, fig7) and the goodput curve")
     p.add_argument("figure", choices=FIGURES)
     p.add_argument("-o", "--output", required=True, metavar="FILE.png")
     p.add_argument("--csv", metavar="FILE.csv", help="also write the numbers behind the figure")
@@ -38,7 +40,124 @@ def register(sub) -> None:
     p.add_argument("--distances", default=None, help="fig7: comma-separated distances in m (default 2, 2.5, .., 15)")
     p.add_argument("--data", metavar="FILE.csv", help="fig7: redraw from the numbers of an earlier --csv "
                    "(distance_m,SAR,SAR_std,MAR,MAR_std) instead of simulating")
+    g = p.add_argument_group("goodput (simulated: keep a run small with --seeds, --readings, the point lists)")
+    g.add_argument("--seed-base", type=int, default=1000, help="goodput: first seed (default 1000)")
+    g.add_argument("--periods-us", default="2000,1000,500,250,100",
+                   help="goodput: pulse periods t_p in us (codebook paper-90 at 2000, else paper-90-tp{T}us)")
+    g.add_argument("--modes", default="1,2", help="goodput: modes (default 1,2)")
+    g.add_argument("--lab-distances", default="2,6,10,15", help="goodput: lab panel distances in m ('' for none)")
+    g.add_argument("--uav-distances", default="20,40,60", help="goodput: UAV altitudes in m ('' for none)")
+    g.add_argument("--readings", type=int, default=2, help="goodput: readings per run (one every 30 G_T; default 2)")
+    g.add_argument("--sensor-preset", default="fast", help="goodput: simulator sensor bias preset (default fast; "
+                   "'none': each scenario's own)")
+    g.add_argument("--jobs", type=int, default=1, help="goodput: runs in parallel (host/sweep.py)")
+    g.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None, help="goodput: a Dask scheduler")
     p.set_defaults(func=run)
+
+
+def _numbers(text: str, what: str, kind=float) -> list:
+    try:
+        return [kind(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise NpulseError(f"{what} {text!r}: expected comma-separated numbers") from None
+
+
+def _goodput(args, plt):
+    """The goodput figure: (rows for the CSV, header, figure)."""
+    import sys
+
+    from npulse.host import goodput as G
+
+    from .sweep import fmt_eta
+
+    if args.seeds < 1 or args.readings < 1 or args.jobs < 1:
+        raise NpulseError("--seeds, --readings and --jobs must be >= 1")
+    periods = _numbers(args.periods_us, "--periods-us", int)
+    modes = _numbers(args.modes, "--modes", int)
+    if not periods or any(t <= 0 for t in periods) or not modes or set(modes) - {1, 2}:
+        raise NpulseError("--periods-us needs positive periods and --modes 1 and/or 2")
+    dists = [("lab", d) for d in _numbers(args.lab_distances, "--lab-distances")]
+    dists += [("uav", d) for d in _numbers(args.uav_distances, "--uav-distances")]
+    if not dists:
+        raise NpulseError("name at least one distance (--lab-distances, --uav-distances)")
+    for t in periods:  # every codebook before any run (file:line on a bad one)
+        if t != 2000:
+            load_codebook(resolve("codebook", G.codebook_name(t)))
+    preset = None if args.sensor_preset in (None, "", "none") else args.sensor_preset
+    if preset:
+        from .sim.presets import preset_overrides
+
+        preset_overrides(preset)
+    points = [G.Point(rig, m, d, t, G.codebook_name(t)) for rig, d in dists for m in modes for t in periods]
+    seeds = list(range(args.seed_base, args.seed_base + args.seeds))
+
+    def progress(r, done, total, eta_s):
+        p = r["point"]
+        print(f"  {p.rig} {p.distance_m:g} m mode {p.mode} t_p {p.t_p_us} us seed {r['seed']}: "
+              f"{r['messages_ok']}/{r['messages_sent']} ok, wrong_ok {r['wrong_ok']}  [{done}/{total}, "
+              f"ETA {fmt_eta(eta_s)}]", file=sys.stderr)
+
+    rows = G.sweep(points, seeds, args.readings, preset, args.jobs, args.scheduler, progress)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    styles = {("lab", 1): ("tab:blue", "o"), ("lab", 2): ("tab:cyan", "s"), ("uav", 1): ("tab:red", "^"),
+              ("uav", 2): ("tab:orange", "D")}
+    for (rig, d) in dists:
+        for m in modes:
+            sel = sorted((r for r in rows if r["rig"] == rig and r["distance_m"] == d and r["mode"] == m),
+                         key=lambda r: r["t_p_us"])
+            colour, mk = styles[(rig, m)]
+            xs = [r["t_p_us"] for r in sel]
+            axes[0].plot(xs, [r["goodput_bps"] for r in sel], "-", color=colour, alpha=0.5, lw=1)
+            for r in sel:
+                axes[0].plot(r["t_p_us"], r["goodput_bps"], mk, color=colour,
+                             mfc=colour if r["meets"] else "none", ms=6)
+            axes[2].plot(xs, [r["latency_ms_median"] for r in sel], mk + "-", color=colour, alpha=0.7, ms=4,
+                         label=f"{rig} {d:g} m, mode {m}")
+    for t in periods:
+        for rig in ("lab", "uav"):
+            for m in modes:
+                sel = sorted((r for r in rows if r["rig"] == rig and r["t_p_us"] == t and r["mode"] == m),
+                             key=lambda r: r["distance_m"])
+                if not sel:
+                    continue
+                colour, mk = styles[(rig, m)]
+                axes[1].plot([r["distance_m"] for r in sel], [r["goodput_bps"] for r in sel], "-", color=colour,
+                             alpha=0.3 + 0.7 * (2000 - min(t, 2000)) / 2000, lw=1)
+                for r in sel:
+                    axes[1].plot(r["distance_m"], r["goodput_bps"], mk, color=colour, ms=5,
+                                 mfc=colour if r["meets"] else "none")
+                axes[1].annotate(f"{t} us", (sel[-1]["distance_m"], sel[-1]["goodput_bps"]), fontsize=6)
+    for m, bps in G.PAPER_POINT.items():
+        if m in modes:
+            axes[0].plot(2000, bps, "k*", ms=12, label=f"paper's link, mode {m}: {bps:g} b/s (issue 14)")
+    for ax in axes[:2]:
+        for label, bps in G.ANCHORS:
+            ax.axhline(bps, color="grey", ls=":", lw=1)
+            ax.text(ax.get_xlim()[0] if ax is axes[1] else max(periods), bps * 1.08, label, fontsize=7,
+                    color="grey")
+        ax.set_yscale("log")
+        ax.set_ylabel("payload goodput (bits/s)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_xscale("log")
+    axes[0].invert_xaxis()
+    axes[0].set_xlabel("pulse period t_p (us)")
+    axes[0].set_title("goodput vs t_p (filled: MAR >= 99.9 % and no lie)", fontsize=9)
+    axes[0].legend(fontsize=7, loc="lower left")
+    axes[1].set_xlabel("distance (m): lab panel 2-15, UAV altitude 20-60")
+    axes[1].set_title("goodput vs distance, one line per t_p", fontsize=9)
+    axes[2].set_xscale("log")
+    axes[2].set_yscale("log")
+    axes[2].invert_xaxis()
+    axes[2].set_xlabel("pulse period t_p (us)")
+    axes[2].set_ylabel("latency per value, median (ms)")
+    axes[2].axhline(100, color="grey", ls=":", lw=1)
+    axes[2].set_title("latency: transmission start -> ok message", fontsize=9)
+    axes[2].legend(fontsize=6)
+    axes[2].grid(alpha=0.3, which="both")
+    fig.suptitle(f"Goodput ({G.BITS_PER_VALUE:.2f} bits per float5 value), seeds {seeds[0]}..{seeds[-1]}, "
+                 f"{args.readings} readings per run, sensor preset {preset or 'per scenario'}", fontsize=10)
+    header = tuple(rows[0].keys())
+    return [tuple(r[k] for k in header) for r in rows], header, fig
 
 
 def _pyplot():
@@ -98,7 +217,9 @@ def run(args) -> int:
     if args.data and args.figure != "fig7":
         raise NpulseError("--data is for fig7")
     plt = _pyplot()
-    if args.figure == "fig4":
+    if args.figure == "goodput":
+        rows, header, fig = _goodput(args, plt)
+    elif args.figure == "fig4":
         table = fig4_table(args.t_p_us, args.b_periods * args.t_p_us, args.f, args.q)
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
         for ax, n_max in zip(axes, (1000, 50)):
