@@ -50,6 +50,8 @@ def register(sub) -> None:
     g.add_argument("--readings", type=int, default=2, help="goodput: readings per run (one every 30 G_T; default 2)")
     g.add_argument("--sensor-preset", default="fast", help="goodput: simulator sensor bias preset (default fast; "
                    "'none': each scenario's own)")
+    g.add_argument("--checked", action="store_true", help="goodput: the checked framing's codebooks "
+                   "(paper-90-checked, codebooks/fast/paper-90-checked-tp100us.yaml)")
     g.add_argument("--jobs", type=int, default=1, help="goodput: runs in parallel (host/sweep.py)")
     g.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None, help="goodput: a Dask scheduler")
     p.set_defaults(func=run)
@@ -81,14 +83,15 @@ def _goodput(args, plt):
     if not dists:
         raise NpulseError("name at least one distance (--lab-distances, --uav-distances)")
     for t in periods:  # every codebook before any run (file:line on a bad one)
-        if t != 2000:
-            load_codebook(resolve("codebook", G.codebook_name(t)))
+        if t != 2000 or args.checked:
+            load_codebook(resolve("codebook", G.codebook_name(t, args.checked)))
     preset = None if args.sensor_preset in (None, "", "none") else args.sensor_preset
     if preset:
         from .sim.presets import preset_overrides
 
         preset_overrides(preset)
-    points = [G.Point(rig, m, d, t, G.codebook_name(t)) for rig, d in dists for m in modes for t in periods]
+    points = [G.Point(rig, m, d, t, G.codebook_name(t, args.checked)) for rig, d in dists for m in modes
+              for t in periods]
     seeds = list(range(args.seed_base, args.seed_base + args.seeds))
 
     def progress(r, done, total, eta_s):

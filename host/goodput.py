@@ -45,9 +45,12 @@ class Point:
     codebook: str  # a YAML path or a shipped name (npulse.data.resolve)
 
 
-def codebook_name(t_p_us: int) -> str:
-    """The shipped codebook of the paper's 90 symbols at ``t_p_us`` (2000: paper-90 itself)."""
-    return "paper-90" if t_p_us == 2000 else f"paper-90-tp{t_p_us}us"
+def codebook_name(t_p_us: int, checked: bool = False) -> str:
+    """The shipped codebook of the paper's 90 symbols at ``t_p_us`` (2000: paper-90 itself);
+    ``checked``: its checked framing (paper-90-checked, paper-90-checked-tp100us)."""
+    if t_p_us == 2000:
+        return "paper-90-checked" if checked else "paper-90"
+    return f"paper-90-checked-tp{t_p_us}us" if checked else f"paper-90-tp{t_p_us}us"
 
 
 def scenario_for(point: Point, link, readings: int):
@@ -75,11 +78,12 @@ def run_point(job) -> dict:
     from .evaluate import run_scenario
 
     cb = Paper90Codec.codebook() if point.codebook == "paper-90" else load_codebook(resolve("codebook", point.codebook))
+    value_len = 6 if point.mode == 2 else 7  # a value message's symbols (axis + float5; mode 1: + sensor)
     scn, duration = scenario_for(point, cb.link, readings)
     r = run_scenario(scn, seed, duration, codebook=cb, sensor_preset=preset)
     airtimes, latencies = [], []
     for tr in r.truth["transmissions"]:
-        if not tr["complete"] or tr["mode"] != point.mode or not _is_value(tr):
+        if not tr["complete"] or tr["mode"] != point.mode or not _is_value(tr, value_len):
             continue
         start = min(c["start_us"] for c in tr["copies"])
         end = max(c["end_us"] for c in tr["copies"])
@@ -89,13 +93,15 @@ def run_point(job) -> dict:
     sc = r.score
     return {"point": point, "seed": seed, "messages_sent": sc.messages_sent, "messages_ok": sc.messages_ok,
             "wrong_ok": sc.wrong_ok, "phantom_ok": sc.phantom_ok, "events": r.events, "airtimes_us": airtimes,
-            "latencies_us": latencies, "duration_s": r.duration_s}
+            "latencies_us": latencies, "duration_s": r.duration_s, "lies": sc.lies}
 
 
-def _is_value(tr: dict) -> bool:
-    """A transmission of readings (mode 1 / 2 values), not a predefined text."""
+def _is_value(tr: dict, value_len: int) -> bool:
+    """A transmission of readings (mode 1 / 2 values), not a predefined text: its longest copies
+    hold ``value_len`` digits (a check symbol, when the framing has one, is not in the truth's symbols)."""
     syms = [s for c in tr["copies"] for s in c["symbols"]]
-    return bool(syms) and all(s.isdigit() for s in syms)
+    longest = max((len(c["symbols"]) for c in tr["copies"]), default=0)
+    return bool(syms) and all(s.isdigit() for s in syms) and longest == value_len
 
 
 def _latency(msgs, tr: dict, start: int, until: int) -> float | None:

@@ -90,7 +90,7 @@ def test_a_stray_event_before_a_burst_does_not_move_the_edge():
 def test_detection_band_pass_keeps_pulse_edges_and_drops_blade_dips():
     """For detection a pixel's event is kept when the pixel fired the other polarity 0.5 to 1.5
     x the shortest ON/OFF interval before (and a neighbour fired recently)."""
-    cfg = ReceiverConfig(highpass_us=1_500, highpass_min_us=500)
+    cfg = ReceiverConfig(highpass_us=1_500, highpass_min_us=500).resolved(CB.link)  # the link's times (neighbour_us)
     block = [(x, y) for x in range(10, 13) for y in range(10, 13)]
     xs, ys, ts, ps = [], [], [], []
     for t0, dt, first in ((10_000, 1_000, 1), (20_000, 300, 0)):  # a LED pulse, then a blade's dip
