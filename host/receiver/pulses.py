@@ -14,7 +14,10 @@ burst's tail (a new burst of that level cannot come sooner), and events of the o
 a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at
 least three quarters of the mean burst, uncapped: the slow decay after a transition, long in a dark
 room, is no burst) means an edge was missed: the missing edge is inserted ``t_on`` after (or before)
-the last one, so one lost burst does not merge two pulses. A burst makes one edge and is then spent
+the last one, so one lost burst does not merge two pulses. A burst counts only while its events
+outnumber the events of the current level that came since it began: a transition changes which
+polarity dominates the LED's disc (in a dark room the dim rim pixels keep decaying after a fall,
+OFF events amid the next pulse's ON events, for longer than a short t_p). A burst makes one edge and is then spent
 (the next burst starts afresh), and every edge of a track is later than the one before: a track's
 edges strictly increase. All state is carried across calls, so chunking does not change the result.
 """
