@@ -145,7 +145,7 @@ def _goodput(args, plt):
     axes[0].invert_xaxis()
     axes[0].set_xlabel("pulse period t_p (us)")
     axes[0].set_title("goodput vs t_p (filled: MAR >= 99.9 % and no lie)", fontsize=9)
-    axes[0].legend(fontsize=7, loc="lower left")
+    axes[0].legend(fontsize=7, loc="upper left")
     axes[1].set_xlabel("distance (m): lab panel 2-15, UAV altitude 20-60")
     axes[1].set_title("goodput vs distance, one line per t_p", fontsize=9)
     axes[2].set_xscale("log")
