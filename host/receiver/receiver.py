@@ -71,7 +71,7 @@ class Receiver:
         """``key``: the 32-byte key of a codebook with ``link.auth`` (SPEC.md 1, Authentication);
         without it such a codebook's messages are ``unauthenticated``, never ok. ``workers``: threads
         (see ``--workers``); the messages do not depend on it."""
-        cfg = config or ReceiverConfig()
+        cfg = (config or ReceiverConfig()).resolved(codebook.link)  # the times that follow the link
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
         if not isinstance(workers, int) or workers < 1:
@@ -88,7 +88,7 @@ class Receiver:
             self._close_bands = weakref.finalize(self, self._band_pool.shutdown, wait=False)
         res = cfg.resolve(codebook.link)
         self.res = res
-        # the config as run: the high-pass bounds resolved (reported in summaries)
+        # the config as run: the link's times and the high-pass bounds resolved (reported in summaries)
         self.cfg = cfg = replace(cfg, highpass_us=res.highpass_us, highpass_min_us=res.highpass_min_us)
         self.cb = replace(codebook, link=res.link)
         self.n_hist = res.n_hist
