@@ -1,12 +1,13 @@
 # paper-90 with the checked framing (issue 13): the same symbols and timing, and one check symbol
-# (weighted sum of the pulse counts mod 29, SPEC.md Sect. 1) after every message copy.
+# (weighted sum of the pulse counts mod 29, mod 17 for copies with digits; SPEC.md Sect. 1) after
+# every message copy.
 # The paper's 90-symbol codebook (Sect. III-B, Fig. 3), in ascending pulse count:
 # LED identifiers 1-4 (1..4 pulses), digits 0-9 (5..14), 50 predefined messages (15..64),
 # letters A-Z (65..90). Generated tables: firmware/arduino/npulse_tx/src/generated/,
 # protocol/generated/paper_90_checked.py (run `make generate` after any change).
 npulse_codebook: 1
 name: paper-90-checked
-description: "The paper-90 codebook with the checked framing: one check symbol (weighted sum mod 29) ends every message copy"
+description: "The paper-90 codebook with the checked framing: one check symbol (weighted sum mod 29, mod 17 with digits) ends every message copy"
 modes: [1, 2, 3]
 link:
   pulse_period_us: 2000         # t_p
@@ -18,6 +19,7 @@ link:
   leds: 4                       # P
   jitter_tolerance: 0.3         # each edge may move by 0.3 * min(ON, OFF)
   check_modulus: 29             # checked framing (SPEC.md 1, Checked framing): + 1 check symbol of 1..29 pulses
+  check_modulus_digit: 17       # per-kind modulus: a copy with a digit (values, sensor digits) checks mod 17, 1..17 pulses
 sensors:                        # sensor-type digit of modes 1 and 2
   - {code: 1, name: gyroscope, unit: "rad/s", channels: [x, y, z]}
   - {code: 2, name: accelerometer, unit: "m/s^2", channels: [x, y, z]}

@@ -8,10 +8,15 @@ pulse counts x_1..x_n one check symbol of k pulses, 1 <= k <= q, chosen so that
 The weights 1 (check), 2, 3, ..., n + 1 (data) are distinct and non-zero mod q, so any single pulse
 gained or lost in any symbol changes the sum by +-w != 0 and any exchange of two symbols whose
 counts differ by less than q changes it by (w_i - w_j)(x_j - x_i) != 0. Units: pulse counts.
+
+Per-kind modulus (``link.check_modulus_digit: q_d``): a copy whose data counts include a digit's
+count uses q_d instead of q (``CheckRule.modulus``), so the check of a value costs (q_d + 1) / 2
+pulses on average instead of (q + 1) / 2 (SPEC.md, "Per-kind modulus").
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 from .errors import EncodeError
@@ -77,5 +82,75 @@ def undetected_probability(data_counts: Sequence[int], q: int, eps: float) -> fl
             if pr:
                 for l, p in enumerate(pl):
                     new[(r + w * l) % q] += pr * p
+        dist = new
+    return dist[0] - p_none
+
+
+@dataclass(frozen=True)
+class CheckRule:
+    """Which modulus a copy uses: ``q_digit`` when any data count is a digit's count, else ``q``."""
+
+    q: int
+    q_digit: int | None = None
+    digit_counts: frozenset[int] = frozenset()
+
+    def modulus(self, data_counts: Sequence[int]) -> int:
+        if self.q_digit is not None and any(int(x) in self.digit_counts for x in data_counts):
+            return self.q_digit
+        return self.q
+
+    def check_count(self, data_counts: Sequence[int]) -> int:
+        return check_count(data_counts, self.modulus(data_counts))
+
+    def verify(self, counts: Sequence[int]) -> str | None:
+        """As ``verify``, with the modulus chosen from the received data counts (the check last)."""
+        if len(counts) < 2:
+            return verify(counts, self.q)
+        return verify(counts, self.modulus(counts[:-1]))
+
+
+def rule_of(cb) -> CheckRule | None:
+    """The check rule of codebook ``cb`` (its effective counts), None when it has no check."""
+    L = cb.link
+    if L.check_modulus is None:
+        return None
+    digits = frozenset(s.pulses for s in cb.symbols if s.kind == "digit")
+    return CheckRule(L.check_modulus, L.check_modulus_digit, digits)
+
+
+def undetected_probability_gl(data_counts: Sequence[int], q: int, eps_loss: float, eps_gain: float,
+                              max_gain: int = 3) -> float:
+    """Undetected-error probability of one copy with pulse losses and gains (SPEC.md, Sect. 1).
+
+    Model: every pulse is lost independently with probability ``eps_loss``; independently, every
+    pulse of a symbol brings an extra pulse with probability ``eps_gain`` (a split pulse or a stray
+    one inside the symbol), so symbol i changes by D_i = G_i - L_i, G_i ~ Binomial(x_i, eps_gain)
+    (truncated at ``max_gain``, the remainder is below 1e-12 for the rates used here), L_i ~
+    Binomial(x_i, eps_loss) with L_i < x_i + G_i. The copy passes iff sum w_i D_i == 0 (mod q) with
+    the weights of the check (1 for the check symbol, i + 1 for data symbol i) and some D_i != 0.
+    Exact convolution of the per-symbol distributions of w_i D_i mod q. Same-modulus only: a copy
+    whose error changes which modulus applies (``CheckRule``) is counted by the Monte-Carlo run.
+    """
+    from math import comb
+
+    counts = list(data_counts) + [check_count(data_counts, q)]
+    weights = [i + 2 for i in range(len(data_counts))] + [1]
+    dist = [0.0] * q
+    dist[0] = 1.0
+    p_none = 1.0
+    for x, w in zip(counts, weights):
+        pl = [comb(x, l) * eps_loss ** l * (1 - eps_loss) ** (x - l) for l in range(x + 1)]
+        pg = [comb(x, g) * eps_gain ** g * (1 - eps_gain) ** (x - g) for g in range(min(x, max_gain) + 1)]
+        pd: dict[int, float] = {}
+        for g, a in enumerate(pg):
+            for l, b in enumerate(pl):
+                if l < x + g:  # the symbol keeps a pulse
+                    pd[g - l] = pd.get(g - l, 0.0) + a * b
+        p_none *= pd.get(0, 0.0)
+        new = [0.0] * q
+        for r, pr in enumerate(dist):
+            if pr:
+                for d, p in pd.items():
+                    new[(r + w * d) % q] += pr * p
         dist = new
     return dist[0] - p_none

@@ -33,7 +33,7 @@ _LINK_INT_KEYS = (
     "redundancy",
     "leds",
 )
-_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus"}
+_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus", "check_modulus_digit"}
 _SYMBOL_KEYS = {"name", "kind", "pulses", "text", "weight"}
 _SENSOR_KEYS = {"code", "name", "unit", "channels"}
 _LED_NAME = re.compile(r"^LED_([1-9][0-9]*)$")
@@ -53,6 +53,7 @@ class Link:
     leds: int
     jitter_tolerance: float = 0.3
     check_modulus: int | None = None  # q of the checked framing (protocol/check.py); None: no check
+    check_modulus_digit: int | None = None  # q_d for copies with a digit (check.CheckRule); None: q for all
 
     @property
     def t_p(self) -> int:
@@ -232,6 +233,8 @@ class Codebook:
         link["jitter_tolerance"] = float(self.link.jitter_tolerance)
         if self.link.check_modulus is not None:  # absent key: codebooks without a check keep their fingerprint
             link["check_modulus"] = self.link.check_modulus
+        if self.link.check_modulus_digit is not None:
+            link["check_modulus_digit"] = self.link.check_modulus_digit
         return {
             "modes": list(self.modes),
             "link": link,
@@ -349,6 +352,8 @@ class _Validator:
             modes = tuple(seen)
         if link.check_modulus is not None:
             self.check_modulus(link, symbols, top["link"].children["check_modulus"])
+        if link.check_modulus_digit is not None:
+            self.check_modulus_digit(link, symbols, top["link"].children["check_modulus_digit"])
         cb = Codebook(name, link, symbols, sensors, axes, modes, description, source=self.path)
         for i, m in enumerate(modes):
             missing = cb.missing_for_mode(m)
@@ -363,6 +368,10 @@ class _Validator:
             vals["jitter_tolerance"] = self.number(kids["jitter_tolerance"], "link.jitter_tolerance", 0.0, 0.49)
         if "check_modulus" in kids:
             vals["check_modulus"] = self.integer(kids["check_modulus"], "link.check_modulus", 3, 255)
+        if "check_modulus_digit" in kids:
+            if "check_modulus" not in kids:
+                self.fail(kids["check_modulus_digit"].line, "link.check_modulus_digit needs link.check_modulus")
+            vals["check_modulus_digit"] = self.integer(kids["check_modulus_digit"], "link.check_modulus_digit", 3, 255)
         link = Link(**vals)
         if link.t_on >= link.t_p:
             self.fail(kids["pulse_on_us"].line, f"pulse_on_us ({link.t_on}) must be < pulse_period_us ({link.t_p})")
@@ -486,6 +495,38 @@ class _Validator:
         if q > max(s.pulses for s in symbols):
             self.fail(node.line, f"link.check_modulus {q} exceeds the largest pulse count: a check symbol "
                                  "would not fit a fixed N-pulse frame")
+
+    def check_modulus_digit(self, link: Link, symbols: tuple[Symbol, ...], node: Located) -> None:
+        """q_d (SPEC.md 1, "Per-kind modulus"): prime, above the digits' span, digits consecutive,
+        a mode-1 value (7 digits) within q_d - 2, below every letter count, and every single error
+        and data/check swap of every one-symbol message detected across the two moduli."""
+        from . import check
+
+        qd, where = link.check_modulus_digit, f"link.check_modulus_digit {link.check_modulus_digit}"
+        digits = sorted(s.pulses for s in symbols if s.kind == "digit")
+        if not is_prime(qd):
+            self.fail(node.line, f"{where} is not a prime")
+        if len(digits) != 10 or digits[-1] - digits[0] != 9:
+            self.fail(node.line, f"{where} needs the ten digits on consecutive pulse counts")
+        if digits[-1] - digits[0] >= qd:
+            self.fail(node.line, f"{where} must exceed the pulse-count span of the digits ({digits[0]}..{digits[-1]})")
+        if qd - 2 < 7:
+            self.fail(node.line, f"{where} carries at most {qd - 2} data symbols: a mode-1 value has 7")
+        if qd > max(s.pulses for s in symbols):
+            self.fail(node.line, f"{where} exceeds the largest pulse count: a check symbol would not fit a fixed frame")
+        letters = [s.pulses for s in symbols if s.kind == "letter"]
+        if letters and min(letters) <= qd:
+            self.fail(node.line, f"{where} must be below every letter's pulse count (a letter swapped into the check "
+                                 "position must fail the range 1..q_d)")
+        rule = check.CheckRule(link.check_modulus, qd, frozenset(digits))
+        for s in symbols:  # one-symbol messages: the only ones a single error can move between the moduli
+            sent = [s.pulses, rule.check_count([s.pulses])]
+            bad = [[sent[0] + d, sent[1]] for d in (-1, 1)] + [[sent[0], sent[1] + d] for d in (-1, 1)]
+            bad += [sent[::-1]] if sent[0] != sent[1] else []
+            for b in bad:
+                if min(b) >= 1 and rule.verify(b) is None:
+                    self.fail(node.line, f"{where}: message {s.name!r} sent as {sent} passes the check when "
+                                         f"received as {b}")
 
     def check_name(self, kind: str, name: str, line: int, link: Link) -> None:
         if kind == "digit" and name not in tuple("0123456789"):

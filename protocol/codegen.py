@@ -63,7 +63,9 @@ def python_module(cb: Codebook, source: str) -> str:
     lines += ["    }",
               f"    PULSE_PERIOD_US = {L.t_p}", f"    PULSE_ON_US = {L.t_on}", f"    PULSE_OFF_US = {L.t_off}",
               f"    SYMBOL_OFF_US = {L.B}", f"    MESSAGE_GAP_US = {L.G}", f"    TRANSMISSION_GAP_US = {L.G_T}",
-              f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}", f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
+              f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}"] + (
+              [f"    CHECK_MODULUS_DIGIT = {L.check_modulus_digit!r}"] if L.check_modulus_digit is not None else []) + [
+              f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
               f"    SYMBOL_COUNT = {cb.N}", f"    FIXED_FRAME_US = {cb.frame_periods * L.t_p}",
               "    SENSORS = ("]
     for s in cb.sensors:
@@ -111,7 +113,12 @@ def cpp_header(cb: Codebook, source: str) -> str:
            f"constexpr uint64_t kFingerprint = 0x{cb.fingerprint}ULL;",
            "// checked framing (SPEC.md 1): q, 0 = none; else every copy ends with a check symbol of k pulses,",
            "// 1 <= k <= q, k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_n, n <= q - 2",
-           f"constexpr uint8_t kCheckModulus = {cb.link.check_modulus or 0};", "",
+           f"constexpr uint8_t kCheckModulus = {cb.link.check_modulus or 0};",
+           "// per-kind modulus (SPEC.md 1): q_d, 0 = q for every copy; else a copy with a digit symbol (pulse",
+           "// count kDigitPulsesMin..kDigitPulsesMax) uses q_d instead of q",
+           f"constexpr uint8_t kCheckModulusDigit = {cb.link.check_modulus_digit or 0};",
+           f"constexpr uint8_t kDigitPulsesMin = {min((s.pulses for s in cb.symbols if s.kind == 'digit'), default=0)};",
+           f"constexpr uint8_t kDigitPulsesMax = {max((s.pulses for s in cb.symbols if s.kind == 'digit'), default=0)};", "",
            "enum Symbol : uint8_t {"]
     for i in range(cb.N):
         out.append(f"  SYM_{enum_name(cb, i)} = {i},")

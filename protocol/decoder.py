@@ -126,10 +126,10 @@ def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
 
 def _checked(cb: Codebook, counts: list[int], reasons: list[str]) -> list[int]:
     """The data counts of a copy; with the checked framing, strips and verifies the check symbol."""
-    q = cb.link.check_modulus
-    if q is None:
+    rule = check.rule_of(cb)
+    if rule is None:
         return counts
-    why = check.verify(counts, q)
+    why = rule.verify(counts)
     if why:
         reasons.append(why)
     return counts[:-1] if len(counts) >= 2 else counts

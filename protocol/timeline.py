@@ -70,7 +70,7 @@ def copy_edges(cb: Codebook, names: Sequence[str], start: int, timing: str) -> t
     if timing in ("dynamic", "fixed"):
         counts = [cb.symbol(n).pulses for n in names]
         if link.check_modulus is not None:  # the checked framing: one check symbol ends every copy
-            counts.append(check.check_count(counts, link.check_modulus))
+            counts.append(check.rule_of(cb).check_count(counts))
     if timing == "dynamic":
         s = start
         for p in counts:

@@ -24,6 +24,8 @@ from protocol_strategies import transmissions
 CHECKED = load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml")
 PAPER = load_codebook(PAPER90)
 Q = CHECKED.link.check_modulus
+QD = CHECKED.link.check_modulus_digit
+RULE = check.rule_of(CHECKED)
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -43,7 +45,7 @@ def decode_one(counts):
 
 def sent_counts(names):
     data = [CHECKED.symbol(n).pulses for n in names]
-    return data + [check.check_count(data, Q)]
+    return data + [RULE.check_count(data)]
 
 
 def led_messages(tr):
@@ -63,7 +65,7 @@ def test_every_single_pulse_error_is_caught(data):
     bad[i] += d
     if bad[i] == 0:  # the symbol vanished: its neighbours' gaps merge (a structure error, not a count)
         bad.pop(i)
-    assert check.verify(bad, Q) is not None or len(bad) < len(counts)
+    assert RULE.verify(bad) is not None or len(bad) < len(counts)
     result = decode_one(bad)
     assert result.copies and all(c.status != "ok" for c in result.copies), (counts, bad, result.copies)
 
@@ -80,7 +82,7 @@ def test_every_adjacent_swap_is_caught(data):
     i = data.draw(st.sampled_from(pairs))
     bad = list(counts)
     bad[i], bad[i + 1] = bad[i + 1], bad[i]
-    assert check.verify(bad, Q) is not None
+    assert RULE.verify(bad) is not None
     assert all(c.status != "ok" for c in decode_one(bad).copies)
 
 
@@ -91,18 +93,18 @@ def test_all_single_errors_and_swaps_exhaustively_for_short_messages():
         pool = [s for s in CHECKED.symbols if s.kind == a.kind] if a.kind in ("digit", "letter") else []
         for b in [None] + pool:
             data = [a.pulses] + ([b.pulses] if b else [])
-            counts = data + [check.check_count(data, Q)]
-            assert check.verify(counts, Q) is None
+            counts = data + [RULE.check_count(data)]
+            assert RULE.verify(counts) is None
             for i in range(len(counts)):
                 for d in (-1, 1):
                     bad = list(counts)
                     bad[i] += d
                     if bad[i] > 0:
-                        assert check.verify(bad, Q) is not None, (counts, bad)
+                        assert RULE.verify(bad) is not None, (counts, bad)
                 if i + 1 < len(counts) and counts[i] != counts[i + 1]:
                     bad = list(counts)
                     bad[i], bad[i + 1] = bad[i + 1], bad[i]
-                    assert check.verify(bad, Q) is not None, (counts, bad)
+                    assert RULE.verify(bad) is not None, (counts, bad)
 
 
 @SETTINGS
@@ -114,7 +116,7 @@ def test_checked_round_trip_through_the_timeline(data, scheme):
         assert len(rec.symbols) == len([n for n in trs[rec.transmission].per_led[rec.led]])
     n_rises = sum(len(e) // 2 for e in tl.edges)
     n_data = sum(CHECKED.symbol(n).pulses for r in tl.copies for n in r.symbols)
-    n_check = sum(check.check_count([CHECKED.symbol(n).pulses for n in r.symbols], Q) for r in tl.copies)
+    n_check = sum(RULE.check_count([CHECKED.symbol(n).pulses for n in r.symbols]) for r in tl.copies)
     assert n_rises == n_data + n_check
     result = decoder.decode_edges(CHECKED, tl.edges, scheme, end_us=tl.end_us, start_us=-10**6)
     assert all(c.status == "ok" for c in result.copies)
@@ -139,22 +141,30 @@ def test_paper_fingerprint_and_canonical_unchanged():
     assert PAPER.fingerprint == "cd0160714ff9cd85"
     assert "check_modulus" not in PAPER.canonical()["link"]
     assert CHECKED.canonical()["link"]["check_modulus"] == 29
+    assert CHECKED.canonical()["link"]["check_modulus_digit"] == 17
+    assert "check_modulus_digit" not in PAPER.canonical()["link"]
     assert CHECKED.fingerprint != PAPER.fingerprint
     assert CODECS["paper-90-checked"].codebook() == CHECKED
     assert CODECS["paper-90-checked"].CHECK_MODULUS == 29
+    assert CODECS["paper-90-checked"].CHECK_MODULUS_DIGIT == 17
 
 
 def test_check_values():
-    # 0.258 as gyro x: digits 1 1 4 2 5 8 1 -> counts 6 6 9 7 10 13 6
+    # 0.258 as gyro x: digits 1 1 4 2 5 8 1 -> counts 6 6 9 7 10 13 6; a copy with digits: mod q_d = 17
     data = [6, 6, 9, 7, 10, 13, 6]
-    s = sum(x * (i + 2) for i, x in enumerate(data)) % 29
-    assert check.check_count(data, 29) == ((-s) % 29 or 29)
-    assert check.verify(data + [check.check_count(data, 29)], 29) is None
-    assert check.verify(data + [0], 29) is not None
-    assert check.verify(data + [30], 29) is not None
-    assert check.verify([7], 29) is not None
+    s = sum(x * (i + 2) for i, x in enumerate(data)) % 17
+    assert RULE.modulus(data) == 17 and RULE.check_count(data) == ((-s) % 17 or 17)
+    assert RULE.verify(data + [RULE.check_count(data)]) is None
+    assert RULE.verify(data + [0]) is not None
+    assert RULE.verify(data + [18]) is not None
+    assert RULE.verify([7]) is not None
+    # LED IDs, predefined messages and letters: mod q = 29
+    assert RULE.modulus([3]) == 29 and RULE.modulus([15]) == 29 and RULE.modulus([65, 66]) == 29
+    assert RULE.check_count([15]) == ((-30) % 29 or 29)
     with pytest.raises(EncodeError):
         check.check_count([5] * 28, 29)
+    with pytest.raises(EncodeError):
+        RULE.check_count([5] * 16)  # a digit copy carries at most q_d - 2 = 15 data symbols
 
 
 def test_voting_does_not_combine_failed_copies():
@@ -180,24 +190,101 @@ def test_undetected_probability_matches_monte_carlo(eps):
     seed = 1301
     rng = np.random.default_rng(seed)
     data = [6, 6, 9, 7, 10, 13, 6]
-    counts = np.array(data + [check.check_count(data, Q)])
+    q = RULE.modulus(data)
+    counts = np.array(data + [RULE.check_count(data)])
     n = 60_000
     lost = rng.binomial(counts, eps, size=(n, counts.size))
     keep = np.all(lost < counts, axis=1) & np.any(lost > 0, axis=1)
-    undetected = sum(1 for row in (counts - lost[keep]) if check.verify(row.tolist(), Q) is None)
+    undetected = sum(1 for row in (counts - lost[keep]) if RULE.verify(row.tolist()) is None)
     p_mc = undetected / n
-    p = check.undetected_probability(data, Q, eps)
+    p = check.undetected_probability(data, q, eps)
     sigma = (p * (1 - p) / n) ** 0.5
     print(f"seed={seed} eps={eps} n={n} monte_carlo={p_mc:.5f} formula={p:.5f}")
     assert abs(p_mc - p) < 5 * sigma + 1 / n, (seed, p_mc, p)
-    assert p < 1 / Q  # never worse than a random residue
+    assert p < 1 / q  # never worse than a random residue
 
 
-def test_formula_is_cubic_for_small_eps():
+@pytest.mark.parametrize("eps_loss, eps_gain", [(0.04, 0.02), (0.1, 0.05)])
+def test_gain_loss_probability_matches_monte_carlo(eps_loss, eps_gain):
+    """The loss-and-gain formula against a seeded Monte-Carlo run of the decoder's CheckRule.verify
+    (with the modulus chosen from the received counts, as the decoder does)."""
+    seed = 1302
+    rng = np.random.default_rng(seed)
     data = [6, 6, 9, 7, 10, 13, 6]
-    p1, p2 = (check.undetected_probability(data, Q, e) for e in (1e-3, 2e-3))
-    # O(eps^4): lost pulses must give sum l_i w_i = 29 with every w_i <= 8, so at least 4 of them
-    assert 15 < p2 / p1 < 17
+    counts = np.array(data + [RULE.check_count(data)])
+    n = 60_000
+    lost = rng.binomial(counts, eps_loss, size=(n, counts.size))
+    gained = rng.binomial(counts, eps_gain, size=(n, counts.size))
+    got = counts - lost + gained
+    keep = np.all(got > 0, axis=1) & np.any(got != counts, axis=1)
+    undetected = sum(1 for row in got[keep] if RULE.verify(row.tolist()) is None)
+    p_mc = undetected / n
+    p = check.undetected_probability_gl(data, RULE.modulus(data), eps_loss, eps_gain, max_gain=8)
+    sigma = (p * (1 - p) / n) ** 0.5
+    print(f"seed={seed} eps_loss={eps_loss} eps_gain={eps_gain} n={n} monte_carlo={p_mc:.5f} formula={p:.5f}")
+    assert abs(p_mc - p) < 5 * sigma + 2 / n, (seed, p_mc, p)
+    # with gains 0 the two formulas agree
+    assert check.undetected_probability_gl(data, 17, eps_loss, 0.0) == pytest.approx(
+        check.undetected_probability(data, 17, eps_loss), rel=1e-9)
+
+
+def test_formula_order_for_small_eps():
+    data = [6, 6, 9, 7, 10, 13, 6]
+    p1, p2 = (check.undetected_probability(data, QD, e) for e in (1e-3, 2e-3))
+    # O(eps^3): lost pulses must give sum l_i w_i = 17 with every w_i <= 8, so at least 3 of them
+    assert 7 < p2 / p1 < 9
+    g1, g2 = (check.undetected_probability_gl(data, QD, e, e) for e in (1e-3, 2e-3))
+    # with gains too: still 3 (w_a + w_b = w_c), never 1 or 2 (all 8 weights, sums and doubles < 17)
+    assert 7 < g2 / g1 < 9
+
+
+@SETTINGS
+@given(st.data())
+def test_every_double_pulse_error_in_a_value_is_caught(data):
+    """Mode-1 and mode-2 values (mod q_d = 17, weights 1..8): any two pulses gained or lost."""
+    tr = data.draw(transmissions(CHECKED))
+    names = data.draw(st.sampled_from(led_messages(tr)))
+    counts = sent_counts(names)
+    if RULE.modulus(counts[:-1]) != QD:
+        return
+    i, j = data.draw(st.integers(0, len(counts) - 1)), data.draw(st.integers(0, len(counts) - 1))
+    di, dj = data.draw(st.sampled_from([-1, 1])), data.draw(st.sampled_from([-1, 1]))
+    bad = list(counts)
+    bad[i] += di
+    bad[j] += dj
+    if bad == counts or min(bad) < 1:
+        return
+    assert RULE.verify(bad) is not None, (counts, bad)
+
+
+def test_per_kind_modulus_cross_cases_exhaustively():
+    """Every one-symbol message: each +-1 on the data or the check and the data/check swap is caught,
+    also where the error moves the copy between q (29) and q_d (17); digits keep q_d."""
+    for s in CHECKED.symbols:
+        sent = [s.pulses, RULE.check_count([s.pulses])]
+        assert RULE.modulus([s.pulses]) == (QD if s.kind == "digit" else Q)
+        for b in ([sent[0] - 1, sent[1]], [sent[0] + 1, sent[1]], [sent[0], sent[1] - 1], [sent[0], sent[1] + 1],
+                  sent[::-1]):
+            if min(b) >= 1 and b != sent:
+                assert RULE.verify(b) is not None, (s.name, sent, b)
+
+
+@pytest.mark.parametrize("qd, why", [(15, "not a prime"), (7, "span of the digits"), (31, "passes the check when received as [5, 21]"),
+                                      (67, "letter")])
+def test_check_modulus_digit_validation_names_the_line(qd, why):
+    text = (ROOT / "codebooks" / "paper-90-checked.yaml").read_text().replace("check_modulus_digit: 17",
+                                                                             f"check_modulus_digit: {qd}")
+    line = next(i for i, l in enumerate(text.splitlines(), 1) if "check_modulus_digit" in l)
+    with pytest.raises(CodebookError) as exc:
+        parse_codebook(text, "x.yaml")
+    assert f"x.yaml:{line}" in str(exc.value) and why in str(exc.value), str(exc.value)
+
+
+def test_check_modulus_digit_needs_check_modulus():
+    text = (ROOT / "codebooks" / "paper-90-checked.yaml").read_text().replace("  check_modulus: 29", "")
+    with pytest.raises(CodebookError) as exc:
+        parse_codebook(text, "x.yaml")
+    assert "needs link.check_modulus" in str(exc.value)
 
 
 def test_bounded_gaps_at_the_stream_start():

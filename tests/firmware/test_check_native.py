@@ -1,6 +1,7 @@
 """The firmware's checked framing (issue 13): built natively with the tables of
 codebooks/paper-90-checked.yaml, LedEdgeGen's check symbol and edges equal the Python timeline's,
-edge-exact, for random messages (both the dynamic and the fixed scheme).
+edge-exact, for random messages (both the dynamic and the fixed scheme), with the per-kind modulus
+(q_d = 17 for messages with a digit, q = 29 else).
 
 The shipped firmware is built with paper-90 (cb::kCheckModulus = 0, no check symbol); this test
 compiles the same src/timeline.cpp against generated tables of the checked codebook.
@@ -25,6 +26,7 @@ SRC = ROOT / "firmware" / "arduino" / "npulse_tx" / "src"
 YAML = "codebooks/paper-90-checked.yaml"
 CB = load_codebook(ROOT / YAML)
 Q = CB.link.check_modulus
+RULE = check.rule_of(CB)  # per-kind modulus: q_d for messages with a digit, q else
 
 pytestmark = pytest.mark.skipif(shutil.which("g++") is None, reason="g++ not found: native build needs it")
 
@@ -77,7 +79,7 @@ def test_firmware_check_symbols_equal_python(driver, cases):
     assert len(out) == len(cases)
     for (scheme, names), row in zip(cases, out):
         k_fw, edges_fw = row[0], row[1:]
-        assert k_fw == check.check_count([CB.symbol(n).pulses for n in names], Q)
+        assert k_fw == RULE.check_count([CB.symbol(n).pulses for n in names])
         assert edges_fw == python_edges(names, scheme), (scheme, names)
 
 
@@ -87,6 +89,16 @@ def test_checked_firmware_truncates_to_q_minus_2(driver):
     assert row[0] == 0  # more than q - 2 data symbols: check_pulses refuses; tx_set_led truncates first
 
 
+def test_checked_firmware_refuses_digit_messages_beyond_qd_minus_2(driver):
+    qd = CB.link.check_modulus_digit
+    ok = ["5"] * (qd - 2)
+    rows = run_driver(driver, [("dynamic", [CB.index_of[n] for n in ok]),
+                               ("dynamic", [CB.index_of[n] for n in ok + ["5"]])])
+    assert rows[0][0] == RULE.check_count([CB.symbol("5").pulses] * (qd - 2))
+    assert rows[1][0] == 0  # a digit message of q_d - 1 symbols: no check symbol (Python raises)
+
+
 def test_shipped_tables_have_no_check():
     text = (SRC / "generated" / codegen.CPP_HEADER).read_text()
     assert "constexpr uint8_t kCheckModulus = 0;" in text
+    assert "constexpr uint8_t kCheckModulusDigit = 0;" in text

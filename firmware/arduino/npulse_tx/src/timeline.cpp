@@ -49,16 +49,31 @@ uint8_t symbol_pulses(uint8_t sym) {
 // checked framing: at most q - 2 data symbols (SPEC Sect. 1); unchecked: no further limit
 constexpr uint8_t kMaxCheckedSymbols = cb::kCheckModulus >= 3 ? (uint8_t)(cb::kCheckModulus - 2) : kMaxSymbols;
 
+// per-kind modulus: a copy with a digit uses q_d (at most q_d - 2 data symbols), else q
+constexpr uint8_t kMaxDigitCheckedSymbols = cb::kCheckModulusDigit >= 3 ? (uint8_t)(cb::kCheckModulusDigit - 2) : 0;
+
 uint8_t check_pulses(const uint8_t* syms, uint8_t n) {
   if (cb::kCheckModulus == 0) return 0;
   const uint8_t q = cb::kCheckModulus ? cb::kCheckModulus : 1;  // never 0 here; keeps % defined for the compiler
-  uint16_t sum = 0;  // < q always
-  uint8_t m = 0;     // data symbols with pulses
+  const uint8_t qd = cb::kCheckModulusDigit ? cb::kCheckModulusDigit : 1;
+  uint16_t sum = 0;   // < q always
+  uint16_t sumd = 0;  // the same sum mod q_d (per-kind modulus only)
+  bool digit = false;
+  uint8_t m = 0;      // data symbols with pulses
   for (uint8_t i = 0; i < n; ++i) {
     const uint8_t x = symbol_pulses(syms[i]);
     if (x == 0) continue;
     ++m;
     sum = (uint16_t)((sum + (uint16_t)((uint16_t)(x % q) * (uint16_t)((m + 1u) % q))) % q);
+    if (cb::kCheckModulusDigit) {
+      sumd = (uint16_t)((sumd + (uint16_t)((uint16_t)(x % qd) * (uint16_t)((m + 1u) % qd))) % qd);
+      if (x >= cb::kDigitPulsesMin && x <= cb::kDigitPulsesMax) digit = true;
+    }
+  }
+  if (cb::kCheckModulusDigit && digit) {
+    if (m > kMaxDigitCheckedSymbols) return 0;
+    const uint8_t k = (uint8_t)((qd - sumd) % qd);
+    return k ? k : qd;
   }
   if (m == 0 || m > kMaxCheckedSymbols) return 0;
   const uint8_t k = (uint8_t)((q - sum) % q);

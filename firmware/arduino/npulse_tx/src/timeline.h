@@ -51,7 +51,9 @@ uint8_t symbol_pulses(uint8_t sym);
 // ends every copy of the message syms[0..n) (unknown indices are skipped, as the edge generator does):
 // k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_m. 0: no check symbol (q == 0,
 // no data symbol, or more than q - 2 of them: tx_set_led truncates a checked message to q - 2 symbols,
-// as it truncates every message to kMaxSymbols).
+// as it truncates every message to kMaxSymbols). Per-kind modulus (cb::kCheckModulusDigit = q_d != 0):
+// a message with a digit (pulse count kDigitPulsesMin..kDigitPulsesMax) uses q_d, k in 1..q_d, and gets
+// no check symbol beyond q_d - 2 data symbols.
 uint8_t check_pulses(const uint8_t* syms, uint8_t n);
 
 // One transmission (SPEC Sect. 4): one message per LED, sent R times. n[led] == 0: the LED stays dark.

@@ -32,6 +32,11 @@ constexpr uint64_t kFingerprint = 0xcd0160714ff9cd85ULL;
 // checked framing (SPEC.md 1): q, 0 = none; else every copy ends with a check symbol of k pulses,
 // 1 <= k <= q, k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_n, n <= q - 2
 constexpr uint8_t kCheckModulus = 0;
+// per-kind modulus (SPEC.md 1): q_d, 0 = q for every copy; else a copy with a digit symbol (pulse
+// count kDigitPulsesMin..kDigitPulsesMax) uses q_d instead of q
+constexpr uint8_t kCheckModulusDigit = 0;
+constexpr uint8_t kDigitPulsesMin = 5;
+constexpr uint8_t kDigitPulsesMax = 14;
 
 enum Symbol : uint8_t {
   SYM_LED_1 = 0,
