@@ -86,12 +86,16 @@ class _Bands:
 
 
 def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
-                 end_us: int | None = None, start_us: int | None = None) -> DecodeResult:
+                 end_us: int | None = None, start_us: int | None = None,
+                 start_is_edge: bool = False) -> DecodeResult:
     """Decode every LED's edges.
 
     ``end_us`` is where observation stopped, ``start_us`` where it began (None: the stream is
     taken to begin and end in a long enough dark). A first copy with less than the symbol-gap band
     of dark after ``start_us`` may have lost its beginning and is ``incomplete`` (SPEC.md, Sect. 5).
+    ``start_is_edge``: ``start_us`` is the last edge seen before these edges (a streaming receiver's
+    previous copy), so the leading dark is known exactly and must fit a copy-boundary class, else
+    the first copy is ``invalid``.
     """
     ecb, timing = effective(cb, scheme)
     result = DecodeResult()
@@ -107,16 +111,23 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
         else:
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=True)
         if start_us is not None and copies and e.size:
-            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us))
+            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us), start_is_edge)
         result.copies.extend(copies)
         result.messages.extend(vote_copies(ecb, copies))
     result.messages.sort(key=lambda m: (m.start_us, m.leds))
     return result
 
 
-def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
-    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band."""
+def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int, exact: bool = False) -> DecodedCopy:
+    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band; a dark
+    known ``exact``ly (from a previous edge) must fit the message gap or the transmission gap."""
     bands = _Bands.of(cb)
+    if exact:
+        fits = abs(dark - (bands.t_off + bands.G)) <= bands.j2 or dark >= bands.t_off + bands.G_T - bands.j2
+        if fits:
+            return first
+        why = f"gap {dark} µs before the copy at {first.start_us} µs fits no copy-boundary class"
+        return replace(first, status=INVALID, reason="; ".join(r for r in (first.reason, why) if r))
     limit = bands.t_off + bands.B + bands.j2
     if dark > limit or first.status == INVALID:
         return first

@@ -268,8 +268,11 @@ class Receiver:
             prof["detect"] += t2 - t1
         # track
         tracks = self.tracker.update(clusters, mid)
+        # a new track's edges reach back over the detection window's earlier steps (PulseStage):
+        # its observation began at the first of them (bounded gaps, stream_decode)
+        observed_from = end - cfg.step_us * (1 + len(self.pulses.prev))
         for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
-            self._row(tr.id)
+            self._row(tr.id, observed_from)
             self.track_obj[tr.id] = tr
         if prof is not None:
             t3 = time.perf_counter()
@@ -296,13 +299,13 @@ class Receiver:
             prof["vote"] += time.perf_counter() - t6
         return out
 
-    def _row(self, tid: int) -> int:
+    def _row(self, tid: int, observed_from: int | None = None) -> int:
         row = self.pulses.rows.get(tid)
         if row is None:
             if self.pulses.full():
                 self._compact()
             row = self.pulses.add_row(tid)
-            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme)
+            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme, start_us=observed_from)
         return row
 
     def _compact(self) -> None:

@@ -4,6 +4,14 @@ A copy is known to be over once the LED has been dark for the message-gap thresh
 (t_off + (B + G) / 2, 21 ms for paper-90); the transmission is over once R copies are in, or the
 dark reaches the transmission-gap threshold (t_off + (G + G_T) / 2). Then the group's edges are
 decoded and voted, and the edges dropped, so memory stays bounded.
+
+Bounded gaps (SPEC.md, Sect. 5), with a checked codebook (``link.check_modulus``: the strict
+framing): the decoder gets where this track's observation began (``start_us``: a first copy with
+too little dark before it is ``incomplete``) and, after a decode, the last edge decoded (the next
+copy's leading dark is then known exactly and must fit a copy-boundary class, else ``invalid``); a
+copy is decoded only once t_off + G - 2J of dark follows it (the message-gap band's lower edge), so
+a pulse closer than that after it lands in the same decode and makes both copies ``invalid``. With
+the paper's framing the receiver decodes at the class threshold (latency G + 2 ms) as before.
 """
 
 from __future__ import annotations
@@ -15,9 +23,13 @@ from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
 
 class StreamDecoder:
-    def __init__(self, cb: Codebook, scheme: str):
+    def __init__(self, cb: Codebook, scheme: str, start_us: int | None = None):
         self.cb, self.scheme = cb, scheme
         L = cb.link
+        self.strict = L.check_modulus is not None  # bounded gaps enforced (module doc)
+        self.start_us = start_us  # where this track's observation began (None: unknown, long dark)
+        self.prev_edge: int | None = None  # the last edge of the previous decode
+        self.thr_done = L.t_off + L.G - 2 * L.jitter_us  # strict: dark needed after a copy to decode it
         self.thr_msg = L.t_off + (L.B + L.G) / 2
         self.thr_tx = L.t_off + (L.G + L.G_T) / 2
         if scheme == "fixed":  # frames can hold long darks: a copy ends when a frame start is empty
@@ -47,12 +59,16 @@ class StreamDecoder:
             return []
         ends_on = self.n % 2 == 1
         dark = now_us - self.last
-        if not final and (ends_on or dark < self.thr_msg):
+        if not final and (ends_on or dark < self.thr_msg or (self.strict and dark < self.thr_done)):
             return []
         if len(self.parts) > 1:
             self.parts = [np.concatenate(self.parts)]
         edges = self.parts[0]
-        result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None)
+        if self.strict:
+            start, exact = (self.prev_edge, True) if self.prev_edge is not None else (self.start_us, False)
+            result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us, start_us=start, start_is_edge=exact)
+        else:
+            result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None)
         R = self.cb.link.redundancy
         groups = sorted({c.group for c in result.copies})
         last = groups[-1] if groups else 0
@@ -60,6 +76,7 @@ class StreamDecoder:
         if not (final or dark >= self.thr_tx or len(in_last) >= R):
             return []
         self.parts, self.levels, self.n = [], [], 0
+        self.prev_edge = int(edges[-1])
         out = []
         for m in result.messages:
             copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]

@@ -1,0 +1,233 @@
+"""Stressed simulate -> decode runs with the checked codebook (issue 13, "Numbers"): lies and pulse errors.
+
+Usage: python benchmarks/check_runs.py --seeds 1313000 --runs 8 --jobs 2 -o runs.json
+
+Each run is ``npulse.host.evaluate.run_scenario`` (the simulator and the full receiver) on one of the
+stressed configurations below, with ``codebooks/paper-90-checked.yaml`` (for the dark lab: the same
+codebook at t_p = 500 µs, ON 250 µs, and the simulator's ``fast`` sensor preset, as issue 14's
+500 µs runs). Runs cycle through the configurations; seed = base + run index (unseen seeds: no
+receiver setting was tuned on them). Per run it records the score (wrong_ok, phantom_ok, MAR) and,
+for the edge-level channel model (``benchmarks/check_channel.py``), what the receiver's decoder saw
+on every track against what the matched LED sent:
+
+- a decoded group (one ``decode_edges`` call of a track) is matched to the LED nearest to the track
+  at its first copy (within ``GATE_PX``; else it is clutter), and to that LED's transmitted copies
+  that overlap it in time (± G);
+- every transmitted pulse of those copies is *seen* when a received rising edge lies within t_p / 2
+  of it (the residuals of its rising and falling edge are kept), else *lost*; received pulses that
+  match no transmitted pulse are *extra* (their offset to the nearest transmitted rise and their ON
+  time are kept); transmitted copies that no group overlaps are *missed* (a whole copy, not a pulse
+  error);
+- *timed* copies: decoded copies that passed every timing band (ok, or invalid only by the check or
+  an unknown count), matched to one transmitted copy: their count errors per pulse are the rate at
+  which pulse errors reach the check (the residual pulse error rate), and ``timed_undetected_copies``
+  those among them that came out ok with a wrong count.
+
+The receiver is observed through two wrappers (``Receiver._emit`` and ``StreamDecoder.poll``) that
+record and pass everything through unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+GATE_PX = 20.0
+
+
+def configs():
+    from npulse.host.sim.scenarios import SCENARIOS
+    from npulse.protocol.codebook import load_codebook
+
+    cb = load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml")
+    fast = replace(cb, link=replace(cb.link, pulse_period_us=500, pulse_on_us=250))
+    return {
+        "dark-lab-tp500": (SCENARIOS["indoor-dark"], fast, "fast", 8.0),
+        "uav-60m-mode3": (replace(SCENARIOS["uav-mode3"], name="uav-mode3-60m", altitude_m=(60.0, 60.0)), cb, None, 9.0),
+        "uav-yaw360-mode1": (replace(SCENARIOS["uav-mode1"], name="uav-mode1-yaw360", yaw_rate_dps=360.0, drift_m=2.0),
+                             cb, None, 9.0),
+        "uav-60m-mode2": (replace(SCENARIOS["uav-mode2"], name="uav-mode2-60m", altitude_m=(60.0, 60.0)), cb, None, 9.0),
+    }
+
+
+def _install_taps(log: list):
+    from npulse.host.receiver import receiver as rxmod
+    from npulse.host.receiver import stream_decode
+
+    last_edges: dict[int, np.ndarray] = {}
+    poll0, emit0 = stream_decode.StreamDecoder.poll, rxmod.Receiver._emit
+
+    def poll(self, now_us, final=False):
+        edges = np.concatenate(self.parts) if self.parts else np.zeros(0, np.int64)
+        out = poll0(self, now_us, final)
+        if out:
+            last_edges[id(self)] = edges
+        return out
+
+    def emit(self, tid, decoded, now):
+        if decoded:
+            dec = self.decoders.get(tid)
+            edges = last_edges.pop(id(dec), None) if dec is not None else None
+            copies = [c for _, cs in decoded for c in cs]
+            t0 = copies[0].start_us if copies else decoded[0][0].start_us
+            pos, _ = self._position(tid, t0)
+            log.append({"track": tid, "t_us": int(t0), "pos": None if pos is None else [float(pos[0]), float(pos[1])],
+                        "edges": [] if edges is None else edges.tolist(),
+                        "copies": [{"start_us": c.start_us, "end_us": c.end_us, "counts": list(c.counts),
+                                    "status": c.status, "reason": c.reason} for c in copies]})
+        return emit0(self, tid, decoded, now)
+
+    stream_decode.StreamDecoder.poll = poll
+    rxmod.Receiver._emit = emit
+
+
+def truth_pulses(cb, truth: dict):
+    """Per LED: rising and falling edge times of every transmitted pulse, and its copy index."""
+    from npulse.protocol import timeline
+
+    per: dict[int, list] = {}
+    for tr in truth["transmissions"]:
+        for c in tr["copies"]:
+            e, _, _ = timeline.copy_edges(cb, c["symbols"], int(c["start_us"]), truth.get("scheme", "dynamic"))
+            per.setdefault(int(c["led"]), []).append((int(c["start_us"]), int(c["end_us"]), e))
+    return per
+
+
+def pulse_stats(cb, truth: dict, log: list) -> dict:
+    from npulse.host.evaluate import led_positions_from
+
+    at = led_positions_from(truth)
+    per = truth_pulses(cb, truth)
+    L = cb.link
+    seen = lost = extra = missed_copies = copies_sent = clutter_groups = clutter_pulses = 0
+    timed_copies = timed_pulses = timed_structure = timed_lost = timed_gained = timed_wrong_copies = 0
+    timed_undetected = 0
+    rise_res, fall_res, extra_off, extra_on = [], [], [], []
+    touched: set[tuple[int, int]] = set()
+    for g in log:
+        e = np.asarray(g["edges"], dtype=np.int64)
+        if e.size < 2 or g["pos"] is None:
+            continue
+        rises, falls = e[0::2], e[1::2]
+        px = np.asarray(at(g["t_us"]), dtype=float).reshape(-1, 2)
+        d = np.hypot(px[:, 0] - g["pos"][0], px[:, 1] - g["pos"][1])
+        led = int(np.argmin(d))
+        if d[led] > GATE_PX or led not in per:
+            clutter_groups += 1
+            clutter_pulses += int(rises.size)
+            continue
+        lo, hi = int(rises[0]) - L.G, int(e[-1]) + L.G
+        sent = [(s, en, te) for (s, en, te) in per[led] if en >= lo and s <= hi]
+        if not sent:
+            clutter_groups += 1
+            clutter_pulses += int(rises.size)
+            continue
+        for s, _, _ in sent:
+            touched.add((led, s))
+        te = np.concatenate([x[2] for x in sent])
+        tr, tf = te[0::2], te[1::2]
+        used = np.zeros(rises.size, dtype=bool)
+        for k in range(tr.size):
+            j = int(np.searchsorted(rises, tr[k]))
+            best = None
+            for jj in (j - 1, j):
+                if 0 <= jj < rises.size and not used[jj] and abs(int(rises[jj]) - int(tr[k])) <= L.t_p // 2:
+                    if best is None or abs(int(rises[jj]) - int(tr[k])) < abs(int(rises[best]) - int(tr[k])):
+                        best = jj
+            if best is None:
+                lost += 1
+                continue
+            used[best] = True
+            seen += 1
+            rise_res.append(int(rises[best]) - int(tr[k]))
+            if best < falls.size:
+                fall_res.append(int(falls[best]) - int(tf[k]))
+        for jj in np.flatnonzero(~used):
+            extra += 1
+            k = int(np.argmin(np.abs(tr - rises[jj])))
+            extra_off.append(int(rises[jj]) - int(tr[k]))
+            if jj < falls.size:
+                extra_on.append(int(falls[jj]) - int(rises[jj]))
+        for c in g["copies"]:  # count errors the timing bands let through (reaching the check)
+            timing_ok = c["status"] == "ok" or (c["status"] == "invalid" and all(
+                "check" in r or "no symbol has" in r for r in (c.get("reason") or "?").split("; ")))
+            if not timing_ok:
+                continue
+            match = [x for x in sent if abs(x[0] - c["start_us"]) <= 2 * L.t_p + 2 * L.jitter_us]
+            if len(match) != 1:
+                continue
+            want = list(np.diff(np.flatnonzero(np.diff(match[0][2][0::2], prepend=-10**12) > L.t_p + L.jitter_us),
+                                append=match[0][2][0::2].size))
+            timed_copies += 1
+            timed_pulses += int(sum(want))
+            if len(c["counts"]) != len(want):
+                timed_structure += 1
+            else:
+                d = np.asarray(c["counts"]) - np.asarray(want)
+                timed_lost += int(-d[d < 0].sum())
+                timed_gained += int(d[d > 0].sum())
+                timed_wrong_copies += int(np.any(d != 0))
+                timed_undetected += int(np.any(d != 0) and c["status"] == "ok")
+    for led, items in per.items():
+        for s, en, _ in items:
+            if en <= truth["duration_us"]:
+                copies_sent += 1
+                missed_copies += (led, s) not in touched
+    return {"pulses_seen": seen, "pulses_lost": lost, "pulses_extra": extra, "copies_sent": copies_sent,
+            "copies_missed": missed_copies, "clutter_groups": clutter_groups, "clutter_pulses": clutter_pulses,
+            "rise_residual_us": rise_res, "fall_residual_us": fall_res, "extra_offset_us": extra_off,
+            "extra_on_us": extra_on, "timed_copies": timed_copies, "timed_pulses": timed_pulses,
+            "timed_structure_errors": timed_structure, "timed_pulses_lost": timed_lost,
+            "timed_pulses_gained": timed_gained, "timed_wrong_copies": timed_wrong_copies,
+            "timed_undetected_copies": timed_undetected}
+
+
+def run_one(job: tuple[str, int, float | None]) -> dict:
+    name, seed, duration = job
+    from npulse.host import evaluate
+
+    scn, cb, preset, dur = configs()[name]
+    dur = duration or dur
+    log: list = []
+    _install_taps(log)
+    t0 = time.perf_counter()
+    res = evaluate.run_scenario(scn, seed, dur, codebook=cb, sensor_preset=preset)
+    sc = res.score
+    ok_msgs = sum(1 for m in res.messages if m.status == "ok")
+    return {"config": name, "scenario": scn.name, "seed": seed, "duration_s": dur, "t_p_us": cb.link.t_p,
+            "codebook": cb.name, "fingerprint": cb.fingerprint, "sensor_preset": preset,
+            "messages_sent": sc.messages_sent, "messages_ok": sc.messages_ok, "mar": sc.mar,
+            "ok_messages_out": ok_msgs, "wrong_ok": sc.wrong_ok, "phantom_ok": sc.phantom_ok,
+            "lies": sc.lies, "wall_s": round(time.perf_counter() - t0, 1), **pulse_stats(cb, res.truth, log)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=1313000, help="seed base: run i uses seed base + i")
+    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--configs", default=",".join(["dark-lab-tp500", "uav-60m-mode3", "uav-yaw360-mode1",
+                                                   "uav-60m-mode2"]))
+    ap.add_argument("--duration", type=float, default=None, help="seconds per run (default: per configuration)")
+    ap.add_argument("-o", "--output", required=True, help="JSON lines, one run per line (appended)")
+    a = ap.parse_args()
+    names = a.configs.split(",")
+    jobs = [(names[i % len(names)], a.seeds + i, a.duration) for i in range(a.runs)]
+    with ProcessPoolExecutor(a.jobs) as pool, open(a.output, "a") as out:
+        for r in pool.map(run_one, jobs):
+            out.write(json.dumps(r) + "\n")
+            out.flush()
+            print(f"{r['config']} seed={r['seed']} sent={r['messages_sent']} ok={r['messages_ok']} "
+                  f"wrong_ok={r['wrong_ok']} phantom_ok={r['phantom_ok']} seen={r['pulses_seen']} "
+                  f"lost={r['pulses_lost']} extra={r['pulses_extra']} wall={r['wall_s']} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
