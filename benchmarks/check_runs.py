@@ -111,6 +111,7 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
     timed_undetected = 0
     rise_res, fall_res, extra_off, extra_on = [], [], [], []
     touched: set[tuple[int, int]] = set()
+    copy_rows: dict[tuple[int, int], list[int]] = {}  # (led, start) -> [pulses, lost, extra]
     for g in log:
         e = np.asarray(g["edges"], dtype=np.int64)
         if e.size < 2 or g["pos"] is None:
@@ -149,6 +150,17 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
             rise_res.append(int(rises[best]) - int(tr[k]))
             if best < falls.size:
                 fall_res.append(int(falls[best]) - int(tf[k]))
+        # per transmitted copy: pulses, lost, extra pulses nearest to it (the channel draws copies whole)
+        copy_of = np.concatenate([np.full(x[2].size // 2, i) for i, x in enumerate(sent)])
+        lost_mask = np.ones(tr.size, dtype=bool)
+        for k in range(tr.size):
+            lost_mask[k] = not np.any(np.abs(rises - tr[k]) <= L.t_p // 2)
+        near = [int(copy_of[int(np.argmin(np.abs(tr - rises[jj])))]) for jj in np.flatnonzero(~used)]
+        for i, x in enumerate(sent):
+            key = (led, x[0])
+            if key in copy_rows:
+                continue
+            copy_rows[key] = [int(x[2].size // 2), int(lost_mask[copy_of == i].sum()), int(near.count(i))]
         for jj in np.flatnonzero(~used):
             extra += 1
             k = int(np.argmin(np.abs(tr - rises[jj])))
@@ -176,17 +188,20 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
                 timed_wrong_copies += int(np.any(d != 0))
                 timed_undetected += int(np.any(d != 0) and c["status"] == "ok")
     for led, items in per.items():
+        items_e = {(s, en): te.size // 2 for s, en, te in items}
         for s, en, _ in items:
             if en <= truth["duration_us"]:
                 copies_sent += 1
                 missed_copies += (led, s) not in touched
+                if (led, s) not in touched:
+                    copy_rows[(led, s)] = [int(items_e[(s, en)]), int(items_e[(s, en)]), 0]
     return {"pulses_seen": seen, "pulses_lost": lost, "pulses_extra": extra, "copies_sent": copies_sent,
             "copies_missed": missed_copies, "clutter_groups": clutter_groups, "clutter_pulses": clutter_pulses,
             "rise_residual_us": rise_res, "fall_residual_us": fall_res, "extra_offset_us": extra_off,
             "extra_on_us": extra_on, "timed_copies": timed_copies, "timed_pulses": timed_pulses,
             "timed_structure_errors": timed_structure, "timed_pulses_lost": timed_lost,
             "timed_pulses_gained": timed_gained, "timed_wrong_copies": timed_wrong_copies,
-            "timed_undetected_copies": timed_undetected}
+            "timed_undetected_copies": timed_undetected, "copy_rows": sorted(copy_rows.values())}
 
 
 def run_one(job: tuple[str, int, float | None]) -> dict:

@@ -8,7 +8,7 @@ from npulse.protocol.codebook import Codebook, load_codebook
 from npulse.protocol.errors import EncodeError
 from npulse.protocol.messages import Transmission
 from npulse.protocol.schemes import SCHEMES, effective
-from npulse.protocol.check import check_count
+from npulse.protocol.check import rule_of
 from npulse.protocol.timeline import build_timeline
 
 from .output import check_output_file, emit_json, ms
@@ -72,9 +72,9 @@ def run(args) -> int:
         first = next((c for c in tl.copies if c.led == led and c.copy == 0), None)
         last = max((c.end_us for c in tl.copies if c.led == led), default=0)
         pulses = [ecb.symbol(n).pulses for n in names]
-        q = cb.link.check_modulus  # checked framing: the check symbol's pulses after the data (SPEC.md 1)
+        rule = rule_of(ecb)  # checked framing: the check symbol's pulses after the data (SPEC.md 1)
         leds.append({"led": led + 1, "symbols": list(names), "pulses": pulses,
-                     "check_pulses": check_count(pulses, q) if q is not None and pulses else None,
+                     "check_pulses": rule.check_count(pulses) if rule is not None and pulses else None,
                      "duration_us": first.slot_us if first else 0, "transmission_end_us": last})
     report = {
         "codebook": cb.name, "fingerprint": cb.fingerprint, "mode": args.mode, "scheme": args.scheme,

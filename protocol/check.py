@@ -119,13 +119,13 @@ def rule_of(cb) -> CheckRule | None:
 
 
 def undetected_probability_gl(data_counts: Sequence[int], q: int, eps_loss: float, eps_gain: float,
-                              max_gain: int = 3) -> float:
+                              max_gain: int | None = None) -> float:
     """Undetected-error probability of one copy with pulse losses and gains (SPEC.md, Sect. 1).
 
     Model: every pulse is lost independently with probability ``eps_loss``; independently, every
     pulse of a symbol brings an extra pulse with probability ``eps_gain`` (a split pulse or a stray
     one inside the symbol), so symbol i changes by D_i = G_i - L_i, G_i ~ Binomial(x_i, eps_gain)
-    (truncated at ``max_gain``, the remainder is below 1e-12 for the rates used here), L_i ~
+    (truncated at ``max_gain`` pulses when given, else exact), L_i ~
     Binomial(x_i, eps_loss) with L_i < x_i + G_i. The copy passes iff sum w_i D_i == 0 (mod q) with
     the weights of the check (1 for the check symbol, i + 1 for data symbol i) and some D_i != 0.
     Exact convolution of the per-symbol distributions of w_i D_i mod q. Same-modulus only: a copy
@@ -140,7 +140,7 @@ def undetected_probability_gl(data_counts: Sequence[int], q: int, eps_loss: floa
     p_none = 1.0
     for x, w in zip(counts, weights):
         pl = [comb(x, l) * eps_loss ** l * (1 - eps_loss) ** (x - l) for l in range(x + 1)]
-        pg = [comb(x, g) * eps_gain ** g * (1 - eps_gain) ** (x - g) for g in range(min(x, max_gain) + 1)]
+        pg = [comb(x, g) * eps_gain ** g * (1 - eps_gain) ** (x - g) for g in range(min(x, x if max_gain is None else max_gain) + 1)]
         pd: dict[int, float] = {}
         for g, a in enumerate(pg):
             for l, b in enumerate(pl):

@@ -317,3 +317,17 @@ def test_check_modulus_validation_names_the_line(q, why):
 def test_ascii_refuses_the_checked_codebook():
     with pytest.raises(EncodeError):
         timeline.build_timeline(CHECKED, [messages.mode3_ids(CHECKED)], "ascii")
+
+
+def test_encode_reports_the_per_kind_check_pulses():
+    """`npulse encode --json` names the check symbol's pulses by the codebook's rule (mod 17 for a value)."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "npulse", "encode", "--codebook",
+                          str(ROOT / "codebooks" / "paper-90-checked.yaml"), "--mode", "1", "--sensor", "gyroscope",
+                          "--axis", "x", "--value", "0.258", "--json"], capture_output=True, text=True, check=True).stdout
+    led = json.loads(out)["leds"][0]
+    assert led["pulses"] == [6, 6, 9, 7, 10, 13, 6]
+    assert led["check_pulses"] == RULE.check_count(led["pulses"]) == 6
