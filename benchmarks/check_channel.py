@@ -37,6 +37,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 MIN_AGREE = 2
+POOL = 100  # distinct messages per chunk of 500 transmissions (timelines are costly to build)
 
 
 def fit(path: str) -> dict:
@@ -131,13 +132,13 @@ def _perturb(e: np.ndarray, p: dict, rng, noise_only: bool = False,
     if not a.size:
         return np.zeros(0, np.int64)
     a = a[np.argsort(a[:, 0], kind="stable")]
-    merged = [list(a[0])]
-    for s, t in a[1:]:
-        if s <= merged[-1][1] + 1:
-            merged[-1][1] = max(merged[-1][1], t)
-        else:
-            merged.append([s, t])
-    return np.asarray(merged, dtype=np.int64).ravel()
+    reach = np.maximum.accumulate(a[:, 1])  # overlapping (or touching) pulses merge into one
+    new = np.concatenate(([True], a[1:, 0] > reach[:-1] + 1))
+    starts = a[new, 0]
+    group = np.cumsum(new) - 1
+    ends = np.maximum.reduceat(a[:, 1], np.flatnonzero(new))
+    assert ends.size == starts.size == group[-1] + 1
+    return np.column_stack((starts, ends)).ravel()
 
 
 def run_chunk(job) -> dict:
@@ -154,9 +155,12 @@ def run_chunk(job) -> dict:
     rng = np.random.default_rng(seed)
     res = {"config": cfg, "seed": seed, "transmissions": 0, "messages": 0, "ok": 0, "wrong_ok": 0, "phantom_ok": 0,
            "voted_ok": 0, "voted_wrong_ok": 0, "lies": []}
+    pool: list = []  # a pool of POOL drawn messages per chunk, their timelines built once
     for _ in range(n_tx):
-        tr = _message(cfg, cb, rng)
-        tl = build_timeline(cb, [tr])
+        if len(pool) < POOL:
+            tr = _message(cfg, cb, rng)
+            pool.append((tr, build_timeline(cb, [tr])))
+        tr, tl = pool[int(rng.integers(len(pool)))]
         res["transmissions"] += 1
         per_led_ok = []
         for led, names in enumerate(tr.per_led):

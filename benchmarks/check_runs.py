@@ -156,11 +156,11 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
         for k in range(tr.size):
             lost_mask[k] = not np.any(np.abs(rises - tr[k]) <= L.t_p // 2)
         near = [int(copy_of[int(np.argmin(np.abs(tr - rises[jj])))]) for jj in np.flatnonzero(~used)]
-        for i, x in enumerate(sent):
+        for i, x in enumerate(sent):  # several tracks near one LED: the copy as its best track saw it
+            row = [int(x[2].size // 2), int(lost_mask[copy_of == i].sum()), int(near.count(i))]
             key = (led, x[0])
-            if key in copy_rows:
-                continue
-            copy_rows[key] = [int(x[2].size // 2), int(lost_mask[copy_of == i].sum()), int(near.count(i))]
+            if key not in copy_rows or row[1] < copy_rows[key][1]:
+                copy_rows[key] = row
         for jj in np.flatnonzero(~used):
             extra += 1
             k = int(np.argmin(np.abs(tr - rises[jj])))

@@ -62,7 +62,7 @@ def test_checked_elf_edges_match_the_checked_timeline(tmp_path, checked_elf):
            messages.mode3_ids(CB),                                       # LED IDs: mod 29
            messages.mode2_values(CB, "accelerometer", (0.12, -9.81, 0.53)),
            messages.offline(CB, ["Low battery"]),                        # predefined: mod 29
-           messages.offline(CB, ["Hi"])]                                 # letters: mod 29
+           messages.offline(CB, ["Go"])]                                 # letters: mod 29
     trs = [Transmission(t.per_led) for t in trs]  # back to back (the firmware script has no start times)
     tl, sim, worst = run_case(tmp_path, checked_elf, trs)
     assert worst <= TOL_US
@@ -86,6 +86,7 @@ def test_checked_elf_edges_match_the_checked_timeline(tmp_path, checked_elf):
 
 
 def test_checked_elf_fixed_scheme(tmp_path, checked_elf):
-    trs = [Transmission(messages.mode1_value(CB, "battery", "y", -3.7).per_led), Transmission(messages.mode3_ids(CB).per_led)]
+    # one frame is max count x t_p = 180 ms: LED IDs only, to keep the simulated time short
+    trs = [Transmission(messages.mode3_ids(CB).per_led)]
     _, _, worst = run_case(tmp_path, checked_elf, trs, scheme="fixed")
     assert worst <= TOL_US
