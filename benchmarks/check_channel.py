@@ -11,7 +11,8 @@ configuration, and decodes them with ``npulse.protocol.decoder.decode_edges`` (b
   its loss fraction as every pulse's loss probability and its extra pulses per pulse as its rate
   (losses come in bursts: a per-pulse iid rate would destroy every copy at 60 m); runs without
   per-copy data fall back to the pooled per-pulse rates;
-- the rising and falling edge of each kept pulse move by residuals drawn from the measured ones;
+- the rising and falling edge of each kept pulse move by residuals drawn from the measured ones
+  (for a copy that drew a whole-received copy: from those within the jitter band 2J);
 - extra pulses, Poisson with that rate, each at a transmitted pulse's
   rise plus a measured extra-pulse offset, with a measured ON time (overlapping pulses merge);
 - one noise-only stream per transmission (extra pulses alone, same rate over the same span): what
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -99,26 +101,34 @@ def _rates(r: np.ndarray, bounds: list[tuple[int, int]], p: dict, rng) -> tuple[
     without per-copy data, the pooled rates."""
     rows = p.get("copy_rows")
     if rows is None or not len(rows):
-        return np.full(r.size, p["eps_loss"]), p["extra_rate"] * r.size
+        return np.full(r.size, p["eps_loss"]), p["extra_rate"] * r.size, np.zeros(r.size, dtype=bool)
     loss = np.zeros(r.size)
+    clean = np.zeros(r.size, dtype=bool)
     extra = 0.0
     for a, b in bounds:
         m = (r >= a) & (r < b)
         n, lost, ex = rows[rng.integers(len(rows))]
         loss[m] = lost / n
+        clean[m] = lost == 0 and ex == 0
         extra += ex / n * int(m.sum())
-    return loss, extra
+    return loss, extra, clean
 
 
 def _perturb(e: np.ndarray, p: dict, rng, noise_only: bool = False,
              bounds: list[tuple[int, int]] | None = None) -> np.ndarray:
     r, f = e[0::2].astype(np.int64), e[1::2].astype(np.int64)
-    loss, n_extra = _rates(r, bounds or [(int(r[0]), int(r[-1]) + 1)], p, rng)
+    loss, n_extra, clean = _rates(r, bounds or [(int(r[0]), int(r[-1]) + 1)], p, rng)
     iv = []
     if not noise_only:
         keep = rng.random(r.size) >= loss
-        rr = r[keep] + rng.choice(p["rise"], keep.sum()) if p["rise"].size else r[keep]
-        ff = f[keep] + rng.choice(p["fall"], keep.sum()) if p["fall"].size else f[keep]
+        # a copy the runs saw whole takes the residuals within the jitter band (the pulses of its own
+        # track); the others take all measured residuals (tracks beside the LED included)
+        cl = clean[keep]
+        rr, ff = r[keep].copy(), f[keep].copy()
+        for mask, ra, fa in ((cl, p["rise_in"], p["fall_in"]), (~cl, p["rise"], p["fall"])):
+            if mask.any() and ra.size and fa.size:
+                rr[mask] += rng.choice(ra, int(mask.sum()))
+                ff[mask] += rng.choice(fa, int(mask.sum()))
         iv.append(np.column_stack((rr, ff)))
     k = rng.poisson(n_extra)
     if k and p["off"].size:
@@ -148,8 +158,13 @@ def run_chunk(job) -> dict:
     from npulse.protocol.timeline import build_timeline
 
     _, cb, _, _ = check_runs.configs()[cfg]
+    if params.get("unchecked"):  # control: the same channel on the paper's framing (no check symbol)
+        cb = replace(cb, link=replace(cb.link, check_modulus=None, check_modulus_digit=None))
     p = {k: np.asarray(v, dtype=np.int64) for k, v in params.items() if k in ("rise", "fall", "off", "on")}
     p.update({k: params[k] for k in ("eps_loss", "extra_rate")})
+    j2 = 2 * cb.link.jitter_us
+    p["rise_in"] = p["rise"][np.abs(p["rise"]) <= j2]
+    p["fall_in"] = p["fall"][np.abs(p["fall"]) <= j2]
     if params.get("copy_rows"):
         p["copy_rows"] = np.asarray(params["copy_rows"], dtype=float)
     rng = np.random.default_rng(seed)
@@ -175,6 +190,7 @@ def run_chunk(job) -> dict:
             for m in d.messages:
                 if m.status != "ok":
                     continue
+                m = replace(m, leds=(led,))  # decoded alone: the decoder called it LED 0
                 per_led_ok.append(m)
                 if m.agree >= MIN_AGREE:
                     res["ok"] += 1
@@ -239,6 +255,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1313)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--unchecked", action="store_true", help="control: the same channel and messages on the paper's "
+                                                             "framing (paper-90 counts and timing, no check symbol)")
     a = ap.parse_args()
     fitted = fit(a.runs)
     cfgs = sorted(fitted)
@@ -249,7 +267,7 @@ def main() -> None:
     for ci, cfg in enumerate(cfgs):
         c = fitted[cfg]
         params = {"eps_loss": c["eps_loss"], "extra_rate": c["extra_rate"], "rise": c["rise"], "fall": c["fall"],
-                  "off": c["off"], "on": c["on"], "copy_rows": c["copy_rows"]}
+                  "off": c["off"], "on": c["on"], "copy_rows": c["copy_rows"], "unchecked": a.unchecked}
         for k in range(0, n_tx, chunk):
             jobs.append((cfg, min(chunk, n_tx - k), a.seed * 1000 + ci * 100 + k // chunk, params))
     total: dict[str, dict] = {}
@@ -262,7 +280,7 @@ def main() -> None:
                 t[k] += r[k]
             t["lies"] += r["lies"]
     an = analytic(fitted)
-    report = {"seed": a.seed, "runs_file": a.runs, "fitted_from_runs": {k: {x: fitted[k][x] for x in (
+    report = {"seed": a.seed, "runs_file": a.runs, "unchecked_control": a.unchecked, "fitted_from_runs": {k: {x: fitted[k][x] for x in (
         "runs", "seeds", "eps_loss", "extra_rate", "seen", "lost", "extra")} for k in cfgs},
         "channel": total, "analytic": an,
         "all": {k: sum(t[k] for t in total.values()) for k in ("transmissions", "messages", "ok", "wrong_ok",

@@ -109,6 +109,7 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
     seen = lost = extra = missed_copies = copies_sent = clutter_groups = clutter_pulses = 0
     timed_copies = timed_pulses = timed_structure = timed_lost = timed_gained = timed_wrong_copies = 0
     timed_undetected = 0
+    undetected_detail: list[dict] = []
     rise_res, fall_res, extra_off, extra_on = [], [], [], []
     touched: set[tuple[int, int]] = set()
     copy_rows: dict[tuple[int, int], list[int]] = {}  # (led, start) -> [pulses, lost, extra]
@@ -118,9 +119,9 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
             continue
         rises, falls = e[0::2], e[1::2]
         px = np.asarray(at(g["t_us"]), dtype=float).reshape(-1, 2)
-        d = np.hypot(px[:, 0] - g["pos"][0], px[:, 1] - g["pos"][1])
-        led = int(np.argmin(d))
-        if d[led] > GATE_PX or led not in per:
+        d_px = np.hypot(px[:, 0] - g["pos"][0], px[:, 1] - g["pos"][1])
+        led = int(np.argmin(d_px))
+        if d_px[led] > GATE_PX or led not in per:
             clutter_groups += 1
             clutter_pulses += int(rises.size)
             continue
@@ -186,7 +187,11 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
                 timed_lost += int(-d[d < 0].sum())
                 timed_gained += int(d[d > 0].sum())
                 timed_wrong_copies += int(np.any(d != 0))
-                timed_undetected += int(np.any(d != 0) and c["status"] == "ok")
+                if np.any(d != 0) and c["status"] == "ok":
+                    timed_undetected += 1
+                    undetected_detail.append({"led": led, "start_us": c["start_us"], "counts": c["counts"],
+                                              "sent": [int(x) for x in want], "track": g["track"],
+                                              "px_to_leds": [round(float(x), 1) for x in d_px]})
     for led, items in per.items():
         items_e = {(s, en): te.size // 2 for s, en, te in items}
         for s, en, _ in items:
@@ -201,7 +206,8 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
             "extra_on_us": extra_on, "timed_copies": timed_copies, "timed_pulses": timed_pulses,
             "timed_structure_errors": timed_structure, "timed_pulses_lost": timed_lost,
             "timed_pulses_gained": timed_gained, "timed_wrong_copies": timed_wrong_copies,
-            "timed_undetected_copies": timed_undetected, "copy_rows": sorted(copy_rows.values())}
+            "timed_undetected_copies": timed_undetected, "copy_rows": sorted(copy_rows.values()),
+            "timed_undetected_detail": undetected_detail}
 
 
 def run_one(job: tuple[str, int, float | None]) -> dict:
