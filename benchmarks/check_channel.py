@@ -44,8 +44,10 @@ POOL = 100  # distinct messages per chunk of 500 transmissions (timelines are co
 
 def fit(path: str) -> dict:
     """Per configuration: pooled rates and residual samples from the runs' JSON lines."""
+    import gzip
+
     out: dict[str, dict] = {}
-    for line in open(path):
+    for line in (gzip.open(path, "rt") if path.endswith(".gz") else open(path)):
         r = json.loads(line)
         c = out.setdefault(r["config"], {"runs": 0, "seeds": [], "seen": 0, "lost": 0, "extra": 0, "rise": [], "fall": [],
                                           "off": [], "on": [], "timed_copies": 0, "timed_pulses": 0,
