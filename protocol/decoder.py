@@ -351,7 +351,9 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
         tally = Counter(c.symbols for c in ok)
         best = max(tally.values())
         winner = next(c.symbols for c in ok if tally[c.symbols] == best)
-        agree = sum(1 for c in cs if c.symbols == winner)
+        # checked framing: only copies that passed their check agree (a failed copy with the same data
+        # symbols is no evidence: its check says something in it is wrong)
+        agree = sum(1 for c in (ok if cb.link.check_modulus is not None else cs) if c.symbols == winner)
         return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.

@@ -331,3 +331,20 @@ def test_encode_reports_the_per_kind_check_pulses():
     led = json.loads(out)["leds"][0]
     assert led["pulses"] == [6, 6, 9, 7, 10, 13, 6]
     assert led["check_pulses"] == RULE.check_count(led["pulses"]) == 6
+
+
+def test_a_copy_that_failed_its_check_does_not_agree():
+    """Copy 1: a wrong value whose check passes; copy 2: the same wrong data, its check off by one;
+    copy 3: lost. The failed copy must not count as agreement (else min_agree = 2 passes a lie)."""
+    names = messages.mode1_value(CHECKED, "gyroscope", "x", 0.258).per_led[0]
+    wrong = [CHECKED.symbol(n).pulses for n in names]
+    wrong[4] += 1  # another digit: a wrong value
+    good = wrong + [RULE.check_count(wrong)]
+    bad = good[:-1] + [good[-1] % QD + 1]
+    L = CHECKED.link
+    e1 = copy_edges_from_counts(good, 0)
+    e2 = copy_edges_from_counts(bad, int(e1[-1]) - L.t_on + L.t_p + L.G)
+    res = decoder.decode_edges(CHECKED, [np.concatenate([e1, e2])], start_us=-10**6)
+    assert [c.status for c in res.copies] == ["ok", "invalid"]
+    (m,) = res.messages
+    assert m.status == "ok" and m.agree == 1  # one copy: the receiver's min_agree = 2 keeps it from "ok"

@@ -110,3 +110,25 @@ def test_receiver_gives_each_track_its_observation_start():
     starts = [d.start_us for d in rx.decoders.values()]
     window = rx.cfg.detect_window_us + rx.cfg.step_us
     assert starts and all(s is not None and int(e[0]) - window <= s <= int(e[0]) for s in starts)
+
+
+def test_receiver_does_not_count_a_failed_copy_as_agreement():
+    """Two copies of a wrong value: one passes its check, the other has the same data but a failed
+    check. The receiver needs 2 agreeing copies; the failed one is not one of them."""
+    from npulse.protocol import check, timeline
+
+    rule = check.rule_of(CB)
+    names = messages.mode1_value(CB, "gyroscope", "x", 0.258).per_led[0]
+    wrong = [CB.symbol(n).pulses for n in names]
+    wrong[4] += 1
+    good = wrong + [rule.check_count(wrong)]
+    bad = good[:-1] + [good[-1] % CB.link.check_modulus_digit + 1]
+    parts, s = [], 300_000
+    for counts in (good, bad):
+        for p in counts:
+            parts.append(timeline.symbol_pulse_edges(s, p, L.t_p, L.t_on))
+            s += p * L.t_p + L.B
+        s += L.G - L.B
+    got = _decode(np.concatenate(parts))
+    want = tuple(CB.by_pulses[c].name for c in wrong)
+    assert [m.status for m in got if m.symbols == want] == ["incomplete"]

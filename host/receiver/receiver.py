@@ -366,7 +366,8 @@ class Receiver:
         need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
             status, reason = m.status, m.reason
-            support = [c for c in copies if self._carries(c, m.symbols)]
+            support = [c for c in copies if self._carries(c, m.symbols)
+                       and (c.status == "ok" or self.cb.link.check_modulus is None)]  # checked: passed copies only
             agree = max(m.agree, len(support))
             last = (support or copies)[-1].start_us if copies else m.start_us
             pos, pos_us = self._position(tid, last)
