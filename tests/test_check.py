@@ -64,8 +64,19 @@ def test_every_single_pulse_error_is_caught(data):
     bad = list(counts)
     bad[i] += d
     if bad[i] == 0:  # the symbol vanished: its neighbours' gaps merge (a structure error, not a count)
-        bad.pop(i)
-    assert RULE.verify(bad) is not None or len(bad) < len(counts)
+        # only a 1-pulse check symbol can vanish in a message that passes (data symbols of longer
+        # messages have >= 5 pulses, a lone LED_1 leaves only the check). Then the dark after the
+        # copy grows by B + t_p: the gap bands catch it when another copy follows (SPEC.md Sect. 1,
+        # "not covered": at the open end of a transmission only the check, 1 in q, stands against it)
+        assert i == len(counts) - 1 or len(counts) == 2
+        L = CHECKED.link
+        e = copy_edges_from_counts(bad[:i] + bad[i + 1:])
+        nxt = copy_edges_from_counts(counts, int(e[-1]) - L.t_on + L.t_p + L.B + L.t_p + L.G) if i == len(counts) - 1 \
+            else copy_edges_from_counts(counts, int(e[-1]) - L.t_on + L.t_p + L.G)
+        res = decoder.decode_edges(CHECKED, [np.concatenate([e, nxt])], start_us=-10**6)
+        assert res.copies[0].status != "ok", (counts, bad, res.copies)
+        return
+    assert RULE.verify(bad) is not None
     result = decode_one(bad)
     assert result.copies and all(c.status != "ok" for c in result.copies), (counts, bad, result.copies)
 
