@@ -89,8 +89,8 @@ class _Bands:
 
 
 def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
-                 end_us: int | None = None, start_us: int | None = None, auth=None,
-                 replay=None) -> DecodeResult:
+                 end_us: int | None = None, start_us: int | None = None,
+                 start_is_edge: bool = False, auth=None, replay=None) -> DecodeResult:
     """Decode every LED's edges.
 
     ``auth``: an ``auth.Verifier`` (its key) for a codebook with ``link.auth``; without one such a
@@ -101,6 +101,9 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
     ``end_us`` is where observation stopped, ``start_us`` where it began (None: the stream is
     taken to begin and end in a long enough dark). A first copy with less than the symbol-gap band
     of dark after ``start_us`` may have lost its beginning and is ``incomplete`` (SPEC.md, Sect. 5).
+    ``start_is_edge``: ``start_us`` is the last edge seen before these edges (a streaming receiver's
+    previous copy), so the leading dark is known exactly and must fit a copy-boundary class, else
+    the first copy is ``invalid``.
     """
     ecb, timing = effective(cb, scheme)
     result = DecodeResult()
@@ -116,7 +119,7 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
         else:
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=True)
         if start_us is not None and copies and e.size:
-            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us))
+            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us), start_is_edge)
         if ecb.link.auth is not None:  # strip and verify the counter and tag symbols (protocol/auth.py)
             verifier = auth if auth is not None else _auth.Verifier(None)
             if verifier.fingerprint is None:  # the tag covers the codebook's own fingerprint
@@ -131,9 +134,16 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
     return result
 
 
-def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
-    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band."""
+def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int, exact: bool = False) -> DecodedCopy:
+    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band; a dark
+    known ``exact``ly (from a previous edge) must fit the message gap or the transmission gap."""
     bands = _Bands.of(cb)
+    if exact:
+        fits = abs(dark - (bands.t_off + bands.G)) <= bands.j2 or dark >= bands.t_off + bands.G_T - bands.j2
+        if fits:
+            return first
+        why = f"gap {dark} µs before the copy at {first.start_us} µs fits no copy-boundary class"
+        return replace(first, status=INVALID, reason="; ".join(r for r in (first.reason, why) if r))
     limit = bands.t_off + bands.B + bands.j2
     if dark > limit or first.status == INVALID:
         return first
@@ -143,10 +153,10 @@ def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
 
 def _checked(cb: Codebook, counts: list[int], reasons: list[str]) -> list[int]:
     """The data counts of a copy; with the checked framing, strips and verifies the check symbol."""
-    q = cb.link.check_modulus
-    if q is None:
+    rule = check.rule_of(cb)
+    if rule is None:
         return counts
-    why = check.verify(counts, q)
+    why = rule.verify(counts)
     if why:
         reasons.append(why)
     return counts[:-1] if len(counts) >= 2 else counts
@@ -357,7 +367,10 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
         tally = Counter((c.symbols, c.counter) for c in ok)  # counter: None unless authenticated
         best = max(tally.values())
         winner, counter = next((c.symbols, c.counter) for c in ok if tally[(c.symbols, c.counter)] == best)
-        agree = sum(1 for c in cs if c.symbols == winner and c.counter == counter)
+        # checked framing: only copies that passed their check agree (a failed copy with the same data
+        # symbols is no evidence: its check says something in it is wrong)
+        agree = sum(1 for c in (ok if cb.link.check_modulus is not None else cs)
+                    if c.symbols == winner and c.counter == counter)
         return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, counter=counter)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.

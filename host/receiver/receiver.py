@@ -351,8 +351,11 @@ class Receiver:
             prof["detect"] += t2 - t1
         # track
         tracks = self.tracker.update(clusters, mid)
+        # a new track's edges reach back over the detection window's earlier steps (PulseStage):
+        # its observation began at the first of them (bounded gaps, stream_decode)
+        observed_from = end - cfg.step_us * (1 + len(self.pulses.prev))
         for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
-            self._row(tr.id)
+            self._row(tr.id, observed_from)
             self.track_obj[tr.id] = tr
         if prof is not None:
             t3 = time.perf_counter()
@@ -379,13 +382,13 @@ class Receiver:
             prof["vote"] += time.perf_counter() - t6
         return out
 
-    def _row(self, tid: int) -> int:
+    def _row(self, tid: int, observed_from: int | None = None) -> int:
         row = self.pulses.rows.get(tid)
         if row is None:
             if self.pulses.full():
                 self._compact()
             row = self.pulses.add_row(tid)
-            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme, self.auth)
+            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme, self.auth, start_us=observed_from)
         return row
 
     def _compact(self) -> None:
@@ -446,7 +449,8 @@ class Receiver:
         need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
             status, reason = m.status, m.reason
-            support = [c for c in copies if self._carries(c, m.symbols)]
+            support = [c for c in copies if self._carries(c, m.symbols)
+                       and (c.status == "ok" or self.cb.link.check_modulus is None)]  # checked: passed copies only
             agree = max(m.agree, len(support))
             last = (support or copies)[-1].start_us if copies else m.start_us
             pos, pos_us = self._position(tid, last)

@@ -38,6 +38,12 @@ constexpr uint8_t kAuthTagBits = 0;
 constexpr uint8_t kAuthCounterBits = 0;
 constexpr uint8_t kAuthBitsPerSymbol = 0;
 
+// per-kind modulus (SPEC.md 1): q_d, 0 = q for every copy; else a copy with a digit symbol (pulse
+// count kDigitPulsesMin..kDigitPulsesMax) uses q_d instead of q
+constexpr uint8_t kCheckModulusDigit = 0;
+constexpr uint8_t kDigitPulsesMin = 5;
+constexpr uint8_t kDigitPulsesMax = 14;
+
 enum Symbol : uint8_t {
   SYM_LED_1 = 0,
   SYM_LED_2 = 1,
