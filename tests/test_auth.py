@@ -30,10 +30,11 @@ def _decode(edges, key=KEY, **kw):
 
 
 def test_paper_codebooks_keep_their_fingerprints():
-    # the option is fingerprinted only when present: paper-90 and paper-90-checked are unchanged
+    # the option is fingerprinted only when present: paper-90 and paper-90-checked (with its per-kind
+    # modulus, issue 13) are as they are without it
     assert load_codebook(ROOT / "codebooks" / "paper-90.yaml").fingerprint == "cd0160714ff9cd85"
-    assert load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml").fingerprint == "c02c856b2b415372"
-    assert CB.fingerprint not in ("cd0160714ff9cd85", "c02c856b2b415372")
+    assert load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml").fingerprint == "ceae1143ca47396d"
+    assert CB.fingerprint not in ("cd0160714ff9cd85", "ceae1143ca47396d")
     assert A == auth.AuthParams(24, 24, 3) and A.symbols == 16
 
 
