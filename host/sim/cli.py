@@ -49,9 +49,9 @@ def register(sub) -> None:
 
 
 def _preset_names() -> list[str]:
-    from .presets import PRESETS
+    from .presets import preset_names
 
-    return list(PRESETS)
+    return preset_names()
 
 
 def cmd_simulate(args) -> int:

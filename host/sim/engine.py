@@ -31,13 +31,14 @@ from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.protocol.timeline import build_timeline, read_edges_csv
 
 from . import lighting as lt
+from .airframe import blade_gap_px, pixel_coverage, signed_distance_px
 from .errors import SimError
 from .optics import Camera, lambertian, point_source_scale
 from .pixel import time_argsort
 from .props import prop_events
 from .scenarios import Scenario, get_scenario, schedule
 from .scene import HoverMotion, Propellers, R_LEVEL, Rig, StaticRig, kite_leds, panel_leds
-from .presets import apply_preset
+from .presets import RANDOM, RANDOM_RANGES, apply_preset, preset_overrides
 from .sensor import Sensor, SensorParams, seed_material
 
 DEFAULT_SLICE_US = 10_000
@@ -118,14 +119,23 @@ class World:
         cam = Camera(scn.lens_mm, scn.f_number, scn.k1, scn.k2)
         self.cam = cam
         self.psf = scn.psf
-        # the scenario's biases, then the named preset on top (presets.py)
-        sp = apply_preset(SensorParams().with_(**dict(scn.sensor)), sensor_preset)
-        self.sensor_preset = sensor_preset
+        # the scenario's biases, then the named preset on top (presets.py); without one the
+        # scenario's own default preset (None for all but the issue-12 scenarios)
+        preset = sensor_preset if sensor_preset is not None else scn.sensor_preset
+        self.sensor_drawn = None
+        if preset == RANDOM:  # drawn from its own stream: scene and messages as without it
+            rng_p = np.random.default_rng(np.random.SeedSequence(self.base_seed + [0x5E45]))
+            self.sensor_drawn = preset_overrides(RANDOM, rng_p)
+            sp = SensorParams().with_(**dict(scn.sensor)).with_(**self.sensor_drawn)
+        else:
+            sp = apply_preset(SensorParams().with_(**dict(scn.sensor)), preset)
+        self.sensor_preset = preset
         self.sp = sp
         self.sensor = Sensor(sp, cam.width, cam.height, np.random.default_rng(s_sensor), hash_seed)
 
         rng = np.random.default_rng(s_scene)
         self.altitude_m = None
+        self.frame = None
         if scn.rig == "panel":
             off = rng.uniform(-0.03, 0.03, 2)
             motion = StaticRig(np.array([off[0], off[1], scn.distance_m]), R_LEVEL.copy())
@@ -135,8 +145,15 @@ class World:
             self.altitude_m = float(rng.uniform(*scn.altitude_m))
             motion = HoverMotion.draw(rng, self.altitude_m, scn.drift_m, 0.4, scn.yaw_rate_dps, 2.0,
                                       scn.vib_mm, scn.vib_deg, (20.0, 60.0))
-            leds = kite_leds() + np.array([0.0, 0.0, 0.15])
-            props = Propellers.hexarotor(rng, blade_contrast=scn.blade_contrast) if scn.props else None
+            if scn.frame is None:
+                leds = kite_leds() + np.array([0.0, 0.0, 0.15])
+                props = Propellers.hexarotor(rng, blade_contrast=scn.blade_contrast) if scn.props else None
+            else:  # issue 12: LEDs on a dark airframe (airframe.py)
+                self.frame = scn.frame
+                leds = scn.frame.led_positions()
+                props = (Propellers.hexarotor(rng, arm_m=scn.frame.arm_m, z_m=scn.frame.rotor_z_m,
+                                              radius_m=scn.frame.rotor_r_m, blade_contrast=scn.blade_contrast)
+                         if scn.props else None)
         else:  # pragma: no cover - scenarios are validated at definition
             raise SimError(f"unknown rig {scn.rig!r}")
         self.rig = Rig(leds, np.array([0.0, 0.0, 1.0]), motion, scn.led_cd, props)
@@ -158,7 +175,7 @@ class World:
                                                sp.tau_fo_us, sp.jitter_us, sp.jitter_ref_cd,
                                                sp.jitter_max_us, rng_l)
         self.rayx = self.rayy = None
-        if props is not None:
+        if props is not None or self.frame is not None:
             v, u = np.mgrid[0:cam.height, 0:cam.width]
             self.rayx, self.rayy = cam.undistort(u.ravel(), v.ravel())
 
@@ -178,6 +195,8 @@ class World:
         self.t_on_us = float(self.cb.link.t_on)
         self.level_bw = 0.05 * sp.k_pr_s * min(sp.theta_on, sp.theta_off) / (self.t_on_us * 1e-6)
         self.relax = np.zeros(0, dtype=np.int64)
+        # the frame: the luminance each pixel's state last followed (sky until first simulated)
+        self.frame_I = self.bg.copy() if self.frame is not None else None
         self._static_cache = None
         self.counts = dict.fromkeys(SOURCES, 0)
 
@@ -189,7 +208,57 @@ class World:
         dist = np.linalg.norm(pts, axis=2)
         scale = point_source_scale(self.rig.led_cd * lambertian(cos_emit), dist, cosf, self.cam)
         scale = np.where(pts[..., 2] > 0, scale, 0.0)
+        if self.frame is not None:  # hooded LEDs: the visible part of the emitter
+            R, C = self.rig.motion.pose(tm_us * 1e-6)
+            scale = scale * self.frame.visible_fraction(R, C, pts)
         return uv, scale
+
+    # -- the airframe (issue 12) -----------------------------------------------------------------
+
+    FRAME_BAND_PX = 3.0  # pixels this close to the outline (at the slice's middle) may change
+    FRAME_TOL = 0.01  # log-luminance change that puts a pixel into the simulated set
+
+    def _frame_candidates(self, t0: int, t1: int) -> np.ndarray:
+        """Pixels whose frame coverage may change in [t0, t1) or differs from what they follow."""
+        fr, cam = self.frame, self.cam
+        W, H = cam.width, cam.height
+        R, C = self.rig.motion.pose(np.array([(t0 + t1) * 0.5e-6]))
+        R, C = R[0], C[0]
+        a = np.linspace(0, 2 * math.pi, 24, endpoint=False)
+        rr = fr.arm_m + fr.motor_r_m
+        ring = np.column_stack((rr * np.cos(a), rr * np.sin(a), np.full(a.size, fr.frame_z_m)))
+        pc = C[None, :] + ring @ R.T
+        if np.any(pc[:, 2] <= 0.05):
+            return np.zeros(0, np.int64)
+        uv, _ = cam.project(pc)
+        m = self.FRAME_BAND_PX + 2
+        u0 = max(0, int(math.floor(uv[:, 0].min() - m)))
+        u1 = min(W - 1, int(math.ceil(uv[:, 0].max() + m)))
+        v0 = max(0, int(math.floor(uv[:, 1].min() - m)))
+        v1 = min(H - 1, int(math.ceil(uv[:, 1].max() + m)))
+        if u1 < u0 or v1 < v0:
+            return np.zeros(0, np.int64)
+        vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
+        pix = (vv * W + uu).ravel()
+        sd = signed_distance_px(fr, self.rayx[pix], self.rayy[pix], R, C, cam.f_px)
+        cov = np.clip(0.5 - sd, 0.0, 1.0)
+        lvl = self.bg[pix] * (1.0 - cov * (1.0 - fr.contrast))
+        changed = np.abs(np.log(lvl + self.sp.dark_cd) - np.log(self.frame_I[pix] + self.sp.dark_cd)) > self.FRAME_TOL
+        return pix[(np.abs(sd) < self.FRAME_BAND_PX) | changed]
+
+    def _frame_coverage(self, idx: np.ndarray, tm_us: np.ndarray) -> np.ndarray:
+        """(len(idx), M) coverage of pixels ``idx`` by the frame at the motion steps ``tm_us``."""
+        R, C = self.rig.motion.pose(tm_us * 1e-6)
+        cov = np.empty((idx.size, tm_us.size))
+        rx, ry = self.rayx[idx], self.rayy[idx]
+        for m in range(tm_us.size):
+            cov[:, m] = pixel_coverage(self.frame, rx, ry, R[m], C[m], self.cam.f_px)
+        return cov
+
+    def _frame_occluder(self, R: np.ndarray, C: np.ndarray):
+        """Coverage of given pixels by the frame at pose (R, C): what hides the blades (props.py)."""
+        fr = self.frame
+        return lambda pix: (pixel_coverage(fr, self.rayx[pix], self.rayy[pix], R, C, self.cam.f_px), fr.contrast)
 
     def _footprint(self, uv: np.ndarray, scale: np.ndarray, active: np.ndarray):
         W, H = self.cam.width, self.cam.height
@@ -237,7 +306,7 @@ class World:
             if e.size:
                 i0 = np.searchsorted(e, t0, side="right")
                 active[k] = (i0 % 2 == 1) or (i0 < e.size and e[i0] < t1)
-        if not active.any() and not self.relax.size:
+        if self.frame is None and not active.any() and not self.relax.size:
             return None
         if self.static:
             M = 1
@@ -251,6 +320,16 @@ class World:
             step = (t1 - t0) / M
             uv, scale = self._led_geometry(t0 + (np.arange(M) + 0.5) * step)
         idx, amp = self._footprint(uv, scale, active)
+        frame_cov = None
+        if self.frame is not None:
+            # the frame as one more always-on source of negative light: I = sky (1 - cov (1 - c)),
+            # the state starting from the slice's first step (activation at that level)
+            idx_f = np.union1d(idx, self._frame_candidates(t0, t1))
+            if idx_f.size != idx.size:
+                a2 = np.zeros((idx_f.size, self.P, M))
+                a2[np.searchsorted(idx_f, idx)] = amp
+                idx, amp = idx_f, a2
+            frame_cov = self._frame_coverage(idx, t0 + (np.arange(M) + 0.5) * step)
         if not idx.size:
             self.relax = idx
             return None
@@ -267,8 +346,16 @@ class World:
         for k in np.flatnonzero(active):
             lv[:, k] = np.searchsorted(self.edges[k], starts, side="right") % 2
         bg = self.bg[idx]
+        bg_end = bg
+        if frame_cov is not None:
+            dark = bg * (1.0 - self.frame.contrast)
+            amp = np.concatenate((amp, (dark[:, None] * (frame_cov[:, :1] - frame_cov))[:, None, :]), axis=1)
+            lv = np.concatenate((lv, np.ones((lv.shape[0], 1))), axis=1)
+            bg_end = bg - dark * frame_cov[:, -1]
+            bg = bg - dark * frame_cov[:, 0]
+            self.frame_I[idx] = bg_end
         pix, t, p = self.sensor.run(idx, bg, amp, bt, piece_m, lv)
-        self.relax = self.sensor.still_relaxing(idx, bg)
+        self.relax = self.sensor.still_relaxing(idx, bg_end)
         return pix, t, p
 
     # -- the whole slice ---------------------------------------------------------------------
@@ -287,8 +374,9 @@ class World:
             parts.append((2, lt.flicker_events(self.flicker, t0, t1, self.sp.latency_us, rng)))
         if self.rig.props is not None:
             R, C = self.rig.motion.pose(np.array([(t0 + t1) * 0.5e-6]))
+            occl = self._frame_occluder(R[0], C[0]) if self.frame is not None else None
             parts.append((3, prop_events(self.rig.props, R[0], C[0], self.cam, self.rayx, self.rayy,
-                                         self.bg, self.sensor, t0, t1, rng)))
+                                         self.bg, self.sensor, t0, t1, rng, occluder=occl)))
         pix = np.concatenate([q[0] for _, q in parts])
         t = np.floor(np.concatenate([q[1] for _, q in parts])).astype(np.int64)
         p = np.concatenate([q[2] for _, q in parts]).astype(np.int8)
@@ -358,6 +446,7 @@ class World:
                                 "symbols": list(c.symbols)} for c in copies],
                 })
         props = self.rig.props
+        extra_samples, leds_extra = self._hard_truth(ts, R, C, pts, uv, inside)
         return {
             "npulse_sim_truth": TRUTH_SCHEMA,
             "scenario": scn.name,
@@ -370,6 +459,8 @@ class World:
             "psf": self.psf.__dict__.copy(),
             "sensor": self.sp.to_dict(),
             "sensor_preset": self.sensor_preset,
+            **({"sensor_drawn": self.sensor_drawn, "sensor_ranges": {k: list(v) for k, v in RANDOM_RANGES.items()}}
+               if self.sensor_drawn is not None else {}),
             "lighting": scn.lighting.to_dict(),
             "scenario_params": scn.to_dict(),
             "codebook": {"name": self.cb.name, "fingerprint": self.cb.fingerprint,
@@ -381,7 +472,9 @@ class World:
             "leds": {"count": self.P, "body_m": np.round(self.rig.leds_body, 6).tolist(),
                      "normal_body": self.rig.normal_body.tolist(), "intensity_cd": self.rig.led_cd,
                      "geometry": "lab panel 12 x 11 cm" if scn.rig == "panel"
-                     else "kite, diagonals 56 x 30 cm, 15 cm under the body centre"},
+                     else "kite, diagonals 56 x 30 cm, 15 cm under the body centre" if self.frame is None
+                     else "on the airframe (see airframe.mounts)", **leds_extra},
+            "airframe": self.frame.describe() if self.frame is not None else None,
             "rig": {"kind": scn.rig, "altitude_m": self.altitude_m, "motion": self.rig.motion.describe(),
                     "frames": "camera: x right, y down, z optical axis; body: x fwd, y right, z down; "
                               "camera point = position + R @ body point; R = diag(1,-1,-1) Rz(yaw) Ry(pitch) Rx(roll)"},
@@ -396,12 +489,36 @@ class World:
                 "position_m": np.round(C, 5).tolist(),
                 "rpy_rad": np.round(rpy, 6).tolist(),
                 "R_body_to_camera": np.round(R, 6).tolist(),
+                **extra_samples,
             },
             "flicker": None if self.flicker is None else {
                 "freq_hz": self.flicker.freq_hz, "active_pixels": self.flicker.active_pixels,
                 "events_per_cycle": self.flicker.events_per_cycle},
             "event_counts": dict(self.counts),
         }
+
+
+    def _hard_truth(self, ts, R, C, pts, uv, inside):
+        """Issue-12 truth: per sample and LED the blade-tip distance in the image (``led_blade_px``,
+        airframe.blade_gap_px; rigs with propellers) and the hooded LEDs' visible fraction
+        (``led_visible``, airframe); per LED a summary of the distance while in the image."""
+        samples, leds = {}, {}
+        if self.rig.props is not None:
+            gap = blade_gap_px(self.cam, self.rig.props, R, C, uv)
+            samples["led_blade_px"] = np.round(gap, 3).tolist()
+            summ = []
+            for k in range(self.P):
+                g = gap[inside[:, k].astype(bool), k]
+                summ.append(None if not g.size else {"min": round(float(g.min()), 3),
+                                                      "median": round(float(np.median(g)), 3),
+                                                      "max": round(float(g.max()), 3)})
+            leds["blade_px"] = summ
+            leds["blade_px_rule"] = ("image distance from the LED to the nearest point a blade sweeps "
+                                     "(projected hub..tip annulus of every rotor; 0: a blade passes over it)")
+        if self.frame is not None:
+            samples["led_visible"] = np.round(self.frame.visible_fraction(R, C, pts), 4).tolist()
+            leds["mounts"] = [m.to_dict() for m in self.frame.mounts]
+        return samples, leds
 
 
 def iter_simulate(scenario, seed: int = 0, duration_s=None, edges=None, slice_us: int = DEFAULT_SLICE_US,

@@ -21,6 +21,11 @@ Values and where they come from (host/sim/README.md, CALIBRATION.md "Sensor pres
 | ``fast`` | 1 µs | 41 µs | 2e-3 | 0.25 | tau_fo and k_pr: grid fit to the EVK4 rows 500 Hz - 30 kHz |
 | ``imx636-fast`` | same as ``fast`` | | | | alias |
 | ``imx636-bench-100khz`` | 1 µs | 1.6 µs | 2e-3 | 0.25 | bench note "follows to ~100 kHz": NOT calibrated |
+| ``random`` | 10-500 µs | 25-80 µs | 1e-3-4e-3 | 0.2-0.5 | drawn per run (``RANDOM_RANGES``, seeded by the run) |
+
+``random`` is not one bias setting but a draw from the range real IMX636 bias settings span
+(``draw_random``): the engine draws it from the run's seed (its own stream, so the scene and the
+messages are the same as without it) and the truth records the drawn values (``sensor_drawn``).
 """
 
 from __future__ import annotations
@@ -62,20 +67,64 @@ PRESETS["imx636-bench-100khz"] = ("uncalibrated what-if: fast, with the front en
                                   {**PRESETS["fast"][1], "tau_fo_us": BENCH_TAU_FO_US})
 
 
+RANDOM = "random"
+# The ``random`` preset's ranges: field -> (low, high, "lin" | "log"). Why each (host/sim/README.md,
+# "Randomised sensor"): thresholds 0.2-0.5 span the IMX636 bias_diff_on/off settings from v2e's 0.2
+# to beyond the paper's low-noise 0.4, drawn apart for ON and OFF (two biases); mismatch sigma
+# 0.02-0.06 (v2e 0.03 default, 0.05 "noisy"); refractory 10-500 µs (bias_refr: our fitted 10 µs to
+# v2e's 0.5 ms); front end 25-80 µs (bias_fo: the EVK4 fit 41 µs pins it to +-25 %, the bias moves
+# it about 2x either way) and photoreceptor k 1e-3-4e-3 (bias_pr, 2x either way of the fit); leak
+# 0.01-0.5 Hz (v2e 0.01 default, 0.1 noisy; IMX636 datasheet-level dark rates) and shot noise
+# 0.01-0.2 Hz before the scene's shot_scale (v2e 0.001 default, 5 Hz "noisy" in the dark: an
+# overcast sky is bright, so the low end). Log-uniform where the range spans a factor > 3.
+RANDOM_RANGES: dict[str, tuple[float, float, str]] = {
+    "theta_on": (0.2, 0.5, "lin"),
+    "theta_off": (0.2, 0.5, "lin"),
+    "theta_sigma": (0.02, 0.06, "lin"),
+    "refractory_us": (10.0, 500.0, "log"),
+    "tau_fo_us": (25.0, 80.0, "log"),
+    "k_pr_s": (1e-3, 4e-3, "log"),
+    "leak_rate_hz": (0.01, 0.5, "log"),
+    "shot_rate_hz": (0.01, 0.2, "log"),
+}
+
+
+def draw_random(rng) -> dict:
+    """One draw of the ``random`` preset: ``SensorParams`` overrides (a numpy Generator, fixed order)."""
+    import math
+
+    out = {}
+    for k, (lo, hi, kind) in RANDOM_RANGES.items():
+        u = float(rng.random())
+        v = lo + (hi - lo) * u if kind == "lin" else math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * u)
+        out[k] = float(round(v, 6 if k != "k_pr_s" else 9))
+    return out
+
+
 def list_presets() -> list[tuple[str, str]]:
-    return [(k, v[0]) for k, v in PRESETS.items()]
+    return [(k, v[0]) for k, v in PRESETS.items()] + [
+        (RANDOM, "drawn per run from the ranges of real bias settings (seeded by the run, recorded in the truth)")]
 
 
-def preset_overrides(name: str) -> dict:
-    """The ``SensorParams`` overrides of preset ``name``; ``SimError`` naming the presets when unknown."""
+def preset_names() -> list[str]:
+    return list(PRESETS) + [RANDOM]
+
+
+def preset_overrides(name: str, rng=None) -> dict:
+    """The ``SensorParams`` overrides of preset ``name``; ``SimError`` naming the presets when unknown.
+    ``random`` draws from ``rng`` (a numpy Generator); without one it only checks the name ({})."""
+    if name == RANDOM:
+        return draw_random(rng) if rng is not None else {}
     try:
         return dict(PRESETS[name][1])
     except KeyError:
-        raise SimError(f"unknown sensor preset {name!r}; presets: {', '.join(PRESETS)}") from None
+        raise SimError(f"unknown sensor preset {name!r}; presets: {', '.join(preset_names())}") from None
 
 
-def apply_preset(params: SensorParams, name: str | None) -> SensorParams:
-    """``params`` with preset ``name`` applied on top (``None``: unchanged)."""
+def apply_preset(params: SensorParams, name: str | None, rng=None) -> SensorParams:
+    """``params`` with preset ``name`` applied on top (``None``: unchanged). ``random`` needs ``rng``."""
     if name is None:
         return params
-    return params.with_(**preset_overrides(name))
+    if name == RANDOM and rng is None:
+        raise SimError("the random sensor preset is drawn per run: it needs the run's generator")
+    return params.with_(**preset_overrides(name, rng))

@@ -135,18 +135,33 @@ def crossing_events(pix, entry, D, tau, dwell, th_off, th_on, sig, u0, seeds, la
 
 def prop_events(props: Propellers, R: np.ndarray, C: np.ndarray, cam: Camera, rayx: np.ndarray,
                 rayy: np.ndarray, bg: np.ndarray, sensor: Sensor, t0_us: float, t1_us: float,
-                rng: np.random.Generator):
-    """Blade events whose blade entry lies in [t0, t1) (pose R, C held over the slice)."""
+                rng: np.random.Generator, occluder=None):
+    """Blade events whose blade entry lies in [t0, t1) (pose R, C held over the slice).
+
+    ``occluder`` (issue 12, the dark airframe between the camera and the rotors): a function of
+    pixel indices -> (coverage fraction b, frame/sky contrast c). A pixel sees the sky on 1 - b of
+    its area and the frame on b: wholly covered pixels (b > 0.999) see no blade; else the blade
+    hides part of the sky only, so the dip is ``-ln(1 - cov (1 - contrast) (1 - b) / (1 - b + b c))``
+    and the pixel's luminance (its time constant) is ``sky (1 - b (1 - c))``."""
     p = sensor.p
     psi, rate = props.phase(t0_us * 1e-6)
     dt = (t1_us - t0_us) * 1e-6
-    cols = {k: [] for k in ("pix", "entry", "D", "tau", "dwell")}
+    cols = {k: [] for k in ("pix", "entry", "D", "tau", "dwell", "lum")}
     for j in range(props.centers.shape[0]):
         c = C + R @ props.centers[j]
         hit = disc_pixels(cam, rayx, rayy, c, R[:, 0], R[:, 1], R[:, 2], props.radius_m, props.hub_m)
         if hit is None or not hit[0].size:
             continue
         pix, r, phi, lam = hit
+        share = None
+        if occluder is not None:
+            b, cfr = occluder(pix)
+            keep = b <= 0.999
+            pix, r, phi, lam, b = pix[keep], r[keep], phi[keep], lam[keep], b[keep]
+            if not pix.size:
+                continue
+            share = (1.0 - b) / (1.0 - b + b * cfr)
+            lum = bg[pix] * (1.0 - b * (1.0 - cfr))
         omega = 2 * math.pi * rate[j]
         period = 1.0 / (props.blades * rate[j])
         ds = lam / cam.f_px
@@ -162,17 +177,22 @@ def prop_events(props: Propellers, R: np.ndarray, C: np.ndarray, cam: Camera, ra
         ii = np.repeat(np.arange(pix.size), cnt)
         k = np.arange(tot) - np.repeat(np.cumsum(cnt) - cnt, cnt)
         P = pix[ii]
-        I = bg[P] + p.dark_cd
+        if share is None:
+            I = bg[P] + p.dark_cd
+            cols["D"].append(-np.log1p(-cov[ii] * (1.0 - props.blade_contrast)))
+        else:
+            I = lum[ii] + p.dark_cd
+            cols["D"].append(-np.log1p(-cov[ii] * (1.0 - props.blade_contrast) * share[ii]))
+        cols["lum"].append(I)
         cols["pix"].append(P)
         cols["entry"].append(t0_us + (first[ii] + k * period) * 1e6)
-        cols["D"].append(-np.log1p(-cov[ii] * (1.0 - props.blade_contrast)))
         cols["tau"].append(p.tau_fo_us + p.k_pr_s * 1e6 / I)
         cols["dwell"].append(dwell[ii] * 1e6)
     if not cols["pix"]:
         return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int8)
     P = np.concatenate(cols["pix"])
     n = P.size
-    I = bg[P] + p.dark_cd
+    I = np.concatenate(cols["lum"])
     sig = np.minimum(p.jitter_max_us, p.jitter_us * np.sqrt(p.jitter_ref_cd / I))
     args = (P, np.concatenate(cols["entry"]), np.concatenate(cols["D"]), np.concatenate(cols["tau"]),
             np.concatenate(cols["dwell"]), sensor.th_off[P], sensor.th_on[P], sig, rng.random(n),
