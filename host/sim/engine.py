@@ -44,7 +44,7 @@ from .sensor import Sensor, SensorParams, seed_material
 DEFAULT_SLICE_US = 10_000
 TRUTH_DT_US = 10_000
 TRUTH_SCHEMA = 1
-SOURCES = ("led", "noise", "flicker", "props")
+SOURCES = ("led", "noise", "flicker", "props", "frame")  # "frame": airframe edges (issue 12), only with one
 
 
 @dataclass
@@ -198,7 +198,7 @@ class World:
         # the frame: the luminance each pixel's state last followed (sky until first simulated)
         self.frame_I = self.bg.copy() if self.frame is not None else None
         self._static_cache = None
-        self.counts = dict.fromkeys(SOURCES, 0)
+        self.counts = dict.fromkeys(SOURCES if self.frame is not None else SOURCES[:4], 0)
 
     # -- the LED stage -----------------------------------------------------------------------
 
@@ -356,6 +356,9 @@ class World:
             self.frame_I[idx] = bg_end
         pix, t, p = self.sensor.run(idx, bg, amp, bt, piece_m, lv)
         self.relax = self.sensor.still_relaxing(idx, bg_end)
+        if frame_cov is not None:  # events of pixels no LED reaches are the frame's
+            lit = idx[np.any(amp[:, :self.P, :] > 0, axis=(1, 2))]
+            return pix, t, p, np.where(np.isin(pix, lit), 0, 4).astype(np.int8)
         return pix, t, p
 
     # -- the whole slice ---------------------------------------------------------------------
@@ -366,7 +369,11 @@ class World:
     def _slice(self, t0: int, t1: int):
         parts = []
         r = self._led_stage(t0, t1)
-        if r is not None:
+        if r is not None and len(r) == 4:
+            fr = r[3] == 4
+            parts.append((0, (r[0][~fr], r[1][~fr], r[2][~fr])))
+            parts.append((4, (r[0][fr], r[1][fr], r[2][fr])))
+        elif r is not None:
             parts.append((0, r))
         rng = self._slice_rng(t0 // self.slice_us)
         parts.append((1, self.sensor.noise(t0, t1, rng, self.scn.lighting.shot_scale)))
@@ -386,7 +393,7 @@ class World:
     def iter_events(self, with_source: bool = False):
         """Yield time-ordered EVENT_DTYPE chunks (one per slice that has events); with
         ``with_source``, (chunk, source) pairs where source indexes SOURCES (led, noise,
-        flicker, props)."""
+        flicker, props, frame)."""
         W = self.cam.width
         pend = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int8), np.zeros(0, np.int8))
         T = self.duration_us
@@ -412,7 +419,8 @@ class World:
                 ev["p"] = p[:n_out]
                 c = np.bincount(src[:n_out], minlength=len(SOURCES))
                 for i, s in enumerate(SOURCES):
-                    self.counts[s] += int(c[i])
+                    if s in self.counts:
+                        self.counts[s] += int(c[i])
                 yield (ev, src[:n_out].copy()) if with_source else ev
 
     # -- ground truth ------------------------------------------------------------------------

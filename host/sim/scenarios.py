@@ -144,19 +144,22 @@ SCENARIOS: dict[str, Scenario] = _build()
 # The centre frame's rim LEDs sit in hoods (15 mm deep, 1.8 mm opening over a 1.5 mm emitter): whole
 # when seen straight from below, partly hidden at the tilts and offsets of a hover (airframe.py).
 _HOOD = {"recess_m": 0.015, "aperture_m": 0.0018}
-# Near props: LEDs 1 and 3 under arms 0 and 3, 10 and 13 mm inside the blade-tip radius (at 17-24 m,
-# 1 px = 5-7 mm: the tips pass 1-3 px beside them); LEDs 2 and 4 on the rim of the centre frame.
-NEAR_PROPS_MOUNTS = (Mount("arm", 0, gap_m=0.010), Mount("edge", angle_deg=120.0, **_HOOD),
-                     Mount("arm", 3, gap_m=0.013), Mount("edge", angle_deg=0.0, **_HOOD))
+# Near props: LEDs 1 and 3 under arms 0 and 3, 12 mm nearer the centre than the blade-tip circle (at
+# 18-23 m, 1 px = 5.5-7 mm: the tips pass 1-3 px beside them, 1.06-2.88 px over seeds 1000-1019 and
+# every 20 ms: tilt and perspective move it, so the rotor plane sits only 3 cm above the arms, the LEDs
+# 1 cm under them: a low motor); LEDs 2 and 4 on the rim of the centre frame.
+NEAR_PROPS_MOUNTS = (Mount("arm", 0, gap_m=0.012), Mount("edge", angle_deg=120.0, **_HOOD),
+                     Mount("arm", 3, gap_m=0.012), Mount("edge", angle_deg=0.0, **_HOOD))
+NEAR_PROPS_FRAME = Airframe(NEAR_PROPS_MOUNTS, rotor_z_m=-0.03, led_dz_m=0.01)
 # Body: LEDs 1 and 3 on the rim (hooded), 2 and 4 under arms 1 and 4 near the centre frame, 0.10 m
 # inside the tip radius (>= 13 px at 15-25 m).
 BODY_MOUNTS = (Mount("edge", angle_deg=0.0, **_HOOD), Mount("arm", 1, gap_m=0.10),
                Mount("edge", angle_deg=180.0, **_HOOD), Mount("arm", 4, gap_m=0.10))
 
 
-def _hard(name, desc, mode, mounts, altitude_m, sensor=UAV_SENSOR, preset=None) -> Scenario:
+def _hard(name, desc, mode, frame, altitude_m, sensor=UAV_SENSOR, preset=None) -> Scenario:
     # 6 s: two online readings (0.2, 3.2 s) and two offline messages (mode 3: four ID transmissions)
-    return replace(_uav(name, desc, mode), frame=Airframe(mounts), altitude_m=altitude_m, sensor=sensor,
+    return replace(_uav(name, desc, mode), frame=frame, altitude_m=altitude_m, sensor=sensor,
                    sensor_preset=preset, duration_s=6.0)
 
 
@@ -164,13 +167,13 @@ def _hard_scenarios() -> dict[str, Scenario]:
     out = {}
     for m in (1, 2, 3):
         out[f"uav-mode{m}-near-props"] = _hard(
-            f"uav-mode{m}-near-props", f"hexarotor at 17-24 m with a dark frame; LEDs under two arms with the "
+            f"uav-mode{m}-near-props", f"hexarotor at 18-23 m with a dark frame; LEDs under two arms with the "
             f"blade tips 1-3 px away and on the frame's rim; randomised sensor; mode {m}", m,
-            NEAR_PROPS_MOUNTS, (17.0, 24.0), preset="random")
+            NEAR_PROPS_FRAME, (18.0, 23.0), preset="random")
     out["uav-mode2-body"] = _hard(
         "uav-mode2-body", "hexarotor at 15-25 m with a dark frame and arms (occluding, edges moving with "
         "vibration and yaw); LEDs on the rim (hooded) and under the arms, blade tips >= 10 px away; mode 2", 2,
-        BODY_MOUNTS, (15.0, 25.0))
+        Airframe(BODY_MOUNTS), (15.0, 25.0))
     return out
 
 
