@@ -10,7 +10,9 @@ Rules (units: metres in the body frame, pixels in the image):
   It sits between the camera and the rotors, so it hides the blades behind it (props.py).
 - A LED mount is one of ``motor`` (on the underside of motor ``index``: the blades sweep round it),
   ``arm`` (under arm ``index``, ``gap_m`` nearer the centre than where the blade-tip circle crosses
-  the arm: the tips pass ``gap_m`` beside the LED, in the body plane), ``edge`` (on the rim of the centre frame at
+  the arm: the tips pass ``gap_m`` beside the LED, in the body plane; ``side_m`` off the arm's axis,
+  to the right seen from above: a LED on the axis has the arm between it and the nearest blade
+  tips), ``edge`` (on the rim of the centre frame at
   ``angle_deg``). The LED sits ``led_dz_m`` below the frame plane and faces down.
 - A mount may recess its LED in a hood: the emitter (a disc of radius ``EMITTER_R_M``) sits
   ``recess_m`` behind a round opening of radius ``aperture_m`` in the frame's dark shell. Seen at
@@ -19,8 +21,9 @@ Rules (units: metres in the body frame, pixels in the image):
   emitter's area (``visible_fraction``). Level and under the camera the LED is whole; tilted (or off
   the optical axis) it is partly occluded.
 - The blade-tip distance of a LED (``blade_gap_px``) is the image distance from the LED's image to
-  the nearest point any blade sweeps (the projected annulus hub..tip of every rotor): 0 when a blade
-  passes over the LED's pixel, the tip's distance when the LED is outside every disc.
+  the nearest point any blade sweeps that the camera sees (the projected annulus hub..tip of every
+  rotor, less what the frame hides): 0 when a blade passes over the LED's pixel, the tip's distance
+  when the LED is outside every disc.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ class Mount:
     index: int = 0  # motor / arm number (arm j at 30 + 60 j degrees from body x, clockwise seen from above)
     gap_m: float = 0.0  # arm: how far nearer the centre than the tip circle, along the arm
     angle_deg: float = 0.0  # edge: position on the rim (0 = body x, towards +y)
+    side_m: float = 0.0  # arm / motor: offset across the arm (to +y when the arm points along +x)
     recess_m: float = 0.0  # hood depth (0: no hood)
     aperture_m: float = 0.0  # hood opening radius
 
@@ -88,7 +92,7 @@ class Airframe:
                 a, r = math.radians(m.angle_deg), self.body_r_m
             else:
                 raise ValueError(f"unknown LED mount kind {m.kind!r} (motor, arm, edge)")
-            out.append([r * math.cos(a), r * math.sin(a), z])
+            out.append([r * math.cos(a) - m.side_m * math.sin(a), r * math.sin(a) + m.side_m * math.cos(a), z])
         return np.asarray(out, dtype=np.float64)
 
     def describe(self) -> dict:
@@ -181,12 +185,14 @@ def signed_distance_px(frame: Airframe, rayx, rayy, R, C, f_px: float) -> np.nda
     return sd
 
 
-def blade_gap_px(cam, props, R: np.ndarray, C: np.ndarray, led_uv: np.ndarray, samples: int = 360) -> np.ndarray:
+def blade_gap_px(cam, props, R: np.ndarray, C: np.ndarray, led_uv: np.ndarray, samples: int = 360,
+                 frame: Airframe | None = None) -> np.ndarray:
     """(n, P) image distance (px) from each LED's image to the nearest point a blade sweeps.
 
     For every rotor the tip and hub circles are projected (``samples`` points each); a LED whose ray
-    meets the rotor plane inside the annulus hub..tip gets 0, else the distance to the nearer of the
-    two projected circles. Minimum over the rotors. ``R`` (n, 3, 3), ``C`` (n, 3), ``led_uv`` (n, P, 2)."""
+    meets the rotor plane inside the annulus hub..tip gets 0, else the distance to the nearest point
+    of the two projected circles. With ``frame``, points the frame hides (it is in front of the
+    rotors) do not count. Minimum over the rotors. ``R`` (n, 3, 3), ``C`` (n, 3), ``led_uv`` (n, P, 2)."""
     n, P = led_uv.shape[0], led_uv.shape[1]
     ang = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
     ca, sa = np.cos(ang), np.sin(ang)
@@ -202,8 +208,13 @@ def blade_gap_px(cam, props, R: np.ndarray, C: np.ndarray, led_uv: np.ndarray, s
         for rad in (props.radius_m, props.hub_m):
             pts = (c[:, None, :] + rad * (ca[None, :, None] * a1[:, None, :] + sa[None, :, None] * a2[:, None, :]))
             uv, _ = cam.project(pts)  # (n, S, 2)
-            d = np.sqrt(((led_uv[:, :, None, :] - uv[:, None, :, :]) ** 2).sum(-1)).min(-1)  # (n, P)
-            d_ring.append(d)
+            d = np.sqrt(((led_uv[:, :, None, :] - uv[:, None, :, :]) ** 2).sum(-1))  # (n, P, S)
+            if frame is not None:
+                for i in range(n):
+                    x, y = pts[i, :, 0] / pts[i, :, 2], pts[i, :, 1] / pts[i, :, 2]
+                    hid = signed_distance_px(frame, x, y, R[i], C[i], cam.f_px) < 0
+                    d[i, :, hid] = np.inf
+            d_ring.append(d.min(-1))
         # is the LED's ray inside the annulus on the rotor plane?
         denom = nrm[:, 0, None] * ux + nrm[:, 1, None] * uy + nrm[:, 2, None]
         lam = np.einsum("ni,ni->n", nrm, c)[:, None] / denom
@@ -214,6 +225,9 @@ def blade_gap_px(cam, props, R: np.ndarray, C: np.ndarray, led_uv: np.ndarray, s
         s2 = qx * a2[:, 0, None] + qy * a2[:, 1, None] + qz * a2[:, 2, None]
         r = np.hypot(s1, s2)
         inside = (lam > 0) & (r >= props.hub_m) & (r <= props.radius_m)
+        if frame is not None:  # the blade behind the LED's own pixel is hidden where the frame is
+            for i in range(n):
+                inside[i] &= signed_distance_px(frame, ux[i], uy[i], R[i], C[i], cam.f_px) >= 0
         d = np.where(inside, 0.0, np.minimum(d_ring[0], d_ring[1]))
         best = np.minimum(best, d)
     return best

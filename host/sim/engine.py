@@ -508,11 +508,11 @@ class World:
 
     def _hard_truth(self, ts, R, C, pts, uv, inside):
         """Issue-12 truth: per sample and LED the blade-tip distance in the image (``led_blade_px``,
-        airframe.blade_gap_px; rigs with propellers) and the hooded LEDs' visible fraction
+        airframe.blade_gap_px: to the nearest swept point the frame does not hide; rigs with propellers) and the hooded LEDs' visible fraction
         (``led_visible``, airframe); per LED a summary of the distance while in the image."""
         samples, leds = {}, {}
         if self.rig.props is not None:
-            gap = blade_gap_px(self.cam, self.rig.props, R, C, uv)
+            gap = blade_gap_px(self.cam, self.rig.props, R, C, uv, frame=self.frame)
             samples["led_blade_px"] = np.round(gap, 3).tolist()
             summ = []
             for k in range(self.P):

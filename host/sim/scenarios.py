@@ -141,15 +141,16 @@ SCENARIOS: dict[str, Scenario] = _build()
 
 # -- issue 12: the hard geometry (LEDs on a dark airframe, blade tips at the LEDs) -------------------
 
-# The centre frame's rim LEDs sit in hoods (15 mm deep, 1.8 mm opening over a 1.5 mm emitter): whole
+# The centre frame's rim LEDs sit in hoods (18 mm deep, an opening as wide as the emitter, 1.5 mm): whole
 # when seen straight from below, partly hidden at the tilts and offsets of a hover (airframe.py).
-_HOOD = {"recess_m": 0.015, "aperture_m": 0.0018}
-# Near props: LEDs 1 and 3 under arms 0 and 3, 12 mm nearer the centre than the blade-tip circle (at
-# 18-23 m, 1 px = 5.5-7 mm: the tips pass 1-3 px beside them, 1.06-2.88 px over seeds 1000-1019 and
-# every 20 ms: tilt and perspective move it, so the rotor plane sits only 3 cm above the arms, the LEDs
-# 1 cm under them: a low motor); LEDs 2 and 4 on the rim of the centre frame.
-NEAR_PROPS_MOUNTS = (Mount("arm", 0, gap_m=0.012), Mount("edge", angle_deg=120.0, **_HOOD),
-                     Mount("arm", 3, gap_m=0.012), Mount("edge", angle_deg=0.0, **_HOOD))
+_HOOD = {"recess_m": 0.018, "aperture_m": 0.0015}
+# Near props: LEDs 1 and 3 on brackets beside arms 0 and 3 (22 mm off the axis: clear of the 30 mm arm,
+# which would hide the nearest tips), 11 mm nearer the centre than the blade-tip circle. At 18-23 m
+# (1 px = 5.5-7 mm) the visible tips pass 1-3 px beside them: 1.06-2.81 px over seeds 1000-1011, every
+# 20 ms (tilt and perspective move it, so the rotor plane sits only 3 cm above the arms and the LEDs
+# 1 cm under them: a low motor). LEDs 2 and 4 on the rim of the centre frame, ~22 px from the tips.
+NEAR_PROPS_MOUNTS = (Mount("arm", 0, gap_m=0.011, side_m=0.022), Mount("edge", angle_deg=120.0, **_HOOD),
+                     Mount("arm", 3, gap_m=0.011, side_m=0.022), Mount("edge", angle_deg=0.0, **_HOOD))
 NEAR_PROPS_FRAME = Airframe(NEAR_PROPS_MOUNTS, rotor_z_m=-0.03, led_dz_m=0.01)
 # Body: LEDs 1 and 3 on the rim (hooded), 2 and 4 under arms 1 and 4 near the centre frame, 0.10 m
 # inside the tip radius (>= 13 px at 15-25 m).

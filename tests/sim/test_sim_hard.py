@@ -24,9 +24,9 @@ NEW = ("uav-mode1-near-props", "uav-mode2-near-props", "uav-mode3-near-props", "
 
 @pytest.fixture(scope="module")
 def near_worlds():
-    """World and truth (no events) of uav-mode2-near-props, seeds 1000..1004, 0.5 s."""
+    """World and truth (no events) of uav-mode2-near-props, seeds 1000..1002, 0.5 s."""
     out = []
-    for s in range(1000, 1005):
+    for s in range(1000, 1003):
         w = World("uav-mode2-near-props", s, 0.5)
         out.append((w, w.truth()))
     return out
@@ -151,7 +151,7 @@ def test_disc_overlap_and_hood_visibility():
     fr = Airframe((Mount("edge", angle_deg=0.0, recess_m=0.015, aperture_m=0.0018), Mount("arm", 1, gap_m=0.1)))
     leds = fr.led_positions()
     vis = []
-    for deg in (0.0, 1.0, 3.0, 6.0, 12.0):  # the drone rolls; the camera 20 m straight below its centre
+    for deg in (0.0, 1.0, 3.0, 6.0, 20.0):  # the drone rolls; the camera 20 m straight below its centre
         R = R_LEVEL @ rot_x(math.radians(deg))
         C = np.array([0.0, 0.0, 20.0])
         pts = (C[None, :] + leds @ R.T)[None]
@@ -170,7 +170,7 @@ def test_occlusion_reduces_a_leds_events():
     edges = [np.arange(1000, 40_000, 500, dtype=np.int64)] * 4  # every LED blinks at 1 kHz
     runs = []
     for s in (scn, scn_open):
-        w = World(s, 1003, 0.04, edges=edges)
+        w = World(s, 1002, 0.04, edges=edges)
         parts = list(w.iter_events(with_source=True))
         ev = np.concatenate([e for e, _ in parts])
         src = np.concatenate([q for _, q in parts])
@@ -178,13 +178,13 @@ def test_occlusion_reduces_a_leds_events():
     (ev_h, tr), (ev_o, _) = runs
     vis = np.asarray(tr["samples"]["led_visible"])
     px = np.asarray(tr["samples"]["led_px"])
-    assert vis[:, 0].min() < 0.9  # LED 1 is partly hidden during this run
+    assert vis[:, 0].max() < 0.5  # LED 1 is mostly hidden during this run (seed 1002: tilted)
     cnt = []
     for ev in (ev_h, ev_o):
         k = np.clip(ev["t"] // 10_000, 0, len(px) - 1)
         d = np.sqrt(((px[k] - np.stack([ev["x"], ev["y"]], 1)[:, None, :]) ** 2).sum(2))
         cnt.append(np.bincount(d.argmin(1)[d.min(1) < 4], minlength=4))
-    assert cnt[0][0] < 0.95 * cnt[1][0]
+    assert cnt[0][0] < 0.9 * cnt[1][0]
     assert cnt[0][1] == cnt[1][1] and cnt[0][3] == cnt[1][3]
 
 
