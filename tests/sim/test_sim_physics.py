@@ -18,6 +18,7 @@ def test_scenario_library():
     names = [n for n, _ in list_scenarios()]
     expect = ["indoor-dark", "indoor-lamps", "uav-mode1", "uav-mode2", "uav-mode3", "uav-mode2-ascii",
               "bench-dense"] + [f"outdoor-d{2 + 0.5 * i:g}" for i in range(27)]
+    expect += ["uav-mode1-near-props", "uav-mode2-near-props", "uav-mode3-near-props", "uav-mode2-body"]  # issue 12
     assert sorted(names) == sorted(expect)
     assert SCENARIOS["outdoor-d15"].distance_m == 15.0 and SCENARIOS["outdoor-d2.5"].lens_mm == 5.0
     assert SCENARIOS["uav-mode2-ascii"].scheme == "ascii" and SCENARIOS["uav-mode2-ascii"].mode == 2
