@@ -195,3 +195,29 @@ def test_motor_mount_sits_in_the_blades():
     med = [d["median"] for d in w.truth()["leds"]["blade_px"]]
     assert med[0] < 8  # under the motor: only the hub (3.5 cm) between the LED and the blades
     assert med[1] < med[3] < med[2] + 30
+
+
+def test_cli_simulate_random_preset_records_the_draw(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "np.raw"
+    assert sim_cli(["simulate", "uav-mode2-body", "--seed", "1000", "--duration", "0.02", "--sensor-preset",
+                    "random", "-o", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["sensor_preset"] == "random" and "frame" in summary["by_source"]
+    tr = json.loads(out.with_suffix(".json").read_text())
+    assert tr["sensor_drawn"] == World("uav-mode2-body", 1000, 0.02, sensor_preset="random").sensor_drawn
+    with pytest.raises(SimError, match="random"):  # the error names the presets, random among them
+        sim_cli(["simulate", "uav-mode2-body", "--sensor-preset", "nope", "-o", str(out)])
+
+
+def test_eval_runs_a_new_scenario_with_seed_base(capsys):
+    import json
+
+    from npulse.host.cli import main
+
+    assert main(["eval", "uav-mode2-near-props", "--seed-base", "1000", "--seeds", "1", "--duration", "0.03",
+                 "--json"]) == 0
+    row = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert row["scenario"] == "uav-mode2-near-props" and row["seeds"] == [1000]
+    assert {"SAR", "MAR", "wrong_ok", "phantom_ok"} <= set(row) and row["runs"][0]["events"] > 0
