@@ -32,6 +32,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numba import njit
 
 EMITTER_R_M = 1.5e-3  # the LED's emitting dome seen from below (XP-E2 package 3.45 mm)
 
@@ -105,7 +106,17 @@ class Airframe:
     # -- the silhouette ------------------------------------------------------------------------
 
     def signed_distance(self, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
-        """Signed distance (m, < 0 inside) of body-plane points to the frame's outline."""
+        """Signed distance (m, < 0 inside) of body-plane points to the frame's outline: the minimum
+        over the centre disc, the arm capsules and the motor discs (numba kernel ``_sd_kernel``)."""
+        bx = np.ascontiguousarray(bx, dtype=np.float64)
+        by = np.ascontiguousarray(by, dtype=np.float64)
+        out = np.empty(bx.shape)
+        _sd_kernel(bx.ravel(), by.ravel(), self.body_r_m, np.ascontiguousarray(self.motor_centers()[:, :2]),
+                   0.5 * self.arm_w_m, self.motor_r_m, out.ravel())
+        return out
+
+    def signed_distance_numpy(self, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
+        """The same in numpy (the reference the kernel is tested against)."""
         sd = np.hypot(bx, by) - self.body_r_m
         mc = self.motor_centers()
         hw = 0.5 * self.arm_w_m
@@ -148,6 +159,28 @@ class Airframe:
             shift = m.recess_m * np.hypot(v[:, 0], v[:, 1]) / vz
             out[:, k] = disc_overlap(EMITTER_R_M, m.aperture_m, shift) / (math.pi * EMITTER_R_M ** 2)
         return out
+
+
+@njit(cache=True, nogil=True)
+def _sd_kernel(bx, by, body_r, mc, hw, motor_r, out):
+    for i in range(bx.shape[0]):
+        x = bx[i]
+        y = by[i]
+        sd = math.hypot(x, y) - body_r
+        for j in range(mc.shape[0]):
+            cx = mc[j, 0]
+            cy = mc[j, 1]
+            s = (x * cx + y * cy) / (cx * cx + cy * cy)
+            if s < 0.0:
+                s = 0.0
+            elif s > 1.0:
+                s = 1.0
+            d_arm = math.hypot(x - s * cx, y - s * cy) - hw
+            d_mot = math.hypot(x - cx, y - cy) - motor_r
+            d = d_arm if d_arm < d_mot else d_mot
+            if d < sd:
+                sd = d
+        out[i] = sd
 
 
 def disc_overlap(a: float, b: float, d: np.ndarray) -> np.ndarray:

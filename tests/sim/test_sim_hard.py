@@ -221,3 +221,16 @@ def test_eval_runs_a_new_scenario_with_seed_base(capsys):
     row = json.loads(capsys.readouterr().out.splitlines()[0])
     assert row["scenario"] == "uav-mode2-near-props" and row["seeds"] == [1000]
     assert {"SAR", "MAR", "wrong_ok", "phantom_ok"} <= set(row) and row["runs"][0]["events"] > 0
+
+
+def test_frame_outline_kernel_matches_numpy_and_the_shapes():
+    fr = get_scenario("uav-mode2-body").frame
+    rng = np.random.default_rng(0)
+    bx, by = rng.uniform(-0.9, 0.9, 20000), rng.uniform(-0.9, 0.9, 20000)
+    assert np.array_equal(fr.signed_distance(bx, by), fr.signed_distance_numpy(bx, by))
+    mc = fr.motor_centers()
+    pts = np.array([[0.0, 0.0], [fr.body_r_m, 0.0], [mc[0, 0], mc[0, 1]], [0.5 * mc[1, 0], 0.5 * mc[1, 1] + 0.015],
+                    [0.0, 0.9]])
+    sd = fr.signed_distance(pts[:, 0], pts[:, 1])
+    assert sd[0] == pytest.approx(-fr.body_r_m) and sd[1] == pytest.approx(0.0, abs=1e-12)
+    assert sd[2] == pytest.approx(-fr.motor_r_m) and sd[3] == pytest.approx(0.0, abs=1e-12) and sd[4] > 0.1
