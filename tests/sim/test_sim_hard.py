@@ -229,7 +229,8 @@ def test_frame_outline_kernel_matches_numpy_and_the_shapes():
     bx, by = rng.uniform(-0.9, 0.9, 20000), rng.uniform(-0.9, 0.9, 20000)
     assert np.array_equal(fr.signed_distance(bx, by), fr.signed_distance_numpy(bx, by))
     mc = fr.motor_centers()
-    pts = np.array([[0.0, 0.0], [fr.body_r_m, 0.0], [mc[0, 0], mc[0, 1]], [0.5 * mc[1, 0], 0.5 * mc[1, 1] + 0.015],
+    pts = np.array([[0.0, 0.0], [fr.body_r_m, 0.0], [mc[0, 0], mc[0, 1]], [0.5 * mc[0, 0] - 0.015 * math.sin(math.radians(30)),
+                                                            0.5 * mc[0, 1] + 0.015 * math.cos(math.radians(30))],
                     [0.0, 0.9]])
     sd = fr.signed_distance(pts[:, 0], pts[:, 1])
     assert sd[0] == pytest.approx(-fr.body_r_m) and sd[1] == pytest.approx(0.0, abs=1e-12)
