@@ -9,6 +9,7 @@ from npulse.protocol.errors import EncodeError
 from npulse.protocol.messages import Transmission
 from npulse.protocol.schemes import SCHEMES, effective
 from npulse.protocol.check import check_count
+from npulse.protocol.droneid import header_counts
 from npulse.protocol.timeline import build_timeline
 
 from .output import check_output_file, emit_json, ms
@@ -28,6 +29,9 @@ def register(sub) -> None:
     p.add_argument("--saturate", action="store_true", help="clamp out-of-range values instead of failing")
     p.add_argument("--json", action="store_true")
     p.add_argument("--timeline", metavar="OUT.csv", help="write the LED edges as CSV led,t_us,level")
+    p.add_argument("--drone", type=int, metavar="ID", default=None,
+                   help="transmitter ID 1..D sent in every copy's header (codebooks with link.drone_ids, "
+                        "e.g. paper-90-drones; required there)")
     p.set_defaults(func=run)
 
 
@@ -66,20 +70,22 @@ def run(args) -> int:
     cb = load_codebook(resolve("codebook", args.codebook))
     tr = transmission_from_args(cb, args)
     ecb, _ = effective(cb, args.scheme)
-    tl = build_timeline(cb, [tr], args.scheme)
+    tl = build_timeline(cb, [tr], args.scheme, drone=args.drone)
     leds = []
     for led, names in enumerate(tr.per_led):
         first = next((c for c in tl.copies if c.led == led and c.copy == 0), None)
         last = max((c.end_us for c in tl.copies if c.led == led), default=0)
         pulses = [ecb.symbol(n).pulses for n in names]
         q = cb.link.check_modulus  # checked framing: the check symbol's pulses after the data (SPEC.md 1)
+        head = header_counts(cb.link, args.drone) if pulses else []  # transmitter ID before the data
         leds.append({"led": led + 1, "symbols": list(names), "pulses": pulses,
-                     "check_pulses": check_count(pulses, q) if q is not None and pulses else None,
+                     "drone_pulses": head[0] if head else None,
+                     "check_pulses": check_count(head + pulses, q) if q is not None and pulses else None,
                      "duration_us": first.slot_us if first else 0, "transmission_end_us": last})
     report = {
         "codebook": cb.name, "fingerprint": cb.fingerprint, "mode": args.mode, "scheme": args.scheme,
         "label": tr.label, "t_p_us": cb.link.t_p, "B_us": cb.link.B, "G_us": cb.link.G,
-        "redundancy": cb.link.redundancy, "leds": leds,
+        "redundancy": cb.link.redundancy, "drone": args.drone, "leds": leds,
         "duration_us": max(l["duration_us"] for l in leds),
         "transmission_us": max(l["transmission_end_us"] for l in leds),
         "edges": sum(len(e) for e in tl.edges),
@@ -96,16 +102,18 @@ def run(args) -> int:
             print(f"  LED {l['led']}: dark")
             continue
         n = len(l["symbols"])
+        h = l["drone_pulses"] or 0
         if args.scheme == "fixed":
-            form = f"{n + (1 if l['check_pulses'] else 0)} frames x {cb.frame_periods} t_p"
+            form = f"{n + (1 if l['check_pulses'] else 0) + (1 if h else 0)} frames x {cb.frame_periods} t_p"
         elif args.scheme == "ascii":
             form = "9 t_p per character"
         else:
             k = l["check_pulses"] or 0
-            form = f"{sum(l['pulses']) + k} t_p + {n + (1 if k else 0)}B"
+            form = f"{sum(l['pulses']) + k + h} t_p + {n + (1 if k else 0) + (1 if h else 0)}B"
         print(f"  LED {l['led']}: {' '.join(l['symbols'])}")
         check = f" + check {l['check_pulses']}" if l["check_pulses"] else ""
-        print(f"         pulses {l['pulses']}{check}: {form} -> {ms(l['duration_us'])} per copy")
+        head = f"drone {h} + " if h else ""
+        print(f"         pulses {head}{l['pulses']}{check}: {form} -> {ms(l['duration_us'])} per copy")
     print(f"duration {ms(report['duration_us'])} per copy; {cb.link.redundancy} copies end at "
           f"{ms(report['transmission_us'])}")
     if args.timeline:

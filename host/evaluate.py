@@ -72,7 +72,8 @@ def truth_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
             continue
         modes[tr["index"]] = tr["mode"]
         for c in tr["copies"]:
-            copies.append(TruthCopy(c["led"], tr["index"], c["copy"], c["start_us"], c["end_us"], tuple(c["symbols"])))
+            copies.append(TruthCopy(c["led"], tr["index"], c["copy"], c["start_us"], c["end_us"], tuple(c["symbols"]),
+                                    tr.get("drone"), tr.get("body")))
     return copies, modes
 
 
@@ -85,7 +86,8 @@ def cut_copies(truth: dict) -> tuple[list[TruthCopy], dict[int, int]]:
             continue
         modes[tr["index"]] = tr["mode"]
         for c in tr["copies"]:
-            copies.append(TruthCopy(c["led"], tr["index"], c["copy"], c["start_us"], c["end_us"], tuple(c["symbols"])))
+            copies.append(TruthCopy(c["led"], tr["index"], c["copy"], c["start_us"], c["end_us"], tuple(c["symbols"]),
+                                    tr.get("drone"), tr.get("body")))
     return copies, modes
 
 

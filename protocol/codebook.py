@@ -33,7 +33,7 @@ _LINK_INT_KEYS = (
     "redundancy",
     "leds",
 )
-_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus"}
+_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus", "drone_ids"}
 _SYMBOL_KEYS = {"name", "kind", "pulses", "text", "weight"}
 _SENSOR_KEYS = {"code", "name", "unit", "channels"}
 _LED_NAME = re.compile(r"^LED_([1-9][0-9]*)$")
@@ -53,6 +53,7 @@ class Link:
     leds: int
     jitter_tolerance: float = 0.3
     check_modulus: int | None = None  # q of the checked framing (protocol/check.py); None: no check
+    drone_ids: int | None = None  # D of the transmitter-ID header (protocol/droneid.py); None: no header
 
     @property
     def t_p(self) -> int:
@@ -232,6 +233,8 @@ class Codebook:
         link["jitter_tolerance"] = float(self.link.jitter_tolerance)
         if self.link.check_modulus is not None:  # absent key: codebooks without a check keep their fingerprint
             link["check_modulus"] = self.link.check_modulus
+        if self.link.drone_ids is not None:  # absent key: codebooks without a drone ID keep their fingerprint
+            link["drone_ids"] = self.link.drone_ids
         return {
             "modes": list(self.modes),
             "link": link,
@@ -349,6 +352,12 @@ class _Validator:
             modes = tuple(seen)
         if link.check_modulus is not None:
             self.check_modulus(link, symbols, top["link"].children["check_modulus"])
+        if link.drone_ids is not None:
+            from .droneid import validation_problem
+
+            why = validation_problem(link, symbols)
+            if why:
+                self.fail(top["link"].children["drone_ids"].line, why)
         cb = Codebook(name, link, symbols, sensors, axes, modes, description, source=self.path)
         for i, m in enumerate(modes):
             missing = cb.missing_for_mode(m)
@@ -363,6 +372,8 @@ class _Validator:
             vals["jitter_tolerance"] = self.number(kids["jitter_tolerance"], "link.jitter_tolerance", 0.0, 0.49)
         if "check_modulus" in kids:
             vals["check_modulus"] = self.integer(kids["check_modulus"], "link.check_modulus", 3, 255)
+        if "drone_ids" in kids:
+            vals["drone_ids"] = self.integer(kids["drone_ids"], "link.drone_ids", 1, 255)
         link = Link(**vals)
         if link.t_on >= link.t_p:
             self.fail(kids["pulse_on_us"].line, f"pulse_on_us ({link.t_on}) must be < pulse_period_us ({link.t_p})")

@@ -24,6 +24,7 @@ class GeneratedCodec:
     SENSORS: tuple = ()
     AXES: tuple = ()
     SYMBOLS: tuple = ()
+    DRONE_IDS: int | None = None  # D of the transmitter-ID header (generated only where the codebook has one)
 
     @classmethod
     def codebook(cls) -> Codebook:

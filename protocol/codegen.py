@@ -63,7 +63,7 @@ def python_module(cb: Codebook, source: str) -> str:
     lines += ["    }",
               f"    PULSE_PERIOD_US = {L.t_p}", f"    PULSE_ON_US = {L.t_on}", f"    PULSE_OFF_US = {L.t_off}",
               f"    SYMBOL_OFF_US = {L.B}", f"    MESSAGE_GAP_US = {L.G}", f"    TRANSMISSION_GAP_US = {L.G_T}",
-              f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}", f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
+              f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}", *([f"    DRONE_IDS = {L.drone_ids!r}"] if L.drone_ids is not None else []), f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
               f"    SYMBOL_COUNT = {cb.N}", f"    FIXED_FRAME_US = {cb.frame_periods * L.t_p}",
               "    SENSORS = ("]
     for s in cb.sensors:
@@ -111,7 +111,10 @@ def cpp_header(cb: Codebook, source: str) -> str:
            f"constexpr uint64_t kFingerprint = 0x{cb.fingerprint}ULL;",
            "// checked framing (SPEC.md 1): q, 0 = none; else every copy ends with a check symbol of k pulses,",
            "// 1 <= k <= q, k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_n, n <= q - 2",
-           f"constexpr uint8_t kCheckModulus = {cb.link.check_modulus or 0};", "",
+           f"constexpr uint8_t kCheckModulus = {cb.link.check_modulus or 0};",
+           "// transmitter ID (SPEC.md 1): D, 0 = none; else every copy starts with a header of d pulses,",
+           "// 1 <= d <= D (the drone's ID), covered by the check as data symbol 1",
+           f"constexpr uint8_t kDroneIds = {cb.link.drone_ids or 0};", "",
            "enum Symbol : uint8_t {"]
     for i in range(cb.N):
         out.append(f"  SYM_{enum_name(cb, i)} = {i},")

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import check
+from . import check, droneid
 from .codebook import Codebook
 from .messages import Content, interpret
 from .schemes import effective
@@ -33,6 +33,7 @@ class DecodedCopy:
     symbols: tuple[str | None, ...]
     status: str
     reason: str | None = None
+    drone: int | None = None  # the transmitter ID of the copy's header (link.drone_ids; None: none or bad)
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class DecodedMessage:
     agree: int
     reason: str | None = None
     vote: str = "sequence"  # sequence | positional | none
+    drone: int | None = None  # the transmitter ID the voted copies carry (link.drone_ids; None: none)
 
     @property
     def led(self) -> int | None:
@@ -101,7 +103,7 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
             copies = _dynamic_copies(ecb, led, e, end_us)
         elif timing == "fixed":
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=False)
-        elif ecb.link.check_modulus is not None:
+        elif ecb.link.check_modulus is not None or ecb.link.drone_ids is not None:
             copies = [DecodedCopy(led, 0, int(e[0]), int(e[-1]), (), (), INVALID,
                                   "the ASCII baseline carries no check symbol (checked codebook)")] if e.size else []
         else:
@@ -178,6 +180,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             if 0 <= k < dark.size and dark_bad[k]:
                 reasons.append(f"gap {int(dark[k])} µs at {int(falls[k])} µs between copies outside its band")
         data = _checked(cb, counts, reasons)
+        drone, data = droneid.split_header(cb.link, data, reasons)
         symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
         if None in symbols:
             unknown = sorted({c for c, s in zip(data, symbols) if s is None})
@@ -191,7 +194,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             elif end_us is not None and end_us - last_fall < bands.t_off + bands.G - bands.j2:
                 status, reasons = INCOMPLETE, reasons + ["stream ends before the message gap"]
         copies.append(DecodedCopy(led, int(group[ci]), int(rises[a]), end, tuple(counts), symbols, status,
-                                  "; ".join(reasons) or None))
+                                  "; ".join(reasons) or None, drone))
     return copies
 
 
@@ -245,6 +248,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
         incomplete = open_end and i >= rises.size
         if end_us is not None and i >= rises.size and stream_end - end < bands.G - bands.j2:
             incomplete = True
+        drone = None
         if ascii_mode:
             text = "".join(chars)
             symbols = _text_symbols(cb, text)
@@ -254,6 +258,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             counts = [ord(c) for c in chars]
         else:
             data = _checked(cb, counts, reasons) if counts else counts
+            drone, data = droneid.split_header(cb.link, data, reasons) if counts else (None, data)
             symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
             if None in symbols:
                 reasons.append(f"no symbol has {sorted({c for c, s in zip(data, symbols) if s is None})} pulses")
@@ -273,7 +278,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             next_group = group
         status = INCOMPLETE if incomplete else (INVALID if reasons else OK)
         copies.append(DecodedCopy(led, group, start, end, tuple(counts), tuple(symbols), status,
-                                  "; ".join(reasons) or None))
+                                  "; ".join(reasons) or None, drone))
         group = next_group
         if k == 0:  # defensive: never loop without progress
             i += 1
@@ -337,17 +342,18 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     start, end = min(c.start_us for c in cs), max(c.end_us for c in cs)
     ok = [c for c in cs if c.status == OK and interpret(cb, c.symbols).kind not in (INCOMPLETE, INVALID)]
     if ok:
-        tally = Counter(c.symbols for c in ok)
+        # the transmitter ID is part of what is voted: copies of another drone never agree (droneid.py)
+        tally = Counter((c.drone, c.symbols) for c in ok)
         best = max(tally.values())
-        winner = next(c.symbols for c in ok if tally[c.symbols] == best)
-        agree = sum(1 for c in cs if c.symbols == winner)
-        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
+        drone, winner = next((c.drone, c.symbols) for c in ok if tally[(c.drone, c.symbols)] == best)
+        agree = sum(1 for c in cs if c.symbols == winner and c.drone == drone)
+        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, drone=drone)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.
     # With the checked framing only copies that passed their check are voted: a positional majority
     # would build a sequence that no copy's check covered.
     positional = (_positional(cs) if len(cs) <= cb.link.redundancy * len(leds)
-                  and cb.link.check_modulus is None else None)
+                  and cb.link.check_modulus is None and cb.link.drone_ids is None else None)
     if positional is not None:
         content = interpret(cb, positional)
         if content.kind not in (INCOMPLETE, INVALID):
@@ -362,7 +368,8 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     else:  # the copies are well-timed but their symbols do not form a message
         status = INCOMPLETE if content.kind == INCOMPLETE else INVALID
     reason = first.reason or content.reason
-    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none")
+    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none",
+                          drone=first.drone)
 
 
 def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] | None:
@@ -385,7 +392,13 @@ def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] |
 
 
 def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage]) -> list[DecodedMessage]:
-    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them."""
+    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them.
+    With transmitter IDs (``link.drone_ids``) messages of different drones are never voted together."""
+    if cb.link.drone_ids is not None and len({m.drone for m in messages}) > 1:
+        out = []
+        for d in sorted({m.drone for m in messages}, key=lambda d: (d is None, d or 0)):
+            out += vote_across_leds(cb, [m for m in messages if m.drone == d])
+        return sorted(out, key=lambda m: (m.start_us, m.leds))
     out: list[DecodedMessage] = []
     pending = sorted(messages, key=lambda m: m.start_us)
     cluster: list[DecodedMessage] = []

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from . import check
+from . import check, droneid
 from .codebook import Codebook
 from .errors import EncodeError, TimelineError
 from .messages import Transmission
@@ -35,6 +35,7 @@ class CopyRecord:
     end_us: int  # e: end of the last pulse period (frame, stop bit)
     slot_us: int  # the paper's duration T of this copy
     symbols: tuple[str, ...]
+    drone: int | None = None  # the transmitter ID in the copy's header (None: the codebook has none)
 
 
 @dataclass
@@ -47,6 +48,7 @@ class Timeline:
     transmission_starts: list[int] = field(default_factory=list)
     end_us: int = 0  # end of the last copy plus G_T: where a following transmission could start
     fingerprint: str = ""
+    drone: int | None = None  # the transmitter ID every copy carries (link.drone_ids; None: none)
 
     def to_csv(self, path: str | Path) -> None:
         """Write ``led,t_us,level`` rows (led 0-based, level 1 = rising edge), ordered by time."""
@@ -63,12 +65,15 @@ def symbol_pulse_edges(start: int, pulses: int, t_p: int, t_on: int) -> np.ndarr
     return np.column_stack((rise, rise + t_on)).ravel()
 
 
-def copy_edges(cb: Codebook, names: Sequence[str], start: int, timing: str) -> tuple[np.ndarray, int, int]:
-    """(edges, end e, slot duration T) of one copy of a message starting at ``start`` (µs)."""
+def copy_edges(cb: Codebook, names: Sequence[str], start: int, timing: str,
+               drone: int | None = None) -> tuple[np.ndarray, int, int]:
+    """(edges, end e, slot duration T) of one copy of a message starting at ``start`` (µs);
+    ``drone``: the transmitter ID of the header symbol (codebooks with ``link.drone_ids``)."""
     link = cb.link
     parts: list[np.ndarray] = []
     if timing in ("dynamic", "fixed"):
-        counts = [cb.symbol(n).pulses for n in names]
+        # the transmitter-ID header first (protocol/droneid.py), covered by the check like the data
+        counts = droneid.header_counts(link, drone) + [cb.symbol(n).pulses for n in names]
         if link.check_modulus is not None:  # the checked framing: one check symbol ends every copy
             counts.append(check.check_count(counts, link.check_modulus))
     if timing == "dynamic":
@@ -84,8 +89,9 @@ def copy_edges(cb: Codebook, names: Sequence[str], start: int, timing: str) -> t
         end = start + len(counts) * frame
         return _cat(parts), end, end - start
     if timing == "ascii":
-        if link.check_modulus is not None:
-            raise EncodeError("the ASCII baseline carries no check symbol: a checked codebook cannot use it")
+        if link.check_modulus is not None or link.drone_ids is not None:
+            raise EncodeError("the ASCII baseline carries no check symbol and no drone ID: a checked codebook "
+                              "cannot use it")
         text = symbols_to_text(cb, names)
         bits = np.array([b for ch in text for b in ascii_bits(ch)], dtype=np.int8)
         change = np.flatnonzero(np.diff(np.concatenate(([0], bits, [0]))))
@@ -99,22 +105,25 @@ def _cat(parts: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
-def message_duration_us(cb: Codebook, names: Sequence[str], scheme: str = "dynamic") -> int:
+def message_duration_us(cb: Codebook, names: Sequence[str], scheme: str = "dynamic",
+                        drone: int | None = None) -> int:
     """The paper's duration T of one copy (dynamic: sum(p t_p + B); fixed: n N t_p; ascii: 9 n t_p)."""
     ecb, timing = effective(cb, scheme)
-    return copy_edges(ecb, names, 0, timing)[2]
+    return copy_edges(ecb, names, 0, timing, drone)[2]
 
 
 def build_timeline(cb: Codebook, transmissions: Iterable[Transmission], scheme: str = "dynamic",
-                   redundancy: int | None = None) -> Timeline:
-    """Edges of every LED for the transmissions, each sent R times (SPEC.md, Sect. 4)."""
+                   redundancy: int | None = None, drone: int | None = None) -> Timeline:
+    """Edges of every LED for the transmissions, each sent R times (SPEC.md, Sect. 4); ``drone``:
+    the transmitter ID every copy's header carries (required with ``link.drone_ids``, else None)."""
     ecb, timing = effective(cb, scheme)
     link = ecb.link
     R = link.redundancy if redundancy is None else redundancy
     if R < 1:
         raise EncodeError(f"redundancy must be >= 1, got {R}")
     per_led: list[list[np.ndarray]] = [[] for _ in range(link.leds)]
-    tl = Timeline(scheme, link.leds, [], fingerprint=cb.fingerprint)
+    droneid.header_counts(link, drone)  # a missing or bad drone ID fails before any work
+    tl = Timeline(scheme, link.leds, [], fingerprint=cb.fingerprint, drone=drone)
     next_free = 0
     for ti, tr in enumerate(transmissions):
         if len(tr.per_led) != link.leds:
@@ -124,9 +133,9 @@ def build_timeline(cb: Codebook, transmissions: Iterable[Transmission], scheme: 
         for led, names in enumerate(tr.per_led):
             s = start
             for c in range(R if names else 0):
-                edges, end, slot = copy_edges(ecb, names, s, timing)
+                edges, end, slot = copy_edges(ecb, names, s, timing, drone)
                 per_led[led].append(edges)
-                tl.copies.append(CopyRecord(led, ti, c, s, end, slot, tuple(names)))
+                tl.copies.append(CopyRecord(led, ti, c, s, end, slot, tuple(names), drone))
                 last_end = max(last_end, end)
                 s = end + link.G
         tl.transmissions.append(tr)

@@ -34,6 +34,7 @@ class Message:
     reason: str | None = None
     position_us: int | None = None
     decoded: DecodedMessage | None = field(default=None, repr=False, compare=False)
+    drone: int | None = None  # the transmitter ID it names (codebooks with link.drone_ids; None: none)
 
     @property
     def text(self) -> str:
@@ -45,7 +46,7 @@ class Message:
         c = self.content
         d = {"t_us": self.t_us, "start_us": self.start_us, "end_us": self.end_us, "kind": self.kind,
              "track": self.track, "tracks": list(self.tracks), "led_id": self.led_id, "status": self.status,
-             "symbols": list(self.symbols), "copies": self.copies, "agree": self.agree,
+             "symbols": list(self.symbols), "copies": self.copies, "agree": self.agree, "drone": self.drone,
              "content": {k: v for k, v in vars(c).items() if v is not None}, "text": c.describe()}
         if self.position is not None:
             d["position"] = [round(self.position[0], 2), round(self.position[1], 2)]

@@ -80,7 +80,7 @@ class Receiver:
                                                  res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
-        self.vote = VoteStage(self.cb, res.hold_us)
+        self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement)
         self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
@@ -375,7 +375,8 @@ class Receiver:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
                           m.content, status, m.copies, m.agree, tuple(c.symbols for c in copies),
-                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us, replace(m, leds=(tid,)))
+                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us, replace(m, leds=(tid,)),
+                          drone=m.drone)
             out.append(msg)
             self.vote.offer(msg)
         self.stats["messages"] += len(out)
@@ -391,6 +392,14 @@ class Receiver:
         when it begins with them (the copy ran on into stray pulses after the message)."""
         n = len(symbols)
         return tuple(copy.symbols) == symbols or (n >= 3 and tuple(copy.symbols[:n]) == symbols)
+
+    def _displacement(self, tid: int, t0: int, t1: int) -> tuple[float, float] | None:
+        """How far track ``tid`` moved from ``t0`` to ``t1`` (px, from its history; None: unknown),
+        the rigid-motion cue of the body grouping (bodies.py)."""
+        (p0, u0), (p1, u1) = self._position(tid, t0), self._position(tid, t1)
+        if p0 is None or p1 is None or u1 <= u0:
+            return None
+        return p1[0] - p0[0], p1[1] - p0[1]
 
     def _position(self, tid: int, t_us: int) -> tuple[tuple[float, float] | None, int | None]:
         """Where track ``tid`` was at ``t_us`` (the start of a copy: its LED was transmitting then),

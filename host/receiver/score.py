@@ -21,6 +21,14 @@ cut by the end of the run — count as sent, but are not scored):
 - ``wrong_ok``: something was sent, but the content differs from every unit sent then; each scored
   unit it was compared with is then not received (MAR).
 ``spurious_ok`` (older, weaker): ok messages whose content equals nothing sent anywhere in the run.
+
+Several drones (truth copies with ``body``; issue 13): an ok message matches a unit only when it also
+names that unit's drone (``Message.drone == TruthCopy.drone``; both None without transmitter IDs),
+so a message attributed to the wrong drone is a ``wrong_ok``. A mode-1 vote is compared with the
+units of the bodies its tracks belong to (a track belongs to the body of the LED its per-LED
+messages were attributed to); a vote whose tracks lie on two bodies mixed them and is a ``wrong_ok``
+too. ``per_drone`` scores every body on its own: its units sent and received (MAR), and
+``attributed``: units for which an ok message with the unit's content named the right drone.
 """
 
 from __future__ import annotations
@@ -39,6 +47,8 @@ class TruthCopy:
     start_us: int
     end_us: int
     symbols: tuple[str, ...]
+    drone: int | None = None  # the sender's transmitter ID (None: the codebook has none)
+    body: int | None = None  # which body sent it (several drones in view; None: one body)
 
 
 @dataclass
@@ -52,6 +62,7 @@ class Score:
     phantom_ok: int = 0  # ok messages when nothing was sent
     details: list = field(default_factory=list)
     lies: list = field(default_factory=list)  # one dict per wrong or phantom ok message
+    per_drone: dict = field(default_factory=dict)  # body -> {drone, messages_sent, messages_ok, attributed}
 
     @property
     def sar(self) -> float:
@@ -64,7 +75,8 @@ class Score:
     def to_dict(self) -> dict:
         return {"SAR": self.sar, "MAR": self.mar, "symbols_sent": self.symbols_sent, "symbols_ok": self.symbols_ok,
                 "messages_sent": self.messages_sent, "messages_ok": self.messages_ok,
-                "wrong_ok": self.wrong_ok, "phantom_ok": self.phantom_ok, "spurious_ok": self.spurious_ok}
+                "wrong_ok": self.wrong_ok, "phantom_ok": self.phantom_ok, "spurious_ok": self.spurious_ok,
+                **({"per_drone": {str(k): v for k, v in sorted(self.per_drone.items())}} if self.per_drone else {})}
 
 
 def _symbols_correct(sent: Sequence[str], got: Sequence[str | None]) -> int:
@@ -117,50 +129,92 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
     units: dict[tuple, list[TruthCopy]] = {}
     for c in truth:
         units.setdefault(_unit_key(c, modes), []).append(c)
-    sent: list[tuple[tuple | None, tuple, dict[int, tuple[int, int]]]] = [
-        (key, cs[0].symbols, _windows(cs)) for key, cs in units.items()]
+    sent: list[tuple[tuple | None, tuple, dict[int, tuple[int, int]], int | None, int | None]] = [
+        (key, cs[0].symbols, _windows(cs), cs[0].drone, cs[0].body) for key, cs in units.items()]
     cut: dict[tuple, list[TruthCopy]] = {}
     for c in unscored:
         cut.setdefault(_unit_key(c, modes), []).append(c)
-    sent += [(None, cs[0].symbols, _windows(cs)) for cs in cut.values()]
+    sent += [(None, cs[0].symbols, _windows(cs), cs[0].drone, cs[0].body) for cs in cut.values()]
+    body_of_led = {c.led: c.body for c in list(truth) + list(unscored) if c.body is not None}
+    track_body: dict[int, set] = {}  # track -> bodies of the LEDs its per-LED messages were attributed to
+    for m in messages:
+        if id(m) in led_of and m.track is not None and led_of[id(m)] in body_of_led:
+            track_body.setdefault(m.track, set()).add(body_of_led[led_of[id(m)]])
+
+    def bodies_of(m) -> set | None:
+        """The bodies a message belongs to (None: unknown, any body)."""
+        if not body_of_led:
+            return None
+        if id(m) in led_of:
+            return {body_of_led.get(led_of[id(m)])}
+        if m.kind == "voted":
+            found = set().union(*(track_body.get(t, set()) for t in m.tracks)) if m.tracks else set()
+            return found or None
+        return None
     # every ok message against what was sent at its time
     lied: set[tuple] = set()
     for m in messages:
         if m.status != "ok":
             continue
         led = led_of.get(id(m))
+        bodies = bodies_of(m)
+        if bodies is not None and len(bodies) > 1:  # a vote over the LEDs of two bodies mixed them
+            s.wrong_ok += 1
+            lied.update(key for key, _, win, _, b in sent if key is not None and b in bodies
+                        and any(m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us for t0, t1 in win.values()))
+            s.lies.append({"lie": "mixed", "t_us": int(m.t_us), "kind": m.kind, "led": led, "symbols": list(m.symbols),
+                           "drone": m.drone, "bodies": sorted(bodies)})
+            continue
         at_time = []
-        for key, want, win in sent:
+        for key, want, win, drone, body in sent:
+            if bodies is not None and body not in bodies:
+                continue
             spans = [win[led]] if led is not None and led in win else ([] if led is not None else list(win.values()))
             if any(m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us for t0, t1 in spans):
-                at_time.append((key, want))
+                at_time.append((key, (drone, want)))
         if not at_time:
             s.phantom_ok += 1
             s.lies.append({"lie": "phantom", "t_us": int(m.t_us), "kind": m.kind, "led": led, "symbols": list(m.symbols)})
-        elif not any(want == m.symbols for _, want in at_time):
+        elif not any(want == (m.drone, m.symbols) for _, want in at_time):
             s.wrong_ok += 1
             lied.update(key for key, _ in at_time if key is not None)
             s.lies.append({"lie": "wrong", "t_us": int(m.t_us), "kind": m.kind, "led": led, "symbols": list(m.symbols),
-                           "sent": [list(w) for _, w in at_time]})
+                           "drone": m.drone, "sent": [list(w[1]) for _, w in at_time],
+                           "sent_drones": [w[0] for _, w in at_time]})
     # MAR over messages
     matched_ok = set()
     for key, copies in units.items():
         s.messages_sent += 1
         want = copies[0].symbols
+        drone, body = copies[0].drone, copies[0].body
         t0, t1 = min(c.start_us for c in copies), max(c.end_us for c in copies)
         leds = {c.led for c in copies}
         ok = False
         for led in leds:
             for m in led_msgs.get(led, []):
-                if m.status == "ok" and m.symbols == want and m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us:
+                if (m.status == "ok" and m.symbols == want and m.drone == drone
+                        and m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us):
                     ok = True
                     matched_ok.add(id(m))
         for m in voted:
-            if m.status == "ok" and m.symbols == want and m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us:
+            mb = bodies_of(m)
+            if (m.status == "ok" and m.symbols == want and m.drone == drone and (mb is None or mb == {body})
+                    and m.start_us <= t1 + t_tol_us and m.end_us >= t0 - t_tol_us):
                 ok = True
                 matched_ok.add(id(m))
         received = ok and key not in lied
         s.messages_ok += received
+        if body is not None:
+            # decoded: an ok message carried this unit's content on its body, naming any drone
+            same = [m for led in leds for m in led_msgs.get(led, [])] + [m for m in voted if bodies_of(m) in (None, {body})]
+            decoded = any(m.status == "ok" and m.symbols == want and m.start_us <= t1 + t_tol_us
+                          and m.end_us >= t0 - t_tol_us for m in same)
+            pd = s.per_drone.setdefault(body, {"drone": drone, "messages_sent": 0, "messages_ok": 0, "decoded": 0,
+                                               "attributed": 0})
+            pd["messages_sent"] += 1
+            pd["messages_ok"] += received
+            pd["decoded"] += decoded or ok
+            pd["attributed"] += ok
         s.details.append({"unit": list(key), "symbols": list(want), "ok": received, "decoded": ok,
                           "wrong_ok_with_it": key in lied})
     for m in messages:

@@ -1,6 +1,7 @@
 """Stage 6: the vote across LEDs (mode 1). Messages of different tracks that overlap in time are
 voted into one record (the protocol's ``vote_across_leds``), once no track can still add to the
-group: ``hold_us`` after its last member was emitted."""
+group: ``hold_us`` after its last member was emitted. The vote is per body, never across bodies:
+a time group is first split into bodies (``bodies.group_bodies``: drone ID, layout, synchrony, motion)."""
 
 from __future__ import annotations
 
@@ -9,14 +10,16 @@ from dataclasses import replace
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import vote_across_leds
 
+from .bodies import BodyConfig, Motion, body_drone, group_bodies
 from .message import Message
 
 VOTED_KINDS = ("value1", "predefined", "text")  # contents a mode-1 broadcast can carry
 
 
 class VoteStage:
-    def __init__(self, cb: Codebook, hold_us: int):
+    def __init__(self, cb: Codebook, hold_us: int, bodies: BodyConfig | None = None, motion: Motion | None = None):
         self.cb, self.hold_us = cb, hold_us
+        self.bodies, self.motion = bodies or BodyConfig(), motion
         self.pending: list[Message] = []
 
     def offer(self, msg: Message) -> None:
@@ -47,14 +50,20 @@ class VoteStage:
             if not done:
                 keep += g
                 continue
-            tracks = tuple(sorted({m.track for m in g}))
-            if len(tracks) < 2:
-                continue
-            kinds = {m.content.kind for m in g}
-            if kinds != {"value1"} and len({m.symbols for m in g}) != 1:
-                continue  # different offline messages per LED: mode 2, not a mode-1 broadcast
-            v = vote_across_leds(self.cb, [m.decoded for m in g])[0]
-            out.append(Message(now, v.start_us, v.end_us, None, tracks, None, v.symbols, v.content, v.status,
-                               v.copies, v.agree, (), (), None, "voted", v.reason, None, v))
+            for body in group_bodies(g, self.bodies, self.motion):
+                out += self._vote_body(body, now)
         self.pending = keep
         return out
+
+    def _vote_body(self, g: list[Message], now: int) -> list[Message]:
+        """The mode-1 vote over the messages of one body (at least two tracks)."""
+        tracks = tuple(sorted({m.track for m in g}))
+        if len(tracks) < 2:
+            return []
+        kinds = {m.content.kind for m in g}
+        if kinds != {"value1"} and len({m.symbols for m in g}) != 1:
+            return []  # different offline messages per LED: mode 2, not a mode-1 broadcast
+        v = vote_across_leds(self.cb, [m.decoded for m in g])[0]
+        drone = v.drone if v.drone is not None else body_drone(g)
+        return [Message(now, v.start_us, v.end_us, None, tracks, None, v.symbols, v.content, v.status,
+                        v.copies, v.agree, (), (), None, "voted", v.reason, None, v, drone=drone)]

@@ -126,7 +126,16 @@ class World:
 
         rng = np.random.default_rng(s_scene)
         self.altitude_m = None
-        if scn.rig == "panel":
+        from npulse.protocol.generated import Paper90Codec
+
+        self.cb = codebook if codebook is not None else Paper90Codec.codebook()
+        self.fleet = None
+        if scn.drones > 1:  # several bodies (host/sim/fleet.py): LEDs 4k..4k+3 are drone k's
+            from .fleet import draw_fleet
+
+            self.fleet, self.altitude_m = draw_fleet(scn, cam, rng, self.cb)
+            motion, leds, props = self.fleet.motion, self.fleet.leds_body, None
+        elif scn.rig == "panel":
             off = rng.uniform(-0.03, 0.03, 2)
             motion = StaticRig(np.array([off[0], off[1], scn.distance_m]), R_LEVEL.copy())
             leds = panel_leds()
@@ -139,7 +148,7 @@ class World:
             props = Propellers.hexarotor(rng, blade_contrast=scn.blade_contrast) if scn.props else None
         else:  # pragma: no cover - scenarios are validated at definition
             raise SimError(f"unknown rig {scn.rig!r}")
-        self.rig = Rig(leds, np.array([0.0, 0.0, 1.0]), motion, scn.led_cd, props)
+        self.rig = self.fleet or Rig(leds, np.array([0.0, 0.0, 1.0]), motion, scn.led_cd, props)
         self.static = isinstance(motion, StaticRig)
         self.P = leds.shape[0]
 
@@ -162,15 +171,20 @@ class World:
             v, u = np.mgrid[0:cam.height, 0:cam.width]
             self.rayx, self.rayy = cam.undistort(u.ravel(), v.ravel())
 
-        from npulse.protocol.generated import Paper90Codec
-
-        self.cb = codebook if codebook is not None else Paper90Codec.codebook()
         self.timeline = None
+        self.timelines = None  # drones > 1: one per drone
         self.edges_source = "protocol"
-        if edges is None:
+        if edges is None and self.fleet is not None:
+            from .fleet import fleet_timelines
+
+            self.timelines = fleet_timelines(scn, self.cb, self.fleet, s_sched, self.duration_us, self.altitude_m,
+                                             schedule)
+            self.edges = [np.asarray(e, dtype=np.int64) for tl in self.timelines for e in tl.edges]
+        elif edges is None:
             trs = schedule(scn, self.cb, np.random.default_rng(s_sched), self.duration_us,
                            self.altitude_m or 0.0)
-            self.timeline = build_timeline(self.cb, trs, scn.scheme)
+            # a codebook with transmitter IDs: the single drone is drone 1
+            self.timeline = build_timeline(self.cb, trs, scn.scheme, drone=1 if self.cb.link.drone_ids else None)
             self.edges = [np.asarray(e, dtype=np.int64) for e in self.timeline.edges]
         else:
             self.edges_source = f"edges-csv:{os.fspath(edges)}" if isinstance(edges, (str, os.PathLike)) else "edges"
@@ -344,14 +358,18 @@ class World:
             rpy = np.zeros((ts.size, 3))
         on = np.stack([np.searchsorted(e, ts, side="right") % 2 for e in self.edges], axis=1)
         transmissions = []
-        if self.timeline is not None:
+        if self.timelines is not None:
+            from .fleet import truth_transmissions
+
+            transmissions = truth_transmissions(self.timelines, self.fleet.drone_ids, self.cb.link.leds, T)
+        elif self.timeline is not None:
             tl = self.timeline
             for i, tr in enumerate(tl.transmissions):
                 copies = [c for c in tl.copies if c.transmission == i]
                 transmissions.append({
                     "index": i, "mode": tr.mode, "label": tr.label,
                     "requested_start_us": tr.start_us, "start_us": int(tl.transmission_starts[i]),
-                    "per_led": [list(m) for m in tr.per_led],
+                    "per_led": [list(m) for m in tr.per_led], "drone": self.timeline.drone,
                     "complete": all(c.end_us <= T for c in copies),
                     "copies": [{"led": c.led, "copy": c.copy, "start_us": int(c.start_us),
                                 "end_us": int(c.end_us), "slot_us": int(c.slot_us),
@@ -386,6 +404,9 @@ class World:
                     "frames": "camera: x right, y down, z optical axis; body: x fwd, y right, z down; "
                               "camera point = position + R @ body point; R = diag(1,-1,-1) Rz(yaw) Ry(pitch) Rx(roll)"},
             "propellers": props.describe() if props is not None else None,
+            "drones": None if self.fleet is None else {"ids": self.fleet.drone_ids,
+                                                       "separation_m": round(self.fleet.separation_m, 4),
+                                                       "bodies": self.fleet.describe()},
             "samples": {
                 "dt_us": TRUTH_DT_US,
                 "t_us": ts.tolist(),

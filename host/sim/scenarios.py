@@ -8,6 +8,7 @@
 | ``uav-mode1/2/3`` | real-life: DJI M600-like hexarotor at 15-30 m, kite 56 x 30 cm, 16 mm lens, overcast |
 | ``uav-mode2-ascii`` | the ablation: mode 2 with the ASCII baseline scheme |
 | ``bench-dense`` | not in the paper: a fully textured flickering scene (>= 10 Mev/s) for throughput tests |
+| ``uav-two-drones`` | not in the paper: two kite drones 1.5-10 m apart, own IDs and schedules (host/sim/fleet.py) |
 
 Message schedule (the paper's online and offline schemes): an online reading in the scenario's
 mode every ``online_period_s`` (3 s) from ``first_s``, each sent R = 3 times by the timeline, with
@@ -80,6 +81,8 @@ class Scenario:
     yaw_rate_dps: float = 6.0
     vib_mm: float = 1.0
     vib_deg: float = 0.3
+    drones: int = 1  # bodies in view (> 1: host/sim/fleet.py)
+    separation_m: tuple[float, float] = (1.5, 10.0)  # drones > 1: distance of the bodies, drawn per seed
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -126,6 +129,11 @@ def _build() -> dict[str, Scenario]:
     add(_uav("uav-mode3", "as uav-mode1; mode 3 (LED IDs, for pose estimation)", 3))
     add(_uav("uav-mode2-ascii", "as uav-mode2 with the ASCII baseline scheme (the paper's ablation)", 2,
              scheme="ascii"))
+    # two drones (issue 13): mode 1, both transmitting at once, no propeller events (the bodies,
+    # IDs and the vote per body are what it tests; near-props scenes are elsewhere)
+    add(replace(_uav("uav-two-drones", "two hexarotors 1.5-10 m apart at 15-40 m, kite LEDs, own transmitter "
+                     "IDs and independent schedules; mode 1, overcast, no propeller events", 1),
+                props=False, drones=2))
     add(replace(_panel("bench-dense", "fully textured scene under strongly flickering lamps, >= 10 Mev/s "
                        "(receiver throughput benchmark); panel at 2.5 m, mode 1", DENSE),
                 duration_s=4.0, sensor=(("theta_on", 0.2), ("theta_off", 0.2), ("theta_sigma", 0.03))))

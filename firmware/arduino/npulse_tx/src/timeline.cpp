@@ -49,18 +49,38 @@ uint8_t symbol_pulses(uint8_t sym) {
 // checked framing: at most q - 2 data symbols (SPEC Sect. 1); unchecked: no further limit
 constexpr uint8_t kMaxCheckedSymbols = cb::kCheckModulus >= 3 ? (uint8_t)(cb::kCheckModulus - 2) : kMaxSymbols;
 
-uint8_t check_pulses(const uint8_t* syms, uint8_t n) {
+#ifndef NPULSE_DRONE_ID
+#define NPULSE_DRONE_ID 1
+#endif
+static uint8_t g_drone_id = (cb::kDroneIds && NPULSE_DRONE_ID >= 1 && NPULSE_DRONE_ID <= cb::kDroneIds)
+                                ? (uint8_t)NPULSE_DRONE_ID : (uint8_t)(cb::kDroneIds ? 1 : 0);
+
+bool set_drone_id(uint8_t id) {
+  if (cb::kDroneIds == 0 || id < 1 || id > cb::kDroneIds) return false;
+  g_drone_id = id;
+  return true;
+}
+
+uint8_t drone_id() { return g_drone_id; }
+
+uint8_t check_pulses(const uint8_t* syms, uint8_t n, uint8_t header) {
   if (cb::kCheckModulus == 0) return 0;
   const uint8_t q = cb::kCheckModulus ? cb::kCheckModulus : 1;  // never 0 here; keeps % defined for the compiler
   uint16_t sum = 0;  // < q always
-  uint8_t m = 0;     // data symbols with pulses
+  uint8_t m = 0;     // data symbols with pulses (the header included)
+  bool any = false;  // a message symbol with pulses (a header alone is no message)
+  if (header) {
+    m = 1;
+    sum = (uint16_t)((uint16_t)(header % q) * 2u % q);
+  }
   for (uint8_t i = 0; i < n; ++i) {
     const uint8_t x = symbol_pulses(syms[i]);
     if (x == 0) continue;
     ++m;
+    any = true;
     sum = (uint16_t)((sum + (uint16_t)((uint16_t)(x % q) * (uint16_t)((m + 1u) % q))) % q);
   }
-  if (m == 0 || m > kMaxCheckedSymbols) return 0;
+  if (!any || m > kMaxCheckedSymbols) return 0;
   const uint8_t k = (uint8_t)((q - sum) % q);
   return k ? k : q;
 }
@@ -75,6 +95,8 @@ void tx_set_led(Transmission& tx, uint8_t led, const uint8_t* syms, uint8_t n) {
   if (led >= kLeds) return;
   if (n > kMaxSymbols) n = kMaxSymbols;
   if (cb::kCheckModulus && n > kMaxCheckedSymbols) n = kMaxCheckedSymbols;
+  // the transmitter-ID header takes one of the q - 2 symbols the check covers
+  if (cb::kDroneIds && cb::kCheckModulus && n > kMaxCheckedSymbols - 1) n = (uint8_t)(kMaxCheckedSymbols - 1);
   for (uint8_t i = 0; i < n; ++i) tx.sym[led][i] = syms[i];
   tx.n[led] = n;
 }
@@ -97,7 +119,10 @@ void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
   end_ = 0;
   done_ = false;
   if (cb::kCheckModulus) in_check_ = false;
-  check_ = cb::kCheckModulus ? check_pulses(syms, n) : 0;  // constant 0 in an unchecked build
+  header_ = cb::kDroneIds ? g_drone_id : 0;  // constant 0 in a build without transmitter IDs
+  check_ = cb::kCheckModulus ? check_pulses(syms, n, header_) : 0;  // constant 0 in an unchecked build
+  if (cb::kDroneIds && check_ == 0) header_ = 0;  // no message symbol: the LED stays dark
+  in_header_ = header_ != 0;
   tp_ = p->t_on + p->t_off;
   frame_ = (uint32_t)p->n_frame * tp_;
   sym_start_ = 0;
@@ -108,7 +133,9 @@ void LedEdgeGen::begin(const LinkParams* p, const uint8_t* syms, uint8_t n) {
 // any (only unknown indices, or empty) gives no edges and end 0.
 void LedEdgeGen::load_symbol() {
   uint8_t pulses = 0;
-  if (cb::kCheckModulus && in_check_) {
+  if (cb::kDroneIds && in_header_) {
+    pulses = header_;
+  } else if (cb::kCheckModulus && in_check_) {
     pulses = check_;
   } else {
     while (idx_ < n_ && (pulses = symbol_pulses(syms_[idx_])) == 0) ++idx_;
@@ -127,6 +154,12 @@ void LedEdgeGen::load_symbol() {
 void LedEdgeGen::finish_symbol() {
   // end of this symbol's pulse periods (dynamic) or of its frame (fixed)
   const uint32_t slot_end = p_->scheme == SCHEME_FIXED ? sym_start_ + frame_ : pulse_start_;
+  if (cb::kDroneIds && in_header_) {  // after the header: the copy's first symbol with pulses (idx_)
+    in_header_ = false;
+    sym_start_ = p_->scheme == SCHEME_FIXED ? slot_end : slot_end + p_->b;
+    load_symbol();
+    return;
+  }
   uint8_t j = (uint8_t)(idx_ + 1);
   while (j < n_ && symbol_pulses(syms_[j]) == 0) ++j;
   if (j < n_ || (cb::kCheckModulus && check_ && !in_check_)) {  // next symbol of this copy, or its check symbol
@@ -143,6 +176,7 @@ void LedEdgeGen::finish_symbol() {
     return;
   }
   idx_ = 0;
+  in_header_ = header_ != 0;
   sym_start_ = slot_end + p_->g;
   load_symbol();
 }

@@ -52,7 +52,15 @@ uint8_t symbol_pulses(uint8_t sym);
 // k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_m. 0: no check symbol (q == 0,
 // no data symbol, or more than q - 2 of them: tx_set_led truncates a checked message to q - 2 symbols,
 // as it truncates every message to kMaxSymbols).
-uint8_t check_pulses(const uint8_t* syms, uint8_t n);
+// With the transmitter ID (cb::kDroneIds != 0) ``header`` is the header's pulse count d (the drone ID),
+// covered as data symbol 1 (weight 2) before the message's symbols; 0: no header.
+uint8_t check_pulses(const uint8_t* syms, uint8_t n, uint8_t header = 0);
+
+// Transmitter ID (SPEC Sect. 1 "Transmitter ID", cb::kDroneIds = D != 0): every copy starts with a header
+// symbol of drone_id() pulses, 1..D. Default NPULSE_DRONE_ID (build flag, e.g. FW_DEFINES=-DNPULSE_DRONE_ID=2),
+// else 1. set_drone_id returns false (and keeps the ID) for an ID outside 1..D or in a build without IDs.
+bool set_drone_id(uint8_t id);
+uint8_t drone_id();  // 0 in a build without transmitter IDs
 
 // One transmission (SPEC Sect. 4): one message per LED, sent R times. n[led] == 0: the LED stays dark.
 struct Transmission {
@@ -89,6 +97,8 @@ class LedEdgeGen {
   uint8_t n_, copy_, idx_, pulses_left_, level_next_;
   uint8_t check_;            // pulses of the check symbol (0: none), sent after the last data symbol
   bool in_check_;            // the current symbol is the check symbol
+  uint8_t header_;           // pulses of the transmitter-ID header (0: none), sent before the first data symbol
+  bool in_header_;           // the current symbol is the header
   bool done_;
   uint32_t tp_, frame_;      // t_p, fixed frame length
   uint32_t sym_start_;       // start of the current symbol (slot)

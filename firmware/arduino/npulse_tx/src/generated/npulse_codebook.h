@@ -32,6 +32,9 @@ constexpr uint64_t kFingerprint = 0xcd0160714ff9cd85ULL;
 // checked framing (SPEC.md 1): q, 0 = none; else every copy ends with a check symbol of k pulses,
 // 1 <= k <= q, k + sum_i (i + 1) x_i == 0 mod q over the data pulse counts x_1..x_n, n <= q - 2
 constexpr uint8_t kCheckModulus = 0;
+// transmitter ID (SPEC.md 1): D, 0 = none; else every copy starts with a header of d pulses,
+// 1 <= d <= D (the drone's ID), covered by the check as data symbol 1
+constexpr uint8_t kDroneIds = 0;
 
 enum Symbol : uint8_t {
   SYM_LED_1 = 0,
