@@ -104,7 +104,7 @@ def test_figures(tmp_path):
 def test_codegen_check_passes_on_the_tree():
     fast = sorted(f"codebooks/fast/{p.name}" for p in (Path(__file__).resolve().parents[1] / "codebooks" / "fast").glob("*.yaml"))
     out = npulse("codegen", "--check", "--firmware-codebook", "codebooks/paper-90.yaml",
-                 "codebooks/paper-90.yaml", "codebooks/paper-90-checked.yaml", "codebooks/examples/hello.yaml", *fast).stdout
+                 "codebooks/paper-90.yaml", "codebooks/paper-90-checked.yaml", "codebooks/paper-90-drones.yaml", "codebooks/examples/hello.yaml", *fast).stdout
     assert "up to date" in out
 
 

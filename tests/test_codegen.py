@@ -15,7 +15,7 @@ from npulse.protocol.generated import CODECS, HelloCodec, Paper90Codec
 from protocol_fixtures import HELLO, PAPER90, ROOT
 
 # the Makefile's CODEBOOKS: codebooks/*.yaml codebooks/examples/*.yaml codebooks/fast/*.yaml
-CODEBOOK_ARGS = ["codebooks/paper-90.yaml", "codebooks/paper-90-checked.yaml", "codebooks/examples/hello.yaml"] + sorted(
+CODEBOOK_ARGS = ["codebooks/paper-90.yaml", "codebooks/paper-90-checked.yaml", "codebooks/paper-90-drones.yaml", "codebooks/examples/hello.yaml"] + sorted(
     str(p.relative_to(ROOT)) for p in (ROOT / "codebooks" / "fast").glob("*.yaml"))
 
 
