@@ -66,6 +66,22 @@ def lies(rs) -> dict:
     return {"wrong_ok": sum(r.score.wrong_ok for r in rs), "phantom_ok": sum(r.score.phantom_ok for r in rs)}
 
 
+def per_drone(rs) -> dict:
+    """Several drones in view (issue 13): per body (0-based, as in the truth), summed over runs ``rs``:
+    units sent / received (MAR), ``decoded`` (an ok message carried the content, naming any drone),
+    ``attributed`` (... naming the right drone) and ``attribution`` = attributed / decoded in %.
+    Empty when no run had several bodies."""
+    out: dict = {}
+    for r in rs:
+        for body, d in r.score.per_drone.items():
+            t = out.setdefault(str(body), {"messages_sent": 0, "messages_ok": 0, "decoded": 0, "attributed": 0})
+            for k in t:
+                t[k] += d[k]
+    for t in out.values():
+        t["attribution"] = 100.0 * t["attributed"] / t["decoded"] if t["decoded"] else float("nan")
+    return out
+
+
 def seeds_text(seeds: list[int]) -> str:
     return f"seeds {seeds[0]}..{seeds[-1]}" if len(seeds) > 1 else f"seed {seeds[0]}"
 
@@ -116,12 +132,16 @@ def run(args) -> int:
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
             if args.json:
                 emit_json({"scenario": name, "seeds": seeds, "SAR": mean_std_json(sar),
-                           "MAR": mean_std_json(mar), **lies(rs), "detector": args.detector, "codebook": args.codebook,
+                           "MAR": mean_std_json(mar), **lies(rs), **({"per_drone": per_drone(rs)} if per_drone(rs) else {}),
+                           "detector": args.detector, "codebook": args.codebook,
                            "sensor_preset": args.sensor_preset, "runs": [r.to_dict() for r in rs]})
             else:
                 lie = lies(rs)
                 print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   wrong_ok {lie['wrong_ok']}"
                       f"   phantom_ok {lie['phantom_ok']}   {seeds_text(seeds)}")
+                for body, t in per_drone(rs).items():
+                    print(f"  drone body {body}: {t['messages_ok']} of {t['messages_sent']} transmissions received, "
+                          f"attributed right {t['attributed']} of {t['decoded']} decoded ({t['attribution']:.2f} %)")
         return 0
     rows = []
     every = [name for row in E.TABLE1 for name in row.scenarios]

@@ -69,3 +69,16 @@ def test_a_vote_mixing_two_bodies_is_a_wrong_ok():
     # a vote on drone 1's tracks carrying drone 0's content: wrong (compared with its body only)
     s = score(truth(), MODES, per_led + [replace(one_body, symbols=A, drone=3)], lambda t: POS)
     assert s.wrong_ok == 1
+
+
+def test_eval_sums_per_drone_over_runs():
+    from types import SimpleNamespace
+
+    from npulse.host.cmd_eval import per_drone
+
+    s1 = score(truth(), MODES, [msg(led, led, A if led < 4 else B, IDS[led // 4]) for led in range(8)], lambda t: POS)
+    s2 = score(truth(), MODES, [msg(0, 0, A, 1), msg(4, 4, B, 1)], lambda t: POS)
+    out = per_drone([SimpleNamespace(score=s1), SimpleNamespace(score=s2)])
+    assert out["0"] == {"messages_sent": 2, "messages_ok": 1, "decoded": 2, "attributed": 1, "attribution": 50.0}
+    assert out["1"]["attribution"] == 100.0 and out["1"]["messages_ok"] == 2
+    assert per_drone([]) == {}
