@@ -181,6 +181,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
                 reasons.append(f"gap {int(dark[k])} µs at {int(falls[k])} µs between copies outside its band")
         data = _checked(cb, counts, reasons)
         drone, data = droneid.split_header(cb.link, data, reasons)
+        drone = None if reasons else drone  # an ID the check or the timing did not confirm is no ID
         symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
         if None in symbols:
             unknown = sorted({c for c, s in zip(data, symbols) if s is None})
@@ -259,6 +260,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
         else:
             data = _checked(cb, counts, reasons) if counts else counts
             drone, data = droneid.split_header(cb.link, data, reasons) if counts else (None, data)
+            drone = None if reasons else drone  # an ID the check or the timing did not confirm is no ID
             symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
             if None in symbols:
                 reasons.append(f"no symbol has {sorted({c for c, s in zip(data, symbols) if s is None})} pulses")

@@ -162,3 +162,11 @@ def test_encode_cli_drone(tmp_path, capsys):
     assert {(m.status, m.drone, m.symbols) for m in res.messages} == {("ok", 3, ("LOW_BATTERY",))}
     assert main(["encode", "--codebook", "paper-90-drones", "--mode", "3"]) != 0
     assert "drone ID" in capsys.readouterr().err
+
+
+def test_a_copy_that_fails_its_check_names_no_drone():
+    counts = sent_counts(["LOW_BATTERY"], 2)
+    bad = counts[:-1] + [counts[-1] % Q + 1]  # the check symbol one pulse off
+    res = decoder.decode_edges(DRONES, [edges_from_counts(bad)], start_us=-10**6)
+    assert [(c.status, c.drone) for c in res.copies] == [("invalid", None)]
+    assert [m.drone for m in res.messages] == [None]
