@@ -17,7 +17,7 @@ from _simhelpers import run_world
 def test_scenario_library():
     names = [n for n, _ in list_scenarios()]
     expect = ["indoor-dark", "indoor-lamps", "uav-mode1", "uav-mode2", "uav-mode3", "uav-mode2-ascii",
-              "bench-dense"] + [f"outdoor-d{2 + 0.5 * i:g}" for i in range(27)]
+              "bench-dense", "uav-two-drones"] + [f"outdoor-d{2 + 0.5 * i:g}" for i in range(27)]
     assert sorted(names) == sorted(expect)
     assert SCENARIOS["outdoor-d15"].distance_m == 15.0 and SCENARIOS["outdoor-d2.5"].lens_mm == 5.0
     assert SCENARIOS["uav-mode2-ascii"].scheme == "ascii" and SCENARIOS["uav-mode2-ascii"].mode == 2
