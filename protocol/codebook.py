@@ -34,7 +34,7 @@ _LINK_INT_KEYS = (
     "redundancy",
     "leds",
 )
-_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus", "check_modulus_digit", "auth"}
+_LINK_KEYS = set(_LINK_INT_KEYS) | {"jitter_tolerance", "check_modulus", "check_modulus_digit", "auth", "drone_ids"}
 _AUTH_KEYS = {"tag_bits", "counter_bits", "bits_per_symbol"}
 _SYMBOL_KEYS = {"name", "kind", "pulses", "text", "weight"}
 _SENSOR_KEYS = {"code", "name", "unit", "channels"}
@@ -57,6 +57,7 @@ class Link:
     check_modulus: int | None = None  # q of the checked framing (protocol/check.py); None: no check
     auth: AuthParams | None = None  # authentication (protocol/auth.py); None: none
     check_modulus_digit: int | None = None  # q_d for copies with a digit (check.CheckRule); None: q for all
+    drone_ids: int | None = None  # D of the transmitter-ID header (protocol/droneid.py); None: no header
 
     @property
     def t_p(self) -> int:
@@ -240,6 +241,8 @@ class Codebook:
             link["auth"] = self.link.auth.canonical()
         if self.link.check_modulus_digit is not None:
             link["check_modulus_digit"] = self.link.check_modulus_digit
+        if self.link.drone_ids is not None:  # absent key: codebooks without a drone ID keep their fingerprint
+            link["drone_ids"] = self.link.drone_ids
         return {
             "modes": list(self.modes),
             "link": link,
@@ -361,6 +364,12 @@ class _Validator:
             self.auth(link, symbols, top["link"].children["auth"])
         if link.check_modulus_digit is not None:
             self.check_modulus_digit(link, symbols, top["link"].children["check_modulus_digit"])
+        if link.drone_ids is not None:
+            from .droneid import validation_problem
+
+            why = validation_problem(link, symbols)
+            if why:
+                self.fail(top["link"].children["drone_ids"].line, why)
         cb = Codebook(name, link, symbols, sensors, axes, modes, description, source=self.path)
         for i, m in enumerate(modes):
             missing = cb.missing_for_mode(m)
@@ -381,6 +390,8 @@ class _Validator:
             if "check_modulus" not in kids:
                 self.fail(kids["check_modulus_digit"].line, "link.check_modulus_digit needs link.check_modulus")
             vals["check_modulus_digit"] = self.integer(kids["check_modulus_digit"], "link.check_modulus_digit", 3, 255)
+        if "drone_ids" in kids:
+            vals["drone_ids"] = self.integer(kids["drone_ids"], "link.drone_ids", 1, 255)
         link = Link(**vals)
         if link.t_on >= link.t_p:
             self.fail(kids["pulse_on_us"].line, f"pulse_on_us ({link.t_on}) must be < pulse_period_us ({link.t_p})")

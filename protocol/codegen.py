@@ -65,6 +65,7 @@ def python_module(cb: Codebook, source: str) -> str:
               f"    SYMBOL_OFF_US = {L.B}", f"    MESSAGE_GAP_US = {L.G}", f"    TRANSMISSION_GAP_US = {L.G_T}",
               f"    JITTER_US = {L.jitter_us}", f"    CHECK_MODULUS = {L.check_modulus!r}"] + (
               [f"    CHECK_MODULUS_DIGIT = {L.check_modulus_digit!r}"] if L.check_modulus_digit is not None else []) + (
+              [f"    DRONE_IDS = {L.drone_ids!r}"] if L.drone_ids is not None else []) + (
               [f"    AUTH = {L.auth.canonical()!r}"] if L.auth else []) + [
               f"    REDUNDANCY = {L.redundancy}", f"    LEDS = {L.leds}",
               f"    SYMBOL_COUNT = {cb.N}", f"    FIXED_FRAME_US = {cb.frame_periods * L.t_p}",
@@ -125,6 +126,9 @@ def cpp_header(cb: Codebook, source: str) -> str:
            f"constexpr uint8_t kCheckModulusDigit = {cb.link.check_modulus_digit or 0};",
            f"constexpr uint8_t kDigitPulsesMin = {min((s.pulses for s in cb.symbols if s.kind == 'digit'), default=0)};",
            f"constexpr uint8_t kDigitPulsesMax = {max((s.pulses for s in cb.symbols if s.kind == 'digit'), default=0)};", "",
+           "// transmitter ID (SPEC.md 1): D, 0 = none; else every copy starts with a header of d pulses,",
+           "// 1 <= d <= D (the drone's ID), covered by the check as data symbol 1",
+           f"constexpr uint8_t kDroneIds = {cb.link.drone_ids or 0};", "",
            "enum Symbol : uint8_t {"]
     for i in range(cb.N):
         out.append(f"  SYM_{enum_name(cb, i)} = {i},")

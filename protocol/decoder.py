@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from . import auth as _auth
-from . import check
+from . import check, droneid
 from .codebook import Codebook
 from .messages import Content, interpret
 from .schemes import effective
@@ -35,6 +35,7 @@ class DecodedCopy:
     status: str
     reason: str | None = None
     counter: int | None = None  # authenticated framing: the message counter of a copy whose tag matched
+    drone: int | None = None  # the transmitter ID of the copy's header (link.drone_ids; None: none or bad)
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,7 @@ class DecodedMessage:
     reason: str | None = None
     vote: str = "sequence"  # sequence | positional | none
     counter: int | None = None  # authenticated framing: the counter of the ok copies (protocol/auth.py)
+    drone: int | None = None  # the transmitter ID the voted copies carry (link.drone_ids; None: none)
 
     @property
     def led(self) -> int | None:
@@ -113,7 +115,7 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
             copies = _dynamic_copies(ecb, led, e, end_us)
         elif timing == "fixed":
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=False)
-        elif ecb.link.check_modulus is not None:
+        elif ecb.link.check_modulus is not None or ecb.link.drone_ids is not None:
             copies = [DecodedCopy(led, 0, int(e[0]), int(e[-1]), (), (), INVALID,
                                   "the ASCII baseline carries no check symbol (checked codebook)")] if e.size else []
         else:
@@ -205,6 +207,8 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             if 0 <= k < dark.size and dark_bad[k]:
                 reasons.append(f"gap {int(dark[k])} µs at {int(falls[k])} µs between copies outside its band")
         data = _checked(cb, counts, reasons)
+        drone, data = droneid.split_header(cb.link, data, reasons)
+        drone = None if reasons else drone  # an ID the check or the timing did not confirm is no ID
         symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
         if None in symbols:
             unknown = sorted({c for c, s in zip(data, symbols) if s is None})
@@ -218,7 +222,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             elif end_us is not None and end_us - last_fall < bands.t_off + bands.G - bands.j2:
                 status, reasons = INCOMPLETE, reasons + ["stream ends before the message gap"]
         copies.append(DecodedCopy(led, int(group[ci]), int(rises[a]), end, tuple(counts), symbols, status,
-                                  "; ".join(reasons) or None))
+                                  "; ".join(reasons) or None, drone))
     return copies
 
 
@@ -272,6 +276,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
         incomplete = open_end and i >= rises.size
         if end_us is not None and i >= rises.size and stream_end - end < bands.G - bands.j2:
             incomplete = True
+        drone = None
         if ascii_mode:
             text = "".join(chars)
             symbols = _text_symbols(cb, text)
@@ -281,6 +286,8 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             counts = [ord(c) for c in chars]
         else:
             data = _checked(cb, counts, reasons) if counts else counts
+            drone, data = droneid.split_header(cb.link, data, reasons) if counts else (None, data)
+            drone = None if reasons else drone  # an ID the check or the timing did not confirm is no ID
             symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
             if None in symbols:
                 reasons.append(f"no symbol has {sorted({c for c, s in zip(data, symbols) if s is None})} pulses")
@@ -300,7 +307,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             next_group = group
         status = INCOMPLETE if incomplete else (INVALID if reasons else OK)
         copies.append(DecodedCopy(led, group, start, end, tuple(counts), tuple(symbols), status,
-                                  "; ".join(reasons) or None))
+                                  "; ".join(reasons) or None, drone))
         group = next_group
         if k == 0:  # defensive: never loop without progress
             i += 1
@@ -364,20 +371,23 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     start, end = min(c.start_us for c in cs), max(c.end_us for c in cs)
     ok = [c for c in cs if c.status == OK and interpret(cb, c.symbols).kind not in (INCOMPLETE, INVALID)]
     if ok:
-        tally = Counter((c.symbols, c.counter) for c in ok)  # counter: None unless authenticated
+        # the transmitter ID is part of what is voted: copies of another drone never agree (droneid.py);
+        # the counter likewise (None unless authenticated)
+        tally = Counter((c.drone, c.symbols, c.counter) for c in ok)
         best = max(tally.values())
-        winner, counter = next((c.symbols, c.counter) for c in ok if tally[(c.symbols, c.counter)] == best)
+        drone, winner, counter = next(k for k in ((c.drone, c.symbols, c.counter) for c in ok) if tally[k] == best)
         # checked framing: only copies that passed their check agree (a failed copy with the same data
         # symbols is no evidence: its check says something in it is wrong)
         agree = sum(1 for c in (ok if cb.link.check_modulus is not None else cs)
-                    if c.symbols == winner and c.counter == counter)
-        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, counter=counter)
+                    if c.symbols == winner and c.counter == counter and c.drone == drone)
+        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, counter=counter,
+                              drone=drone)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.
     # With the checked framing only copies that passed their check are voted: a positional majority
     # would build a sequence that no copy's check covered.
     positional = (_positional(cs) if len(cs) <= cb.link.redundancy * len(leds)
-                  and cb.link.check_modulus is None and cb.link.auth is None else None)
+                  and cb.link.check_modulus is None and cb.link.auth is None and cb.link.drone_ids is None else None)
     if positional is not None:
         content = interpret(cb, positional)
         if content.kind not in (INCOMPLETE, INVALID):
@@ -394,7 +404,8 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     else:  # the copies are well-timed but their symbols do not form a message
         status = INCOMPLETE if content.kind == INCOMPLETE else INVALID
     reason = first.reason or content.reason
-    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none")
+    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none",
+                          drone=first.drone)
 
 
 def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] | None:
@@ -417,7 +428,13 @@ def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] |
 
 
 def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage]) -> list[DecodedMessage]:
-    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them."""
+    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them.
+    With transmitter IDs (``link.drone_ids``) messages of different drones are never voted together."""
+    if cb.link.drone_ids is not None and len({m.drone for m in messages}) > 1:
+        out = []
+        for d in sorted({m.drone for m in messages}, key=lambda d: (d is None, d or 0)):
+            out += vote_across_leds(cb, [m for m in messages if m.drone == d])
+        return sorted(out, key=lambda m: (m.start_us, m.leds))
     out: list[DecodedMessage] = []
     pending = sorted(messages, key=lambda m: m.start_us)
     cluster: list[DecodedMessage] = []

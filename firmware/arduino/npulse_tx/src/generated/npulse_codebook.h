@@ -44,6 +44,10 @@ constexpr uint8_t kCheckModulusDigit = 0;
 constexpr uint8_t kDigitPulsesMin = 5;
 constexpr uint8_t kDigitPulsesMax = 14;
 
+// transmitter ID (SPEC.md 1): D, 0 = none; else every copy starts with a header of d pulses,
+// 1 <= d <= D (the drone's ID), covered by the check as data symbol 1
+constexpr uint8_t kDroneIds = 0;
+
 enum Symbol : uint8_t {
   SYM_LED_1 = 0,
   SYM_LED_2 = 1,
