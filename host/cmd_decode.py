@@ -167,7 +167,8 @@ def _run_batch(args, files: list[str], show, ghosts: GhostFilter) -> int:
             warn(f"{path}: {w}", "decode")
         if args.json:
             emit_json({"summary": True, "file": path, "stats": stats, "warnings": warnings, "config": cfg,
-                       "seed": args.seed, "fingerprint": fingerprint, "ghosts": ghosts.summary()})
+                       "seed": args.seed, "fingerprint": fingerprint, "ghosts": ghosts.summary(),
+                       "workers": getattr(args, "workers", 1)})
         else:
             print(f"{stats['messages']} messages from {stats['events']} events ({stats['steps']} steps)")
             if ghosts.text():

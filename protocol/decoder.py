@@ -222,7 +222,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             elif end_us is not None and end_us - last_fall < bands.t_off + bands.G - bands.j2:
                 status, reasons = INCOMPLETE, reasons + ["stream ends before the message gap"]
         copies.append(DecodedCopy(led, int(group[ci]), int(rises[a]), end, tuple(counts), symbols, status,
-                                  "; ".join(reasons) or None, drone))
+                                  "; ".join(reasons) or None, drone=drone))
     return copies
 
 
@@ -307,7 +307,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             next_group = group
         status = INCOMPLETE if incomplete else (INVALID if reasons else OK)
         copies.append(DecodedCopy(led, group, start, end, tuple(counts), tuple(symbols), status,
-                                  "; ".join(reasons) or None, drone))
+                                  "; ".join(reasons) or None, drone=drone))
         group = next_group
         if k == 0:  # defensive: never loop without progress
             i += 1

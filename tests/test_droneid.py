@@ -1,5 +1,4 @@
 """The transmitter-ID header (SPEC.md, Sect. 1 "Transmitter ID"; issue 13).
-
 Properties: transmissions with a drone ID round-trip through the timeline model and the reference
 decoder (symbols and drone, dynamic and fixed); one pulse gained or lost in the header, or the header
 exchanged with the next symbol, is always caught; votes never mix drones. Plus validation, the
@@ -8,6 +7,7 @@ fingerprint rule and the encoder's refusals.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -117,7 +117,9 @@ def test_encoder_needs_the_drone_id_exactly_where_the_codebook_has_one():
 
 def test_header_airtime_is_d_pulses_plus_B_per_copy():
     names = ("1", "1", "4", "2", "5", "8", "1")
-    base = timeline.message_duration_us(CHECKED, names)
+    # the same codebook without the header (q for every copy; paper-90-checked uses q_d for digits)
+    no_ids = dataclasses.replace(DRONES, link=dataclasses.replace(DRONES.link, drone_ids=None))
+    base = timeline.message_duration_us(no_ids, names)
     for drone in range(1, D + 1):
         with_id = timeline.message_duration_us(DRONES, names, drone=drone)
         data = [DRONES.symbol(n).pulses for n in names]
