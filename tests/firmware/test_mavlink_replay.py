@@ -126,6 +126,10 @@ def test_real_log_frames_match_pymavlink(tmp_path, log):
         v = got["values"]
         assert v["remaining"] is None  # battery_remaining -1 in every message: unknown, not 0 %
         assert abs(v["voltage"] - 16.22) < 1e-3 and abs(v["current"] - 0.42) < 1e-6
+        # the IMU group follows RAW_IMU; the interleaved SCALED_IMU2 (no second IMU: accel 0) is ignored
+        raw_imu = [m for m in msgs if m.get_type() == "RAW_IMU"]
+        assert any(m.get_type() == "SCALED_IMU2" and m.zacc == 0 for m in msgs)
+        assert abs(v["zacc"] - raw_imu[-1].zacc * 9.80665e-3) < 1e-4, (v["zacc"], raw_imu[-1].zacc)
     if log.name == "battery_status_single.tlog":
         assert ok.get(147) == 1
 

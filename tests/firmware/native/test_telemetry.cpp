@@ -167,3 +167,40 @@ TEST(app_online_flight_controller_slots) {
   CHECK_EQ(app.link_lost_sent(), 1u);
   CHECK_EQ(app.telemetry().frames(), 4u);
 }
+
+TEST(telemetry_imu_one_source_at_a_time) {
+  // RAW_IMU and a second IMU's SCALED_IMU2 with zero accel/gyro, interleaved (as ArduSub sends them):
+  // the IMU group keeps RAW_IMU's values while RAW_IMU is fresh, and takes SCALED_IMU2 only after
+  // RAW_IMU has been silent for more than kValueMaxAgeMs.
+  Telemetry t;
+  t.init();
+  t.poll(0);
+  feed(t, heartbeat());
+  mavlink_message_t m;
+  const FcValues& v = t.values();
+  uint32_t now = 0;
+  for (int k = 0; k < 5; ++k) {
+    mavlink_msg_raw_imu_pack(1, 1, &m, 0, 37, 24, -983, -15, 3, 4, -157, 20, 30, 0, 0);
+    feed(t, bytes(m));
+    t.poll(now += 100);
+    mavlink_msg_scaled_imu2_pack(1, 1, &m, 0, 0, 0, 0, 0, 0, 0, -289, 10, 10, 0);
+    feed(t, bytes(m));
+    t.poll(now += 100);
+    CHECK(std::fabs(v.accel[2] + 983 * 9.80665f / 1000) < 1e-4f);
+    CHECK(std::fabs(v.gyro[0] + 0.015f) < 1e-6f);
+    CHECK(std::fabs(v.mag[0] + 15.7f) < 1e-4f);
+  }
+  // SCALED_IMU ranks above RAW_IMU: it takes over at once
+  mavlink_msg_scaled_imu_pack(1, 1, &m, 0, 0, 0, 1000, 1, 2, 3, 5, 6, 7, 0);
+  feed(t, bytes(m));
+  CHECK(std::fabs(v.accel[2] - 9.80665f) < 1e-4f);
+  t.poll(now += 100);
+  mavlink_msg_raw_imu_pack(1, 1, &m, 0, 37, 24, -983, -15, 3, 4, -157, 20, 30, 0, 0);
+  feed(t, bytes(m));
+  CHECK(std::fabs(v.accel[2] - 9.80665f) < 1e-4f);  // RAW_IMU ignored while SCALED_IMU is fresh
+  // SCALED_IMU silent for longer than kValueMaxAgeMs: the next source in rank is taken
+  t.poll(now += kValueMaxAgeMs + 1);
+  mavlink_msg_scaled_imu2_pack(1, 1, &m, 0, 0, 0, 500, 0, 0, 0, -289, 10, 10, 0);
+  feed(t, bytes(m));
+  CHECK(std::fabs(v.accel[2] - 500 * 9.80665f / 1000) < 1e-4f);
+}

@@ -28,6 +28,9 @@ void Telemetry::set_source(uint8_t sysid, uint8_t compid) {
   pending_ = seen_ = 0;
   hb_pending_ = hb_seen_ = started_ = bat_status_pending_ = bat_status_seen_ = false;
   last_hb_ms_ = start_ms_ = bat_status_ms_ = 0;
+  imu_rank_ = kImuRanks;
+  imu_pending_ = false;
+  imu_ms_ = 0;
   cfg_sys_ = sysid;
   cfg_comp_ = sysid ? compid : 0;
   lock_sys_ = lock_comp_ = 0;
@@ -148,6 +151,7 @@ void Telemetry::handle(const mavlink_message_t* m) {
       update(FC_ALTITUDE);
       break;
     case MAVLINK_MSG_ID_SCALED_IMU:
+      if (!imu_takes(0)) break;
       imu_from(v_, mavlink_msg_scaled_imu_get_xacc(m), mavlink_msg_scaled_imu_get_yacc(m),
                mavlink_msg_scaled_imu_get_zacc(m), mavlink_msg_scaled_imu_get_xgyro(m),
                mavlink_msg_scaled_imu_get_ygyro(m), mavlink_msg_scaled_imu_get_zgyro(m),
@@ -156,6 +160,7 @@ void Telemetry::handle(const mavlink_message_t* m) {
       update(FC_IMU);
       break;
     case MAVLINK_MSG_ID_SCALED_IMU2:
+      if (!imu_takes(2)) break;
       imu_from(v_, mavlink_msg_scaled_imu2_get_xacc(m), mavlink_msg_scaled_imu2_get_yacc(m),
                mavlink_msg_scaled_imu2_get_zacc(m), mavlink_msg_scaled_imu2_get_xgyro(m),
                mavlink_msg_scaled_imu2_get_ygyro(m), mavlink_msg_scaled_imu2_get_zgyro(m),
@@ -164,6 +169,7 @@ void Telemetry::handle(const mavlink_message_t* m) {
       update(FC_IMU);
       break;
     case MAVLINK_MSG_ID_RAW_IMU:
+      if (!imu_takes(1)) break;
       imu_from(v_, mavlink_msg_raw_imu_get_xacc(m), mavlink_msg_raw_imu_get_yacc(m),
                mavlink_msg_raw_imu_get_zacc(m), mavlink_msg_raw_imu_get_xgyro(m),
                mavlink_msg_raw_imu_get_ygyro(m), mavlink_msg_raw_imu_get_zgyro(m),
@@ -192,9 +198,22 @@ void Telemetry::poll(uint32_t now_ms) {
     bat_status_seen_ = true;
     bat_status_ms_ = now_ms;
   }
+  if (imu_pending_) {
+    imu_pending_ = false;
+    imu_ms_ = now_ms;
+  }
   for (uint8_t g = 0; g < FC_GROUPS; ++g)
     if (pending_ & (1u << g)) t_ms_[g] = now_ms;
   pending_ = 0;
+}
+
+bool Telemetry::imu_takes(uint8_t rank) {
+  const bool current_fresh =
+      imu_rank_ < kImuRanks && (imu_pending_ || (uint32_t)(now_ms_ - imu_ms_) <= kValueMaxAgeMs);
+  if (current_fresh && rank > imu_rank_) return false;
+  imu_rank_ = rank;
+  imu_pending_ = true;
+  return true;
 }
 
 bool Telemetry::fresh(FcGroup g, uint32_t now_ms) const {

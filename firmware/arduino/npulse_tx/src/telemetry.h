@@ -21,6 +21,12 @@
 // BATTERY_STATUS id 0 preferred while it is fresh), GLOBAL_POSITION_INT (relative altitude, MSL
 // altitude, climb rate), SCALED_IMU / SCALED_IMU2 / RAW_IMU (accel mG -> m/s^2, gyro mrad/s ->
 // rad/s, mag mgauss -> µT; RAW_IMU taken with the same units, as ArduPilot sends it).
+// One IMU message feeds the IMU group at a time, by rank SCALED_IMU < RAW_IMU < SCALED_IMU2 (the
+// host bridge's order, host/bridge/schedule.py): a message of a higher rank is ignored while the
+// current one is fresh (its last message at most kValueMaxAgeMs old). Autopilots send the second
+// IMU's SCALED_IMU2 beside RAW_IMU with zero accel and gyro when none is fitted (ArduSub 4.1 in
+// tests/data/mavlink/ardusub_rov_real.tlog: 528 of each, interleaved); taking both alternated the
+// values between the real IMU and zeros.
 // A field whose MAVLink "unknown" sentinel is set (SYS_STATUS voltage_battery UINT16_MAX,
 // current_battery -1, battery_remaining -1; BATTERY_STATUS every cell UINT16_MAX (voltages_ext
 // cells 0 = not supported), current_battery -1, battery_remaining -1) is NaN: unavailable, never
@@ -85,6 +91,8 @@ class Telemetry {
  private:
   void handle(const mavlink_message_t* m);  // a good frame of a known message
   bool from_source(const mavlink_message_t* m);
+  static constexpr uint8_t kImuRanks = 3;  // SCALED_IMU 0, RAW_IMU 1, SCALED_IMU2 2
+  bool imu_takes(uint8_t rank);             // the IMU rule above; true: this message feeds the group
   void update(FcGroup g) { pending_ |= (uint8_t)(1u << g); seen_ |= (uint8_t)(1u << g); }
   MavFramer rx_;
   FcValues v_;
@@ -93,6 +101,9 @@ class Telemetry {
   bool hb_pending_, hb_seen_, started_, bat_status_pending_, bat_status_seen_;
   uint8_t cfg_sys_, cfg_comp_, lock_sys_, lock_comp_;
   uint32_t last_hb_ms_, start_ms_, now_ms_, bat_status_ms_;
+  uint8_t imu_rank_;  // rank of the message feeding the IMU group; kImuRanks: none yet
+  bool imu_pending_;  // it arrived since the last poll
+  uint32_t imu_ms_;   // poll time of its last arrival
   uint32_t ok_, unknown_, bad_crc_, garbage_, overrun_, filtered_, heartbeats_;
 };
 
