@@ -39,6 +39,10 @@ def register(sub) -> None:
                    help="pymavlink connection string: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, "
                         "/dev/ttyACM0:57600, or a log file: MAVLink .tlog, ArduPilot dataflash .BIN, PX4 ULog "
                         ".ulg (replayed in real time; --fast: at once)")
+    p.add_argument("--mavlink-source", default="0", metavar="SYS[:COMP]",
+                   help="take values only from this system (and component; 0: any autopilot component of "
+                        "it); default 0: the first vehicle whose heartbeat arrives (firmware rule, "
+                        "firmware/README.md 'MAVLink input'); others are counted as filtered")
     p.add_argument("--mavlink-baud", type=int, default=None, metavar="BAUD", help="baud of a serial MAVLink device")
     p.add_argument("--fields", nargs="+", metavar="F",
                    help="what to send: sensors (attitude gyro accel mag battery altitude), SENSOR.CHANNEL "
@@ -103,6 +107,18 @@ class _Printer:
             print(f"{rel:9.2f} s  slot {p.slot:<5} {p.kind:<10} {describe(self.cb, p)}", flush=True)
 
 
+def parse_source(text: str) -> tuple[int, int]:
+    """``SYS[:COMP]`` of ``--mavlink-source`` as (sysid, compid), each 0..255; 0 = automatic."""
+    sys_s, _, comp_s = str(text).partition(":")
+    try:
+        sysid, compid = int(sys_s), int(comp_s or 0)
+    except ValueError:
+        raise BridgeError(f"--mavlink-source must be SYS or SYS:COMP (integers), got {text!r}") from None
+    if not (0 <= sysid <= 255 and 0 <= compid <= 255) or (compid and not sysid):
+        raise BridgeError(f"--mavlink-source {text!r}: sysid and compid are 0..255, a compid needs a sysid")
+    return sysid, compid
+
+
 def run(args) -> int:
     with stop_on_signals():
         return _run(args)
@@ -119,7 +135,8 @@ def _run(args) -> int:
                          low_battery_pct=args.low_battery_pct if args.low_battery_pct >= 0 else None,
                          link_timeout_s=args.link_timeout if args.link_timeout > 0 else None)
     sched = Scheduler(channels, args.mode, args.period, events)
-    source = MavlinkSource.open(args.mavlink, fast=args.fast, baud=args.mavlink_baud)
+    source = MavlinkSource.open(args.mavlink, fast=args.fast, baud=args.mavlink_baud,
+                                source=parse_source(args.mavlink_source))
     requester = None
     if not source.replay and not getattr(args, "no_request", False):
         from .requests import StreamRequester, needed_messages
@@ -180,6 +197,9 @@ def _run(args) -> int:
         kind = source.stats.get("kind", "MAVLink telemetry")
         _warn(f"{args.mavlink}: the {kind} log yielded no field the bridge maps "
               f"({source.stats['messages']} messages read; see host/telemetry.py, host/bridge/autopilot.py)")
+        if source.stats.get("filtered") and source.stats.get("locked") is None:
+            _warn(f"{args.mavlink}: {source.stats['filtered']} messages with values came before any vehicle "
+                  "heartbeat and were filtered; name their source with --mavlink-source SYS:COMP")
     summary = {"summary": True, "source": args.mavlink, "mavlink": dict(source.stats),
                "mavlink_receive_errors": source.receive_errors, "schedule": sched.stats.to_dict(),
                "sent": len(planned), "interrupted": status == 130}

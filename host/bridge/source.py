@@ -11,6 +11,11 @@ cannot parse as ``BAD_DATA`` pseudo-messages (bad prefix, bad CRC, truncated fra
 ``stats['bad']``; its own receive-error counter is reported as ``stats['receive_errors']``.
 Heartbeats count only when they come from a vehicle (autopilot != MAV_AUTOPILOT_INVALID and type
 != MAV_TYPE_GCS): a ground station's own heartbeats in a QGC log must not hide a lost vehicle link.
+Values come from one system/component, the autopilot, by the firmware's rule (firmware/README.md
+"MAVLink input"): the first whose HEARTBEAT is a vehicle's, or the (sysid, compid) given as
+``source`` (compid 0: the first vehicle heartbeat of that sysid). Messages of the mapped types from
+any other system or component, and before the lock, are counted in ``stats['filtered']`` and give
+no reading (a GCS, a second vehicle or a companion on the same link must not feed the LEDs).
 On replay a corrupt record timestamp (a jump of over an hour not confirmed by the next message) is
 replaced by the previous time and counted in ``stats['bad_time']``.
 """
@@ -72,7 +77,7 @@ class MavlinkSource:
     """
 
     def __init__(self, conn, replay: bool, fast: bool = False, speed: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, source: tuple[int, int] = (0, 0)):
         self.conn = conn
         self.replay = replay
         self.fast = fast
@@ -83,11 +88,16 @@ class MavlinkSource:
         self.pacer = ReplayPacer(speed, clock)
         self.last_time: float | None = None
         self.stats = {"messages": 0, "bad": 0, "mapped": 0, "readings": 0, "heartbeats": 0,
-                      "other_heartbeats": 0, "nonfinite": 0, "bad_time": 0}
+                      "other_heartbeats": 0, "nonfinite": 0, "bad_time": 0, "filtered": 0,
+                      "locked": None}
+        self.want = (int(source[0]), int(source[1]) if source[0] else 0)
+        self.lock: tuple[int, int] | None = self.want if all(self.want) else None
+        self.stats["locked"] = list(self.lock) if self.lock else None
         self._jump: float | None = None
 
     @classmethod
-    def open(cls, url: str, fast: bool = False, baud: int | None = None, speed: float = 1.0):
+    def open(cls, url: str, fast: bool = False, baud: int | None = None, speed: float = 1.0,
+             source: tuple[int, int] = (0, 0)):
         """A source for ``url``. A log file is told by its bytes (``autopilot.sniff``): a MAVLink
         telemetry log is read here, an ArduPilot dataflash (.BIN) or PX4 ULog (.ulg) by
         ``autopilot.AutopilotLogSource``; any other file is refused with LogFormatError."""
@@ -98,7 +108,7 @@ class MavlinkSource:
             kind = sniff(url)
             if kind != "mavlink":
                 return AutopilotLogSource(url, kind, fast, speed)
-        return cls(open_mavlink(url, baud), replay, fast, speed)
+        return cls(open_mavlink(url, baud), replay, fast, speed, source=source)
 
     @property
     def receive_errors(self) -> int:
@@ -155,13 +165,23 @@ class MavlinkSource:
             return []
         self.stats["messages"] += 1
         t = float(getattr(msg, "_timestamp", 0.0) or 0.0)
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
         if mtype == "HEARTBEAT":
             if getattr(msg, "type", None) == MAV_TYPE_GCS or getattr(msg, "autopilot", None) == MAV_AUTOPILOT_INVALID:
                 self.stats["other_heartbeats"] += 1
                 return []
+            if self.lock is None and self.want[0] in (0, src[0]) and self.want[1] in (0, src[1]):
+                self.lock = src
+                self.stats["locked"] = list(src)
+            if src != self.lock:
+                self.stats["filtered"] += 1  # another vehicle's (or component's) autopilot heartbeat
+                return []
             self.stats["heartbeats"] += 1
             return [Heartbeat(t)]
         rs = list(readings(msg))
+        if rs and src != self.lock:
+            self.stats["filtered"] += 1
+            return []
         if rs:
             self.stats["mapped"] += 1
         ok = [r for r in rs if math.isfinite(r.value)]

@@ -140,6 +140,9 @@ def test_a_log_with_no_mapped_field_warns(tmp_path):
     rc, so, se = run_cli(["bridge", "--mavlink", p, "--fast", "--sim", tmp_path / "o", "-q"])
     assert rc == 0 and "npulse bridge: warning:" in se and "yielded no field" in se
     rc, so, se = run_cli(["bridge", "--mavlink", BATTERY_TLOG, "--fast", "--sim", tmp_path / "o2", "-q"])
+    assert rc == 0 and "before any vehicle heartbeat" in se  # its one frame has no heartbeat to lock onto
+    rc, so, se = run_cli(["bridge", "--mavlink", BATTERY_TLOG, "--fast", "--mavlink-source", "1:1",
+                          "--sim", tmp_path / "o3", "-q"])
     assert rc == 0 and "yielded no field" not in se  # that one has a battery reading
 
 

@@ -16,6 +16,7 @@ from npulse.host.bridge.errors import BridgeError
 from npulse.host.bridge.schedule import Planned, SourceValue
 from npulse.host.bridge.simout import plan_timeline
 from npulse.host.bridge.source import MavlinkSource
+from npulse.host.telemetry import Reading
 from npulse.protocol import float5
 from npulse.protocol.decoder import decode_edges, vote_across_leds
 from npulse.protocol.timeline import read_edges_csv
@@ -124,6 +125,10 @@ def test_garbage_and_truncated_frames_are_skipped_and_counted(tmp_path):
 
 def test_battery_fixture_with_trailing_junk():
     src = MavlinkSource.open(str(BATTERY_TLOG), fast=True)
+    while not src.eof:  # one frame, no heartbeat: nothing to lock onto, the value is filtered
+        assert src.poll() == []
+    assert src.stats["filtered"] == 1 and src.stats["locked"] is None
+    src = MavlinkSource.open(str(BATTERY_TLOG), fast=True, source=(1, 1))  # the source named
     got = []
     while not src.eof:
         got += src.poll()
@@ -143,8 +148,10 @@ def test_real_time_replay_paces_messages(tmp_path):
     n = 0
     while True:
         for x in src.poll(0.02):
-            first = x.time_s if first is None else first
-            n += 1
+            if isinstance(x, Reading):  # from the first value on (after the autopilot's heartbeat)
+                if first is None:
+                    first, t0 = x.time_s, time.monotonic()
+                n += 1
         if first is not None and src.last_time - first > 0.4:
             break
     wall = time.monotonic() - t0
