@@ -2,8 +2,13 @@
 
 Each row: (message type, field, sensor name, axis, scale) with value_SI = raw * scale. Units follow
 the MAVLink common dialect: ATTITUDE rad; SCALED_IMU*/RAW_IMU mG, mrad/s, mgauss (ArduPilot sends
-RAW_IMU in the same units); SYS_STATUS mV, cA, %; BATTERY_STATUS mV (voltages[0]), cA, %;
-GLOBAL_POSITION_INT mm, cm/s.
+RAW_IMU in the same units); SYS_STATUS mV, cA, %; BATTERY_STATUS mV, cA, %;
+GLOBAL_POSITION_INT mm, cm/s. BATTERY_STATUS as the firmware reads it (firmware/README.md "MAVLink
+input"): only battery id 0; its voltage is the sum of the ``voltages`` cells that are not UINT16_MAX
+plus the ``voltages_ext`` cells that are neither 0 (not supported) nor UINT16_MAX (autopilots send
+either the pack in cell 0 or one value per cell); the row order of ``FIELDS`` is the bridge's
+preference among fresh sources (host/bridge/schedule.py), BATTERY_STATUS before SYS_STATUS as in
+the firmware.
 """
 
 from __future__ import annotations
@@ -31,12 +36,12 @@ FIELDS: tuple[FieldMap, ...] = (
     *(FieldMap(m, f"{a}gyro", "gyroscope", a, 1e-3) for m in ("SCALED_IMU", "RAW_IMU", "SCALED_IMU2") for a in "xyz"),
     *(FieldMap(m, f"{a}acc", "accelerometer", a, G0 * 1e-3) for m in ("SCALED_IMU", "RAW_IMU", "SCALED_IMU2") for a in "xyz"),
     *(FieldMap(m, f"{a}mag", "magnetometer", a, 0.1) for m in ("SCALED_IMU", "RAW_IMU", "SCALED_IMU2") for a in "xyz"),
-    FieldMap("SYS_STATUS", "voltage_battery", "battery", "x", 1e-3),
-    FieldMap("SYS_STATUS", "current_battery", "battery", "y", 1e-2),
-    FieldMap("SYS_STATUS", "battery_remaining", "battery", "z", 1.0),
     FieldMap("BATTERY_STATUS", "voltages", "battery", "x", 1e-3),
     FieldMap("BATTERY_STATUS", "current_battery", "battery", "y", 1e-2),
     FieldMap("BATTERY_STATUS", "battery_remaining", "battery", "z", 1.0),
+    FieldMap("SYS_STATUS", "voltage_battery", "battery", "x", 1e-3),
+    FieldMap("SYS_STATUS", "current_battery", "battery", "y", 1e-2),
+    FieldMap("SYS_STATUS", "battery_remaining", "battery", "z", 1.0),
     FieldMap("GLOBAL_POSITION_INT", "relative_alt", "altitude", "x", 1e-3),
     FieldMap("GLOBAL_POSITION_INT", "alt", "altitude", "y", 1e-3),
     FieldMap("GLOBAL_POSITION_INT", "vz", "altitude", "z", -1e-2),
@@ -58,23 +63,34 @@ def _unknown(f: FieldMap, raw) -> bool:
     voltage_battery UINT16_MAX, current_battery -1, battery_remaining -1; BATTERY_STATUS voltages[0]
     UINT16_MAX, current_battery -1, battery_remaining -1. The firmware applies the same
     (src/telemetry.h)."""
-    if f.field in ("voltages", "voltage_battery"):
+    if f.field == "voltage_battery":
         return raw in (0xFFFF, -1)
     if f.field in ("current_battery", "battery_remaining"):
         return raw == -1
     return False
 
 
+def _pack_mv(cells, ext) -> int | None:
+    """BATTERY_STATUS pack voltage (mV): the cells that are not UINT16_MAX summed, plus the
+    ``voltages_ext`` cells that are not 0 or UINT16_MAX; None when no cell is known."""
+    known = [int(c) for c in (cells or ()) if int(c) != 0xFFFF]
+    if not known:
+        return None
+    return sum(known) + sum(int(c) for c in (ext or ()) if int(c) not in (0, 0xFFFF))
+
+
 def readings(msg) -> Iterator[Reading]:
     """SI readings of one pymavlink message (nothing for types we do not map or unset fields)."""
     mtype = msg.get_type()
+    if mtype == "BATTERY_STATUS" and getattr(msg, "id", 0) != 0:
+        return  # another battery's status: the firmware reads battery 0 only
     t = float(getattr(msg, "_timestamp", 0.0) or 0.0)
     for f in FIELDS:
         if f.msg != mtype:
             continue
         raw = getattr(msg, f.field, None)
-        if isinstance(raw, (list, tuple)):
-            raw = raw[0] if raw else None
+        if f.field == "voltages":
+            raw = _pack_mv(raw, getattr(msg, "voltages_ext", None))
         if raw is None:
             continue
         if _unknown(f, raw):

@@ -13,8 +13,8 @@ MAVLink fields onto them). Accepted entries (case-insensitive, comma- or space-s
 - ``MESSAGE`` (``SCALED_IMU2``): every mapped field of that message, from that message only.
 
 Without a message restriction a channel takes its value from whichever mapped message has a fresh
-one, preferring the order of ``FIELDS`` (SCALED_IMU, RAW_IMU, SCALED_IMU2; SYS_STATUS,
-BATTERY_STATUS). Mode 2 sends whole sensors: an entry naming one axis selects its sensor.
+one, preferring the order of ``FIELDS`` (SCALED_IMU, RAW_IMU, SCALED_IMU2; BATTERY_STATUS,
+SYS_STATUS: the firmware's order). Mode 2 sends whole sensors: an entry naming one axis selects its sensor.
 """
 
 from __future__ import annotations

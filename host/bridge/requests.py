@@ -37,16 +37,18 @@ STREAM_OF = {"RAW_IMU": 1, "SCALED_IMU": 1, "SCALED_IMU2": 1, "SYS_STATUS": 2, "
 
 
 def needed_messages(channels) -> list[str]:
-    """The message types to ask for: each channel's restriction, else its first mapped message."""
+    """The message types to ask for: each channel's restriction, else its first mapped message in
+    ``FIELDS`` order, except that the battery asks for SYS_STATUS: every autopilot streams it with
+    the same three battery fields, while BATTERY_STATUS (preferred when it comes, the firmware's
+    rule) exists only where a battery monitor is configured."""
     out: list[str] = []
     for ch in channels:
         if ch.sources:
             out += list(ch.sources)
             continue
-        for f in FIELDS:
-            if f.sensor == ch.sensor and f.axis == ch.axis:
-                out.append(f.msg)
-                break
+        mapped = [f.msg for f in FIELDS if f.sensor == ch.sensor and f.axis == ch.axis]
+        if mapped:
+            out.append("SYS_STATUS" if "SYS_STATUS" in mapped else mapped[0])
     return list(dict.fromkeys(out))
 
 

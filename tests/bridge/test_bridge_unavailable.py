@@ -39,6 +39,32 @@ def test_battery_sentinels_give_no_reading():
     assert [(r.axis, round(r.value, 6)) for r in got] == [("x", 16.0), ("y", 2.5), ("z", 55.0)]
 
 
+def test_battery_status_as_the_firmware_reads_it():
+    """Cells summed (per-cell reports and the pack in cell 0 alike), voltages_ext cells that are
+    not 0 added, battery id 0 only (tests/firmware/native/test_telemetry.cpp has the same numbers)."""
+    cells = [4100, 4050, 4000] + [65535] * 7
+    got = list(readings(msg("BATTERY_STATUS", id=0, voltages=cells, voltages_ext=[0, 0, 0, 0],
+                            current_battery=2000, battery_remaining=55)))
+    assert [(r.axis, round(r.value, 6)) for r in got] == [("x", 12.15), ("y", 20.0), ("z", 55.0)]
+    got = list(readings(msg("BATTERY_STATUS", id=0, voltages=[4000] * 10, voltages_ext=[4000, 3900, 0, 65535],
+                            current_battery=-1, battery_remaining=-1)))
+    assert [(r.axis, round(r.value, 6)) for r in got] == [("x", 47.9)]
+    assert list(readings(msg("BATTERY_STATUS", id=1, voltages=cells, current_battery=100,
+                             battery_remaining=40))) == []
+
+
+def test_battery_status_preferred_over_sys_status():
+    """While BATTERY_STATUS is fresh it feeds the battery channels, not SYS_STATUS (the firmware's
+    rule: BATTERY_STATUS id 0 wins while it is at most 3 s old)."""
+    chans = parse_fields(CB, ["battery.voltage"])
+    inputs = []
+    for k in range(30):
+        inputs.append(Reading(0.1 * k, "SYS_STATUS", "battery", "x", 11.0))
+        inputs.append(Reading(0.1 * k + 0.05, "BATTERY_STATUS", "battery", "x", 12.15))
+    out = schedule(inputs, chans, mode=1, period_s=1.0, events=NO_EVENTS, first_delay_s=0.5)
+    assert out and {v.value for p in out for v in p.values} == {12.15}
+
+
 def test_mode2_dark_axis_same_on_both_paths():
     chans = parse_fields(CB, ["battery"])
     inputs = [Reading(0.1 * k, "SYS_STATUS", "battery", "x", 12.5) for k in range(30)]
