@@ -60,8 +60,8 @@ class Reading:
 
 def _unknown(f: FieldMap, raw) -> bool:
     """The MAVLink "unknown" sentinels of the mapped fields (common.xml ``invalid``): SYS_STATUS
-    voltage_battery UINT16_MAX, current_battery -1, battery_remaining -1; BATTERY_STATUS voltages[0]
-    UINT16_MAX, current_battery -1, battery_remaining -1. The firmware applies the same
+    voltage_battery UINT16_MAX, current_battery -1, battery_remaining -1; BATTERY_STATUS every cell
+    UINT16_MAX (``_pack_mv`` gives None), current_battery -1, battery_remaining -1. The firmware applies the same
     (src/telemetry.h)."""
     if f.field == "voltage_battery":
         return raw in (0xFFFF, -1)
