@@ -219,46 +219,109 @@ void LedEdgeGen::advance() {
 // ---------------------------------------------------------------------------------------------
 
 void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
-  port_ = 0;
-  for (uint8_t l = 0; l < kLeds; ++l) led_[l].begin(p, tx->sym[l], tx->n[l]);
-  compute_next();
+  t_on_ = p->t_on;
+  t_off_ = p->t_off;
+  tp_ = p->t_on + p->t_off;
+  b_ = p->b;
+  g_ = p->g;
+  frame_ = (uint32_t)p->n_frame * tp_;
+  r_ = p->r;
+  fixed_ = p->scheme == SCHEME_FIXED;
+  port_ = port_next_ = 0;
+  active_ = 0;
+  end_ = 0;
+  for (uint8_t l = 0; l < kLeds; ++l) {
+    // the same symbols as LedEdgeGen: header (transmitter ID), data symbols with pulses, check
+    const uint8_t* syms = tx->sym[l];
+    const uint8_t n = tx->n[l];
+    uint8_t header = cb::kDroneIds ? drone_id() : 0;
+    const uint8_t check = cb::kCheckModulus ? check_pulses(syms, n, header) : 0;
+    if (cb::kDroneIds && check == 0) header = 0;
+    uint8_t k = 0;
+    if (header) pul_[l][k++] = header;
+    for (uint8_t i = 0; i < n; ++i) {
+      const uint8_t x = symbol_pulses(syms[i]);
+      if (x) pul_[l][k++] = x;
+    }
+    if (k == 0) {  // no symbol with pulses: dark, end 0
+      np_[l] = 0;
+      continue;
+    }
+    if (check) pul_[l][k++] = check;
+    np_[l] = k;
+    Led& d = led_[l];
+    d.t = d.s = 0;
+    d.idx = 0;
+    d.left = pul_[l][0];
+    d.copy = 0;
+    d.rising = 1;
+    active_ |= (uint8_t)(1u << l);
+  }
+  scan(false);
 }
 
-void TxEdgeGen::compute_next() {
-  bool any = false;
-  uint32_t t = 0;
-  for (uint8_t l = 0; l < kLeds; ++l) {
-    if (led_[l].done()) continue;
-    uint32_t tl = led_[l].next_time();
-    if (!any || tl < t) t = tl;
-    any = true;
-  }
-  if (!any) {
-    done_ = true;
-    end_ = 0;
-    for (uint8_t l = 0; l < kLeds; ++l)
-      if (led_[l].end_time() > end_) end_ = led_[l].end_time();
+// After LED l's edge at d.t: its next edge (or done: its bit leaves active_).
+void TxEdgeGen::step(uint8_t l) {
+  Led& d = led_[l];
+  if (d.rising) {
+    d.rising = 0;
+    d.t += t_on_;
     return;
   }
-  done_ = false;
-  t_next_ = t;
-  uint8_t v = port_;
-  for (uint8_t l = 0; l < kLeds; ++l) {
-    if (led_[l].done() || led_[l].next_time() != t) continue;
-    if (led_[l].next_level())
-      v |= (uint8_t)(1u << l);
-    else
-      v &= (uint8_t)~(1u << l);
+  d.t += t_off_;  // the end of this pulse period
+  if (--d.left) {
+    d.rising = 1;
+    return;
   }
+  const uint32_t slot_end = fixed_ ? d.s + frame_ : d.t;
+  if (++d.idx < np_[l]) {  // next symbol of this copy
+    d.s = fixed_ ? slot_end : slot_end + b_;
+  } else {                 // copy end e = slot_end (SPEC Sect. 4 rule 1); next copy at e + G (rule 2)
+    if (++d.copy >= r_) {
+      if (slot_end > end_) end_ = slot_end;
+      active_ &= (uint8_t)~(1u << l);
+      return;
+    }
+    d.idx = 0;
+    d.s = slot_end + g_;
+  }
+  d.left = pul_[l][d.idx];
+  d.t = d.s;
+  d.rising = 1;
+}
+
+// One pass: (optionally) step every LED due at t_next_, then the earliest next edge and the port
+// pattern after it.
+void TxEdgeGen::scan(bool step_due) {
+  const uint32_t due = t_next_;
+  uint32_t m = 0;
+  uint8_t v = port_;
+  bool any = false;
+  for (uint8_t l = 0; l < kLeds; ++l) {
+    const uint8_t bit = (uint8_t)(1u << l);
+    if (!(active_ & bit)) continue;
+    Led& d = led_[l];
+    if (step_due && d.t == due) {
+      step(l);
+      if (!(active_ & bit)) continue;
+    }
+    if (!any || d.t < m) {  // a new earliest time: only this LED changes there (so far)
+      m = d.t;
+      v = d.rising ? (uint8_t)(port_ | bit) : (uint8_t)(port_ & ~bit);
+      any = true;
+    } else if (d.t == m) {
+      v = d.rising ? (uint8_t)(v | bit) : (uint8_t)(v & ~bit);
+    }
+  }
+  done_ = !any;
+  t_next_ = m;
   port_next_ = v;
 }
 
 void TxEdgeGen::advance() {
   if (done_) return;
-  for (uint8_t l = 0; l < kLeds; ++l)
-    if (!led_[l].done() && led_[l].next_time() == t_next_) led_[l].advance();
   port_ = port_next_;
-  compute_next();
+  scan(true);
 }
 
 }  // namespace npulse

@@ -110,6 +110,10 @@ class LedEdgeGen {
 
 // All LEDs of one transmission merged into one stream of port writes: coincident edges of different
 // LEDs give one event (SPEC Sect. 4 rule 4: LEDs run independently from the common start).
+// Fast path (issue 14: it runs in the timer interrupt's refill, one call per port event, 20,000
+// events/s at t_p = 100 µs): begin() resolves every LED's copy into pulse counts once (header, data
+// symbols with pulses, check symbol), so advance() is one pass over the LEDs with additions only
+// (the same edges as LedEdgeGen, tests/firmware/native/test_timeline.cpp).
 class TxEdgeGen {
  public:
   void begin(const LinkParams* p, const Transmission* tx);
@@ -122,8 +126,23 @@ class TxEdgeGen {
   uint32_t end_time() const { return end_; }
 
  private:
-  void compute_next();
-  LedEdgeGen led_[kLeds];
+  struct Led {
+    uint32_t t;      // time of its next edge
+    uint32_t s;      // start of the current symbol slot (the fixed scheme's frame)
+    uint8_t idx;     // symbol of the copy (into pul_)
+    uint8_t left;    // pulses of the symbol left, the current one included
+    uint8_t copy;    // copy 0..R-1
+    uint8_t rising;  // the next edge is a rising edge
+  };
+  void step(uint8_t l);
+  void scan(bool step_due);
+  Led led_[kLeds];
+  uint8_t pul_[kLeds][kMaxSymbols + 2];  // pulse counts of one copy: header, data, check
+  uint8_t np_[kLeds];
+  uint32_t t_on_, t_off_, tp_, b_, g_, frame_;
+  uint8_t r_;
+  bool fixed_;
+  uint8_t active_;  // LEDs with edges left (bit l)
   uint8_t port_, port_next_;
   bool done_;
   uint32_t t_next_, end_;
