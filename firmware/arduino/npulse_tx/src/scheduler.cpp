@@ -16,6 +16,7 @@ void Scheduler::init() {
   active_ = 0;
   pending_ = 0;
   running_ = false;
+  in_refill_ = false;
   have_prev_ = false;
   base_ = prev_start_ = earliest_next_ = 0;
   tx_started_ = 0;
@@ -36,56 +37,6 @@ Transmission* Scheduler::submit_buffer() {
 void Scheduler::submit() {
   NPULSE_BARRIER();  // the buffer's contents before the flag
   pending_ = 1;
-}
-
-uint16_t Scheduler::on_compare_at(uint16_t tcnt, uint32_t* now_out) {
-  const uint32_t now = write_;  // the port write was due at this tick
-  if (now_out) *now_out = now;
-  const int16_t lag = (int16_t)(tcnt - (uint16_t)now);  // how late it actually came
-  const uint32_t actual = lag > 0 ? now + (uint32_t)lag : now;
-  uint8_t head = q_head_;
-  if (event_armed_) {  // the queue head was just written to the port
-    port_ = port_next_;
-    ++events_;
-    q_head_ = ++head;
-    if (lag > kLateWriteTicks && !abort_) {  // a late interrupt: the transmission is corrupted
-      ++late_aborts_;
-      abort_tick_ = actual;
-      abort_ = 1;
-    }
-  }
-  uint32_t next;
-  if (abort_) {  // dark at once; refill() drops the queued events and ends the transmission
-    port_ = 0;
-    next = write_ = actual + kMinLeadTicks;
-    port_next_ = 0;
-    event_armed_ = false;
-  } else if (head != q_tail_) {
-    PortEvent& e = q_[head & (kQueueLen - 1)];
-    uint32_t delta = e.tick - actual;
-    if ((int32_t)delta < (int32_t)(kEarlyTicks + kMinLeadTicks)) {  // missed (refill too slow)
-      ++late_;
-      e.tick = actual + kEarlyTicks + kMinLeadTicks;  // as soon as possible
-      delta = kEarlyTicks + kMinLeadTicks;
-    }
-    delta = e.tick - now;
-    if (delta > kMaxStepTicks) {
-      next = write_ = now + kStepTicks;
-      port_next_ = port_;
-      event_armed_ = false;
-    } else {
-      write_ = e.tick;
-      next = e.tick - kEarlyTicks;
-      port_next_ = e.port;
-      event_armed_ = true;
-    }
-  } else {
-    next = write_ = now + kIdleStepTicks;
-    port_next_ = port_;
-    event_armed_ = false;
-  }
-  armed_ = next;
-  return (uint16_t)next;
 }
 
 bool Scheduler::try_start(uint32_t now) {
@@ -126,6 +77,12 @@ bool Scheduler::try_start(uint32_t now) {
 }
 
 void Scheduler::refill(uint32_t now) {
+  in_refill_ = true;
+  refill_events(now);
+  in_refill_ = false;
+}
+
+void Scheduler::refill_events(uint32_t now) {
   for (;;) {
     if (abort_) {  // on_compare_at saw a late write: drop the rest of the transmission
       q_tail_ = q_head_;  // on_compare_at consumes nothing while abort_ is set

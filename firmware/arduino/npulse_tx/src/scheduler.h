@@ -30,13 +30,15 @@ constexpr uint32_t kTicksPerUs = 2;
 constexpr uint32_t kMaxStepTicks = 0xC000;   // farther targets are approached in kStepTicks steps
 constexpr uint32_t kStepTicks = 0x8000;
 constexpr uint32_t kIdleStepTicks = 0x8000;  // idle wake-up period (16.4 ms)
+// wake-up period while the queue is empty but a refill is starting a transmission (100 µs)
+constexpr uint32_t kBusyWakeTicks = 200;
 // The compare fires this early and the interrupt waits for the exact tick (16 µs: longer than the
 // Arduino core's UART and Timer0 interrupts and Wire's TWI interrupt).
-constexpr uint32_t kEarlyTicks = 32;
+constexpr uint32_t kEarlyTicks = 24;
 // on_compare must have armed OCR1A before the next compare: its short part takes ~200 cycles plus
 // the prologue after the port write (measured: tests/firmware/test_firmware_sim.py::test_isr_budget),
 // and another interrupt may hold it up. 50 µs = 800 cycles.
-constexpr uint32_t kMinLeadTicks = 100;
+constexpr uint32_t kMinLeadTicks = 56;
 // The ISR reads TCNT1 this many ticks after its port write, at most (about 6): an event that is
 // kMinEdgeGapUs after the previous one must still not look "missed" from that reading.
 constexpr uint32_t kReadLagTicks = 8;
@@ -104,6 +106,7 @@ class Scheduler {
 
  private:
   bool try_start(uint32_t now);
+  void refill_events(uint32_t now);
   // ISR-side state (on_compare)
   uint32_t armed_, write_;
   bool event_armed_;  // the armed compare is the queue head event (not a step / idle wake)
@@ -121,8 +124,63 @@ class Scheduler {
   volatile uint8_t active_;   // buffer the generator runs (buf_[active_ ^ 1] is the producer's)
   volatile uint8_t pending_;  // producer's buffer is filled and waiting
   volatile bool running_;
+  volatile bool in_refill_;  // refill() is running (it may be starting a transmission)
   bool have_prev_;
   uint32_t base_, prev_start_, earliest_next_, tx_started_;
 };
+
+// Inline: the compare ISR body (board.cpp) then saves only the registers it uses (issue 14: its cost
+// is paid once per LED event).
+inline uint16_t Scheduler::on_compare_at(uint16_t tcnt, uint32_t* now_out) {
+  const uint32_t now = write_;  // the port write was due at this tick
+  if (now_out) *now_out = now;
+  const int16_t lag = (int16_t)(tcnt - (uint16_t)now);  // how late it actually came
+  const uint32_t actual = lag > 0 ? now + (uint32_t)lag : now;
+  uint8_t head = q_head_;
+  if (event_armed_) {  // the queue head was just written to the port
+    port_ = port_next_;
+    ++events_;
+    q_head_ = ++head;
+    if (lag > kLateWriteTicks && !abort_) {  // a late interrupt: the transmission is corrupted
+      ++late_aborts_;
+      abort_tick_ = actual;
+      abort_ = 1;
+    }
+  }
+  uint32_t next;
+  if (abort_) {  // dark at once; refill() drops the queued events and ends the transmission
+    port_ = 0;
+    next = write_ = actual + kMinLeadTicks;
+    port_next_ = 0;
+    event_armed_ = false;
+  } else if (head != q_tail_) {
+    PortEvent& e = q_[head & (kQueueLen - 1)];
+    uint32_t delta = e.tick - actual;
+    if ((int32_t)delta < (int32_t)(kEarlyTicks + kMinLeadTicks)) {  // missed (refill too slow)
+      ++late_;
+      e.tick = actual + kEarlyTicks + kMinLeadTicks;  // as soon as possible
+      delta = kEarlyTicks + kMinLeadTicks;
+    }
+    delta = e.tick - now;
+    if (delta > kMaxStepTicks) {
+      next = write_ = now + kStepTicks;
+      port_next_ = port_;
+      event_armed_ = false;
+    } else {
+      write_ = e.tick;
+      next = e.tick - kEarlyTicks;
+      port_next_ = e.port;
+      event_armed_ = true;
+    }
+  } else {
+    // nothing queued: a long idle wake, unless a refill is starting a transmission (issue 14: its
+    // first event may be due a few ms from now, G_T after the previous one; checked again soon)
+    next = write_ = now + (in_refill_ || running_ || pending_ ? kBusyWakeTicks : kIdleStepTicks);
+    port_next_ = port_;
+    event_armed_ = false;
+  }
+  armed_ = next;
+  return (uint16_t)next;
+}
 
 }  // namespace npulse

@@ -24,12 +24,18 @@ static uint32_t gcd32(uint32_t a, uint32_t b) {
   return a;
 }
 
+uint32_t link_grid_us(const LinkParams& p) { return gcd32(gcd32(p.t_on, p.t_off), gcd32(p.b, p.g)); }
+
 bool link_params_valid(const LinkParams& p) {
   const uint32_t q = kTimeQuantumUs;
   if (p.t_on < q || p.t_off < q || p.b < q) return false;
   if (p.t_on % q || p.t_off % q || p.b % q || p.g % q || p.g_t % q) return false;
-  // distinct edge times are multiples of this gcd apart (timeline.h)
-  if (gcd32(gcd32(gcd32(p.t_on, p.t_off), gcd32(p.b, p.g)), p.g_t) < kMinEdgeGapUs) return false;
+  // distinct edge times are multiples of the grid apart (timeline.h); TxEdgeGen counts 16 bits of it
+  const uint32_t grid = link_grid_us(p);
+  if (grid < kMinEdgeGapUs || grid > 0xFFFF) return false;
+  if ((p.t_off + p.g) / grid >= 0xFFFF || (p.t_off + p.b) / grid >= 0xFFFF ||
+      (uint32_t)p.n_frame * ((p.t_on + p.t_off) / grid) + p.g / grid >= 0xFFFF)
+    return false;
   if (p.g <= p.b || p.g_t <= p.g) return false;
   if (p.r < 1) return false;
   if (p.scheme != SCHEME_DYNAMIC && p.scheme != SCHEME_FIXED) return false;
@@ -219,17 +225,21 @@ void LedEdgeGen::advance() {
 // ---------------------------------------------------------------------------------------------
 
 void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
-  t_on_ = p->t_on;
-  t_off_ = p->t_off;
-  tp_ = p->t_on + p->t_off;
-  b_ = p->b;
-  g_ = p->g;
-  frame_ = (uint32_t)p->n_frame * tp_;
+  const uint32_t grid = link_grid_us(*p);  // link_params_valid: >= kMinEdgeGapUs, intervals < kIdle grids
+  grid_ = (uint16_t)grid;
+  on_g_ = (uint16_t)(p->t_on / grid);
+  off_g_ = (uint16_t)(p->t_off / grid);
+  b_g_ = (uint16_t)(p->b / grid);
+  g_g_ = (uint16_t)(p->g / grid);
+  frame_g_ = (uint16_t)((uint32_t)p->n_frame * (on_g_ + off_g_));
   r_ = p->r;
   fixed_ = p->scheme == SCHEME_FIXED;
   port_ = port_next_ = 0;
-  active_ = 0;
+  high_ = 0;
+  port_prev_ = 0;
   end_ = 0;
+  now_g_ = 0;
+  t_next_ = 0;
   for (uint8_t l = 0; l < kLeds; ++l) {
     // the same symbols as LedEdgeGen: header (transmitter ID), data symbols with pulses, check
     const uint8_t* syms = tx->sym[l];
@@ -243,85 +253,95 @@ void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
       const uint8_t x = symbol_pulses(syms[i]);
       if (x) pul_[l][k++] = x;
     }
-    if (k == 0) {  // no symbol with pulses: dark, end 0
-      np_[l] = 0;
-      continue;
-    }
+    rem_[l] = kIdle;
+    np_[l] = 0;
+    if (k == 0) continue;  // no symbol with pulses: dark, end 0
     if (check) pul_[l][k++] = check;
     np_[l] = k;
-    Led& d = led_[l];
-    d.t = d.s = 0;
-    d.idx = 0;
-    d.left = pul_[l][0];
-    d.copy = 0;
-    d.rising = 1;
-    active_ |= (uint8_t)(1u << l);
+    idx_[l] = 0;
+    left_[l] = pul_[l][0];
+    copy_[l] = 0;
+    s_[l] = 0;
+    rem_[l] = 0;  // rising edge at 0
   }
-  scan(false);
+  next_event();
 }
 
-// After LED l's edge at d.t: its next edge (or done: its bit leaves active_).
-void TxEdgeGen::step(uint8_t l) {
-  Led& d = led_[l];
-  if (d.rising) {
-    d.rising = 0;
-    d.t += t_on_;
+// LED L's edge at now_g_ was just taken: its countdown to the next edge (kIdle: no edges left).
+// A template on the LED so that every member access has a constant offset (avr-gcc 5: half the
+// cycles of the indexed loop; the refill runs it once per LED edge).
+template <uint8_t L>
+inline void TxEdgeGen::step() {
+  constexpr uint8_t bit = (uint8_t)(1u << L);
+  if (!(high_ & bit)) {  // a rising edge: falling after t_on
+    high_ |= bit;
+    rem_[L] = on_g_;
     return;
   }
-  d.t += t_off_;  // the end of this pulse period
-  if (--d.left) {
-    d.rising = 1;
+  high_ &= (uint8_t)~bit;
+  if (--left_[L]) {  // next pulse of the symbol
+    rem_[L] = off_g_;
     return;
   }
-  const uint32_t slot_end = fixed_ ? d.s + frame_ : d.t;
-  if (++d.idx < np_[l]) {  // next symbol of this copy
-    d.s = fixed_ ? slot_end : slot_end + b_;
-  } else {                 // copy end e = slot_end (SPEC Sect. 4 rule 1); next copy at e + G (rule 2)
-    if (++d.copy >= r_) {
-      if (slot_end > end_) end_ = slot_end;
-      active_ &= (uint8_t)~(1u << l);
+  symbol_end(L);
+}
+
+// After the last falling edge of LED l's symbol (at now_g_): the next symbol, copy or the end.
+void TxEdgeGen::symbol_end(uint8_t l) {
+  // end of the symbol's pulse periods (dynamic) or of its frame (fixed), in grid units from now
+  const uint16_t to_end = fixed_ ? (uint16_t)(s_[l] + frame_g_ - now_g_) : off_g_;
+  uint16_t gap;
+  if (++idx_[l] < np_[l]) {  // next symbol of this copy
+    gap = fixed_ ? 0 : b_g_;
+  } else {  // copy end e (SPEC Sect. 4 rule 1); the next copy at e + G (rule 2)
+    if (++copy_[l] >= r_) {
+      const uint32_t e = (now_g_ + to_end) * grid_;
+      if (e > end_) end_ = e;
+      rem_[l] = kIdle;
       return;
     }
-    d.idx = 0;
-    d.s = slot_end + g_;
+    idx_[l] = 0;
+    gap = g_g_;
   }
-  d.left = pul_[l][d.idx];
-  d.t = d.s;
-  d.rising = 1;
+  left_[l] = pul_[l][idx_[l]];
+  rem_[l] = (uint16_t)(to_end + gap);
+  if (fixed_) s_[l] = now_g_ + rem_[l];
 }
 
-// One pass: (optionally) step every LED due at t_next_, then the earliest next edge and the port
-// pattern after it.
-void TxEdgeGen::scan(bool step_due) {
-  const uint32_t due = t_next_;
-  uint32_t m = 0;
-  uint8_t v = port_;
-  bool any = false;
-  for (uint8_t l = 0; l < kLeds; ++l) {
-    const uint8_t bit = (uint8_t)(1u << l);
-    if (!(active_ & bit)) continue;
-    Led& d = led_[l];
-    if (step_due && d.t == due) {
-      step(l);
-      if (!(active_ & bit)) continue;
-    }
-    if (!any || d.t < m) {  // a new earliest time: only this LED changes there (so far)
-      m = d.t;
-      v = d.rising ? (uint8_t)(port_ | bit) : (uint8_t)(port_ & ~bit);
-      any = true;
-    } else if (d.t == m) {
-      v = d.rising ? (uint8_t)(v | bit) : (uint8_t)(v & ~bit);
-    }
+// The earliest countdown: the next event's time and the LEDs that toggle there.
+void TxEdgeGen::next_event() {
+  uint16_t m = rem_[0];
+  for (uint8_t l = 1; l < kLeds; ++l)
+    if (rem_[l] < m) m = rem_[l];
+  if (m == kIdle) {
+    done_ = true;
+    return;
   }
-  done_ = !any;
-  t_next_ = m;
-  port_next_ = v;
+  done_ = false;
+  uint8_t toggle = 0;
+  for (uint8_t l = 0, bit = 1; l < kLeds; ++l, bit = (uint8_t)(bit << 1)) {
+    uint16_t r = rem_[l];
+    if (r == kIdle) continue;
+    r = (uint16_t)(r - m);
+    rem_[l] = r;
+    if (r == 0) toggle |= bit;
+  }
+  now_g_ += m;
+  t_next_ += m == 1 ? (uint32_t)grid_ : (uint32_t)m * grid_;
+  port_next_ = (uint8_t)(port_ ^ toggle);
 }
 
 void TxEdgeGen::advance() {
   if (done_) return;
   port_ = port_next_;
-  scan(true);
+  const uint8_t t = port_ ^ port_prev_;  // the LEDs that toggled at now_g_ (countdown 0)
+  port_prev_ = port_;
+  static_assert(kLeds <= 4, "TxEdgeGen::advance steps at most 4 LEDs");
+  if (t & 1) step<0>();
+  if (kLeds > 1 && (t & 2)) step<(kLeds > 1 ? 1 : 0)>();
+  if (kLeds > 2 && (t & 4)) step<(kLeds > 2 ? 2 : 0)>();
+  if (kLeds > 3 && (t & 8)) step<(kLeds > 3 ? 3 : 0)>();
+  next_event();
 }
 
 }  // namespace npulse

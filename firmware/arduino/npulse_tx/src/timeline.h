@@ -41,8 +41,10 @@ LinkParams default_link_params();
 // keeps up idle but not with both UARTs busy, t_p = 300 µs does (tests/firmware/test_firmware_fast_link.py).
 // paper-90: gcd 1000 µs; the fastest accepted symmetric pulse is t_p = 300 µs, ON 150 µs.
 bool link_params_valid(const LinkParams& p);
-constexpr uint32_t kTimeQuantumUs = 10;
-constexpr uint32_t kMinEdgeGapUs = 150;
+constexpr uint32_t kTimeQuantumUs = 1;
+constexpr uint32_t kMinEdgeGapUs = 50;
+// gcd(t_on, t_off, B, G): the grid of every edge time of a transmission (TxEdgeGen counts in it).
+uint32_t link_grid_us(const LinkParams& p);
 
 // Pulse count of a codebook symbol index (0 for an unknown index).
 uint8_t symbol_pulses(uint8_t sym);
@@ -110,10 +112,12 @@ class LedEdgeGen {
 
 // All LEDs of one transmission merged into one stream of port writes: coincident edges of different
 // LEDs give one event (SPEC Sect. 4 rule 4: LEDs run independently from the common start).
-// Fast path (issue 14: it runs in the timer interrupt's refill, one call per port event, 20,000
-// events/s at t_p = 100 µs): begin() resolves every LED's copy into pulse counts once (header, data
-// symbols with pulses, check symbol), so advance() is one pass over the LEDs with additions only
-// (the same edges as LedEdgeGen, tests/firmware/native/test_timeline.cpp).
+// Fast path (issue 14: advance() runs in the timer interrupt's refill, once per port event, up to
+// 20,000 events/s at t_p = 100 µs): every edge time of a transmission is a multiple of the grid
+// gcd(t_on, t_off, B, G) (B, G whole t_p), so each LED keeps a 16-bit countdown in grid units to its
+// next edge; begin() resolves every LED's copy into pulse counts once (header, data symbols with
+// pulses, check symbol); advance() takes the smallest countdown, subtracts it from all and toggles
+// the LEDs that reach 0 (the same edges as LedEdgeGen, tests/firmware/native/test_timeline.cpp).
 class TxEdgeGen {
  public:
   void begin(const LinkParams* p, const Transmission* tx);
@@ -126,26 +130,23 @@ class TxEdgeGen {
   uint32_t end_time() const { return end_; }
 
  private:
-  struct Led {
-    uint32_t t;      // time of its next edge
-    uint32_t s;      // start of the current symbol slot (the fixed scheme's frame)
-    uint8_t idx;     // symbol of the copy (into pul_)
-    uint8_t left;    // pulses of the symbol left, the current one included
-    uint8_t copy;    // copy 0..R-1
-    uint8_t rising;  // the next edge is a rising edge
-  };
-  void step(uint8_t l);
-  void scan(bool step_due);
-  Led led_[kLeds];
+  static constexpr uint16_t kIdle = 0xFFFF;  // countdown of an LED without edges left
+  template <uint8_t L>
+  void step();
+  void symbol_end(uint8_t l);
+  void next_event();
+  uint16_t rem_[kLeds];                  // grid units from t_next_ to the LED's next edge
+  uint32_t s_[kLeds];                    // grid index of the current symbol slot's start (fixed scheme)
+  uint8_t idx_[kLeds], left_[kLeds], copy_[kLeds];
   uint8_t pul_[kLeds][kMaxSymbols + 2];  // pulse counts of one copy: header, data, check
   uint8_t np_[kLeds];
-  uint32_t t_on_, t_off_, tp_, b_, g_, frame_;
+  uint16_t grid_, on_g_, off_g_, b_g_, g_g_, frame_g_;
   uint8_t r_;
   bool fixed_;
-  uint8_t active_;  // LEDs with edges left (bit l)
-  uint8_t port_, port_next_;
+  uint8_t high_;  // LEDs that are on now (their next edge is a falling one)
+  uint8_t port_, port_next_, port_prev_;
   bool done_;
-  uint32_t t_next_, end_;
+  uint32_t now_g_, t_next_, end_;
 };
 
 }  // namespace npulse
