@@ -4,6 +4,7 @@
 #   make firmware-test-native   pure C++ logic, g++ -fsanitize=address,undefined, prints N passed, N failed
 #   make float5-cli             build/firmware-native/float5_cli: the firmware's float5 encoder as a filter
 #   make firmware-mavlink-replay   build/firmware-native/mavlink_replay FILE: MAVLink bytes through the firmware parser
+#   make firmware-hostlink-replay  build/firmware-native/hostlink_replay: host-link bytes (stdin) -> replies (stdout)
 #   make simavr-harness         build/sim/npulse_harness (C, libsimavr)
 #   make firmware-toolchain     apt-get the AVR toolchain when avr-gcc is missing (tools/install_avr_toolchain.sh)
 #   make mavlink-headers        regenerate src/mavlink/ (pymavlink mavgen, trimmed common dialect)
@@ -66,7 +67,7 @@ FW_ELF       := $(FW_BUILD)/npulse_tx.elf
 FW_HEX       := $(FW_BUILD)/npulse_tx.hex
 
 .PHONY: firmware flash firmware-size firmware-test-native simavr-harness firmware-toolchain firmware-clean \
-        mavlink-headers float5-cli firmware-mavlink-replay
+        mavlink-headers float5-cli firmware-mavlink-replay firmware-hostlink-replay
 
 firmware: $(FW_HEX) firmware-size
 
@@ -153,6 +154,15 @@ $(FW_REPLAY): tests/firmware/replay/mavlink_replay.cpp $(FW_SRCS) $(FW_GEN_CPP) 
 	$(FW_HOST_CXX) $(FW_NATIVE_FLAGS) -o $@ $< $(FW_SRCS) $(FW_GEN_CPP)
 
 firmware-mavlink-replay: $(FW_REPLAY)
+
+# host-link replay: raw host bytes (stdin) through the firmware's host-link input, its replies to
+# stdout (tests/firmware/test_hostlink_fuzz_native.py: hypothesis against npulse.protocol.hostlink)
+FW_HL_REPLAY := $(FW_NATIVE)/hostlink_replay
+$(FW_HL_REPLAY): tests/firmware/tools/hostlink_replay.cpp $(FW_SRCS) $(FW_GEN_CPP) $(FW_HDRS)
+	@mkdir -p $(@D)
+	$(FW_HOST_CXX) $(FW_NATIVE_FLAGS) -o $@ $< $(FW_SRCS) $(FW_GEN_CPP)
+
+firmware-hostlink-replay: $(FW_HL_REPLAY)
 
 # ---- simavr harness ----
 FW_HARNESS := $(FW_SIM_BUILD)/npulse_harness

@@ -79,30 +79,45 @@ BODIES = {
 }
 SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 
-# The firmware's SET_TIMING rule (SPEC.md Sect. 6; firmware src/timeline.h link_params_valid):
-# t_p and t_on multiples of 10 µs, and gcd(t_on, t_p - t_on) >= 150 µs (B, G, G_T are whole t_p),
-# because every edge time is an integer combination of the intervals, so two distinct edges are a
-# multiple of that gcd apart, and the firmware needs 150 µs per LED event (its edge generator and
-# compare interrupt, with both UARTs at line rate; measured). Fastest symmetric pulse: t_p = 300 µs.
-FIRMWARE_TIME_QUANTUM_US = 10
-FIRMWARE_MIN_EDGE_GAP_US = 150
+# The firmware's SET_TIMING rule (SPEC.md Sect. 6; firmware src/timeline.h link_params_valid, issue 14):
+# t_p and t_on in whole µs (the wire's unit; the firmware's timer ticks every 0.5 µs), and the edge
+# grid gcd(t_on, t_p - t_on) >= 100 µs. B, G, G_T are whole t_p, so every edge time of a transmission
+# is a multiple of that grid and two distinct edges, on any LEDs, are at least one grid apart; the
+# firmware spends up to ~1,200 cycles per LED event (edge generator ~400-700 + refill ~300 + compare
+# interrupt ~180 + its early spin up to 256, measured in simavr) and the UART interrupts ~80 more at
+# full line rate: 1,600 cycles = 100 µs at 16 MHz keeps up with both UARTs busy (t_p 200 and 250 µs
+# checked), 50 µs (t_p = 100 µs) does not. Its edge generator counts each LED's next edge in 16 bits
+# of the grid, so (t_off + G) / grid must stay below 65535.
+FIRMWARE_TIME_QUANTUM_US = 1
+FIRMWARE_MIN_EDGE_GAP_US = 100
+FIRMWARE_MAX_GRID_COUNT = 0xFFFF
 
 
-def firmware_timing_problem(pulse_period_us: int, pulse_on_us: int) -> str | None:
-    """Why the firmware would answer SET_TIMING with BAD_VALUE for this t_p / t_on (its
-    resolution and edge-gap rule only; the link rules B < G < G_T etc. are the codebook's), or
-    ``None`` when it accepts them."""
+def firmware_timing_problem(pulse_period_us: int, pulse_on_us: int, symbol_off_periods: int | None = None,
+                            message_gap_periods: int | None = None, frame_periods: int | None = None) -> str | None:
+    """Why the firmware would answer SET_TIMING with BAD_VALUE for this t_p / t_on (its edge-grid
+    rule, and with B and G given in t_p also its 16-bit countdown limit, with ``frame_periods`` (the
+    firmware codebook's fixed frame in t_p) also for the fixed frame + G; the link rules B < G < G_T
+    etc. are the codebook's), or ``None`` when it accepts them."""
     import math
 
-    q, gap = FIRMWARE_TIME_QUANTUM_US, FIRMWARE_MIN_EDGE_GAP_US
-    if pulse_period_us % q or pulse_on_us % q:
-        return f"t_p ({pulse_period_us} us) and t_on ({pulse_on_us} us) must be multiples of {q} us"
+    gap = FIRMWARE_MIN_EDGE_GAP_US
     if not 0 < pulse_on_us < pulse_period_us:
         return f"t_on ({pulse_on_us} us) must be in (0, t_p = {pulse_period_us} us)"
     g = math.gcd(pulse_on_us, pulse_period_us - pulse_on_us)
     if g < gap:
-        return (f"gcd(t_on, t_p - t_on) = {g} us < {gap} us: distinct LED edges could come closer "
-                f"than the firmware can schedule (150 us per LED event)")
+        return (f"edge grid gcd(t_on, t_p - t_on) = {g} us < {gap} us: distinct LED edges could come "
+                f"closer than the firmware can schedule ({gap} us per LED event)")
+    off = pulse_period_us - pulse_on_us
+    for name, periods in (("B", symbol_off_periods), ("G", message_gap_periods)):
+        if periods is not None and (off + periods * pulse_period_us) // g >= FIRMWARE_MAX_GRID_COUNT:
+            return (f"t_off + {name} = {off + periods * pulse_period_us} us is {FIRMWARE_MAX_GRID_COUNT} or "
+                    f"more edge grids ({g} us): beyond the firmware's 16-bit countdown")
+    if frame_periods is not None and message_gap_periods is not None and (
+            frame_periods * (pulse_period_us // g) + message_gap_periods * pulse_period_us // g
+            >= FIRMWARE_MAX_GRID_COUNT):
+        return (f"the fixed frame ({frame_periods} t_p) + G is {FIRMWARE_MAX_GRID_COUNT} or more edge grids "
+                f"({g} us): beyond the firmware's 16-bit countdown")
     return None
 
 

@@ -76,7 +76,7 @@ void __vector_npulse_timer1_body(void) {
 #if defined(NPULSE_ISR_PROBE)
   PORTB &= (uint8_t)~(1 << PB7);
 #endif
-  if (g_refilling) return;
+  if (g_refilling || !npulse::g_sched.wants_refill()) return;
   g_refilling = 1;
   sei();
 #if defined(NPULSE_ISR_PROBE)

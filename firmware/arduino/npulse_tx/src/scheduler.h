@@ -34,11 +34,11 @@ constexpr uint32_t kIdleStepTicks = 0x8000;  // idle wake-up period (16.4 ms)
 constexpr uint32_t kBusyWakeTicks = 200;
 // The compare fires this early and the interrupt waits for the exact tick (16 µs: longer than the
 // Arduino core's UART and Timer0 interrupts and Wire's TWI interrupt).
-constexpr uint32_t kEarlyTicks = 24;
+constexpr uint32_t kEarlyTicks = 32;
 // on_compare must have armed OCR1A before the next compare: its short part takes ~200 cycles plus
 // the prologue after the port write (measured: tests/firmware/test_firmware_sim.py::test_isr_budget),
 // and another interrupt may hold it up. 50 µs = 800 cycles.
-constexpr uint32_t kMinLeadTicks = 56;
+constexpr uint32_t kMinLeadTicks = 100;
 // The ISR reads TCNT1 this many ticks after its port write, at most (about 6): an event that is
 // kMinEdgeGapUs after the previous one must still not look "missed" from that reading.
 constexpr uint32_t kReadLagTicks = 8;
@@ -51,6 +51,7 @@ constexpr int16_t kLateWriteTicks = 40;
 constexpr uint32_t kStartLeadTicks = kMaxStepTicks + 2000;
 constexpr uint32_t kMaxPeriodUs = 0x1FFFFFFFUL;  // cap of Transmission::min_period_us (536 s)
 constexpr uint8_t kQueueLen = 8;                 // power of two
+constexpr uint8_t kRefillBatch = 4;              // events per refill call (see wants_refill)
 static_assert(kMinEdgeGapUs * kTicksPerUs >= kEarlyTicks + kMinLeadTicks + kReadLagTicks,
               "distinct edges (>= kMinEdgeGapUs apart) must leave the compare ISR time to re-arm");
 static_assert((kQueueLen & (kQueueLen - 1)) == 0, "kQueueLen must be a power of two");
@@ -98,6 +99,12 @@ class Scheduler {
   // ---- status (read with interrupts off on AVR) ----
   bool running() const { return running_; }  // generator busy (events may still be queued too)
   bool idle() const { return !running_ && q_head_ == q_tail_; }
+  // Whether the compare ISR should call refill() now: a transmission to start, an abort to finish,
+  // or at least kRefillBatch free queue slots (issue 14: one refill call per kRefillBatch events
+  // pays its entry cost once; the queue still holds kQueueLen - kRefillBatch events of runway).
+  bool wants_refill() const {
+    return abort_ || pending_ || !running_ || (uint8_t)(q_tail_ - q_head_) <= kQueueLen - kRefillBatch;
+  }
   uint32_t tx_started() const { return tx_started_; }
   uint32_t events() const { return events_; }
   uint32_t late_events() const { return late_; }

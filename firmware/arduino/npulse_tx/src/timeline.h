@@ -28,21 +28,22 @@ struct LinkParams {
 };
 
 LinkParams default_link_params();
-// True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, every interval a
-// positive multiple of kTimeQuantumUs (10 µs, the resolution of SET_TIMING), and the greatest common
-// divisor of t_on, t_off, B, G, G_T at least kMinEdgeGapUs (150 µs): every edge time of a
-// transmission, on any LED, is an integer combination of these intervals, so any two distinct edge
-// times are a multiple of that gcd apart, at least kMinEdgeGapUs. That much the compare interrupt
-// needs (scheduler.h kEarlyTicks + kMinLeadTicks) and, above all, the refill: generating one port
-// event takes ~1,000-1,200 cycles and the compare ISR ~500 (spin included), 1,600 cycles = 100 µs
-// at 16 MHz (measured in simavr with the NPULSE_ISR_PROBE build; at t_p = 100 µs, edges 50 µs
-// apart, the queue runs dry after 8 events and the transmission is aborted as late), and the UART
-// interrupts and host-link parsing at full line rate need the rest: t_p = 200 µs (100 µs apart)
-// keeps up idle but not with both UARTs busy, t_p = 300 µs does (tests/firmware/test_firmware_fast_link.py).
-// paper-90: gcd 1000 µs; the fastest accepted symmetric pulse is t_p = 300 µs, ON 150 µs.
+// True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, every interval at
+// least kTimeQuantumUs (1 µs: SET_TIMING carries whole µs; Timer1 ticks every 0.5 µs), and the edge
+// grid gcd(t_on, t_off, B, G) (link_grid_us) at least kMinEdgeGapUs (100 µs): every edge time of a
+// transmission, on any LED, is a multiple of the grid (G_T > G separates transmissions), so two
+// distinct port events are at least one grid apart. That much the firmware needs per event (issue
+// 14, measured in simavr at 16 MHz with the NPULSE_ISR_PROBE build): TxEdgeGen::advance ~400-700
+// cycles (1-4 LEDs toggling), the rest of the refill ~300, the compare interrupt's short part ~180
+// plus its early spin (kEarlyTicks: up to 256), and the UART interrupts ~80 at full line rate:
+// ~1,200-1,500 of the 1,600 cycles of 100 µs. t_p = 200 and 250 µs (grids 100 and 125 µs) keep every
+// edge within 0.25 µs with both UARTs at line rate (tests/firmware/test_firmware_fast_link.py);
+// t_p = 100 µs (a 50 µs grid, 800 cycles) runs dry after a few events even with idle UARTs.
+// TxEdgeGen counts 16 bits of the grid: (t_off + B), (t_off + G) and the fixed frame + G must stay
+// below 0xFFFF grids. paper-90: grid 1000 µs.
 bool link_params_valid(const LinkParams& p);
 constexpr uint32_t kTimeQuantumUs = 1;
-constexpr uint32_t kMinEdgeGapUs = 50;
+constexpr uint32_t kMinEdgeGapUs = 100;
 // gcd(t_on, t_off, B, G): the grid of every edge time of a transmission (TxEdgeGen counts in it).
 uint32_t link_grid_us(const LinkParams& p);
 
