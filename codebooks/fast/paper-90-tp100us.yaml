@@ -1,9 +1,9 @@
 # The paper's 90-symbol codebook (codebooks/paper-90.yaml: same symbols, same pulse counts, same
 # order) on a fast link: t_p = 100 us, ON = t_p / 2 (simulation/host only: the firmware needs
-# 150 us per LED event, SPEC.md Sect. 6; its fastest is paper-90-tp300us.yaml), and every gap in units of t_p as the paper
+# a 100 us edge grid, SPEC.md Sect. 6; its fastest shipped one is paper-90-tp250us.yaml), and every gap in units of t_p as the paper
 # (B = 5 t_p, G = 15 t_p, G_T = 50 t_p), so one symbol and one message take 0.05x the
 # paper's time. Generated: protocol/generated/ (`make generate`); firmware: send the link with
-# SET_TIMING (10 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
+# SET_TIMING (1 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
 npulse_codebook: 1
 name: paper-90-tp100us
 description: "The paper's 90 symbols (same order and counts) at t_p = 100 us (fast link, issue 14)"

@@ -1,9 +1,9 @@
 # The paper's 90-symbol codebook (codebooks/paper-90.yaml: same symbols, same pulse counts, same
-# order) on a fast link: t_p = 250 us, ON = t_p / 2 (simulation/host only: the firmware takes
-# multiples of 10 us with gcd(ON, OFF) >= 150 us, SPEC.md Sect. 6), and every gap in units of t_p as the paper
+# order) on a fast link: t_p = 250 us, ON = t_p / 2 (the firmware runs it: SET_TIMING in whole us
+# with the edge grid gcd(ON, OFF) >= 100 us, SPEC.md Sect. 6), and every gap in units of t_p as the paper
 # (B = 5 t_p, G = 15 t_p, G_T = 50 t_p), so one symbol and one message take 0.125x the
 # paper's time. Generated: protocol/generated/ (`make generate`); firmware: send the link with
-# SET_TIMING (10 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
+# SET_TIMING (1 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
 npulse_codebook: 1
 name: paper-90-tp250us
 description: "The paper's 90 symbols (same order and counts) at t_p = 250 us (fast link, issue 14)"

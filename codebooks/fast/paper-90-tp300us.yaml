@@ -1,9 +1,9 @@
 # The paper's 90-symbol codebook (codebooks/paper-90.yaml: same symbols, same pulse counts, same
-# order) on a fast link: t_p = 300 us, ON = t_p / 2 (the fastest symmetric pulse the firmware runs
-# with both UARTs busy: 150 us per LED event, SPEC.md Sect. 6), and every gap in units of t_p as the paper
+# order) on a fast link: t_p = 300 us, ON = t_p / 2 (the firmware runs it; its fastest symmetric pulse
+# is t_p = 200 us, a 100 us edge grid, SPEC.md Sect. 6), and every gap in units of t_p as the paper
 # (B = 5 t_p, G = 15 t_p, G_T = 50 t_p), so one symbol and one message take 0.15x the
 # paper's time. Generated: protocol/generated/ (`make generate`); firmware: send the link with
-# SET_TIMING (10 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
+# SET_TIMING (1 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
 npulse_codebook: 1
 name: paper-90-tp300us
 description: "The paper's 90 symbols (same order and counts) at t_p = 300 us (fast link, issue 14)"

@@ -2,7 +2,7 @@
 # order) on a fast link: t_p = 500 us, ON = t_p / 2, and every gap in units of t_p as the paper
 # (B = 5 t_p, G = 15 t_p, G_T = 50 t_p), so one symbol and one message take 0.25x the
 # paper's time. Generated: protocol/generated/ (`make generate`); firmware: send the link with
-# SET_TIMING (10 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
+# SET_TIMING (1 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.
 npulse_codebook: 1
 name: paper-90-tp500us
 description: "The paper's 90 symbols (same order and counts) at t_p = 500 us (fast link, issue 14)"
