@@ -62,8 +62,8 @@ def busy_host_stream(rnd: random.Random, n_bytes: int, seq0: int) -> bytes:
 
 
 def test_firmware_timing_rule_on_the_fast_codebooks():
-    ok = {f.name: firmware_timing_problem(load_codebook(f).link.pulse_period_us, load_codebook(f).link.pulse_on_us)
-          for f in sorted((ROOT / "codebooks" / "fast").glob("*.yaml"))}
+    links = {f.name: load_codebook(f).link for f in sorted((ROOT / "codebooks" / "fast").glob("*.yaml"))}
+    ok = {k: firmware_timing_problem(v.pulse_period_us, v.pulse_on_us) for k, v in links.items()}
     assert [k for k, v in ok.items() if v is None] == ["paper-90-tp1000us.yaml", "paper-90-tp250us.yaml",
                                                        "paper-90-tp300us.yaml", "paper-90-tp500us.yaml"], ok
     assert "grid" in ok["paper-90-tp100us.yaml"] and "grid" in ok["paper-90-checked-tp100us.yaml"]  # 50 µs
@@ -121,3 +121,28 @@ def test_tp250us_edges_within_1us_with_host_link_and_mavlink_busy(tmp_path):
     assert {(m.leds, m.symbols) for m in groups[2]} == {((k,), ("Z", "0", "LED_1", "Y")) for k in (0, 1, 3)}
     assert sorted(m.content.text for m in groups[3]) == sorted(
         ["Low battery", "GPS fix acquired", "Landed", "Armed"])
+
+
+@pytest.mark.parametrize("name", ["paper-90-tp500us", "paper-90-tp1000us"])
+def test_slower_fast_links_edges_within_1us_with_both_uarts_busy(tmp_path, name):
+    """t_p 500 µs and 1 ms by SET_TIMING at run time: one mode-2 transmission, both UARTs at line rate."""
+    cb = load_codebook(ROOT / "codebooks" / "fast" / f"{name}.yaml")
+    rnd = random.Random(1400 + cb.link.pulse_period_us)
+    cmds = [encode_frame(Cmd.SET_TIMING, 1, **set_timing_fields(cb.link, 3000)),
+            encode_frame(Cmd.SET_MODE, 2, mode=2, scheme=0),
+            encode_frame(Cmd.SEND_VALUE3, 3, sensor=4, x=0.125, y=-2.5, z=1.0)]
+    tl = build_timeline(cb, [messages.mode2_values(cb, 4, {"x": 0.125, "y": -2.5, "z": 1.0})])
+    t_us = tl.end_us + 60_000
+    (tmp_path / "u0.bin").write_bytes(b"".join(cmds) + busy_host_stream(rnd, int(t_us * 11.6e-3), 10))
+    (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
+    sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
+                            extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
+                                   "--uart1", str(tmp_path / "u1.bin")])
+    acks = [(f.body["type"], f.seq, f.body["result"]) for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
+            if f.type == Cmd.ACK]
+    assert acks[:3] == [(5, 1, Result.OK), (1, 2, Result.OK), (4, 3, Result.OK)], acks[:3]
+    worst = fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US)
+    assert worst <= TOL_US
+    print(f"{name}, both UARTs busy: {sum(len(e) for e in tl.edges)} edges, worst deviation {worst} us")
+    groups = fwsim.group_messages(fwsim.decode(cb, sim).messages)
+    assert len(groups) == 1 and sorted(m.leds[0] for m in groups[0] if m.status == "ok") == [0, 1, 2, 3], groups
