@@ -55,8 +55,9 @@ TEST(defaults_match_codebook) {
   CHECK(link_params_valid(bad));
 }
 
-TEST(fast_link_10us_resolution_and_edge_gap) {
-  // t_p = 300 µs, ON 150 µs, B = 5, G = 15, G_T = 50 t_p: gcd 150 µs = kMinEdgeGapUs, valid
+TEST(fast_link_1us_resolution_and_edge_grid) {
+  // issue 14: timing in whole µs, edge grid gcd(t_on, t_off, B, G) >= kMinEdgeGapUs (100 µs)
+  // t_p = 300 µs, ON 150 µs, B = 5, G = 15, G_T = 50 t_p: grid 150 µs, valid
   LinkParams p = default_link_params();
   p.t_on = 150;
   p.t_off = 150;
@@ -64,27 +65,43 @@ TEST(fast_link_10us_resolution_and_edge_gap) {
   p.g = 4500;
   p.g_t = 15000;
   CHECK(link_params_valid(p));
-  LinkParams q = p;  // t_p = 100 µs, ON 50 µs: edges 50 µs apart, faster than the refill
+  CHECK_EQ(link_grid_us(p), 150u);
+  LinkParams q = p;  // t_p = 100 µs, ON 50 µs: edges 50 µs apart, faster than the firmware keeps up
   q.t_on = 50;
   q.t_off = 50;
   q.b = 500;
   q.g = 1500;
   q.g_t = 5000;
   CHECK(!link_params_valid(q));
-  q = p;  // t_p = 310 µs: multiples of 10 µs, but gcd(160, 150) = 10 µs
+  q = p;  // t_p = 310 µs: gcd(160, 150) = 10 µs
   q.t_on = 160;
   q.b = 1550;
   q.g = 4650;
   q.g_t = 15500;
   CHECK(!link_params_valid(q));
-  q = p;  // t_p = 200 µs, ON 100: 100 µs between edges (keeps up only with idle UARTs)
+  q = p;  // t_p = 200 µs, ON 100: grid 100 µs, the limit (keeps up with both UARTs busy)
   q.t_on = 100;
   q.t_off = 100;
   q.b = 1000;
   q.g = 3000;
   q.g_t = 10000;
+  CHECK(link_params_valid(q));
+  q = p;  // t_p = 250 µs, ON 125 (not a multiple of 10 µs; codebooks/fast/paper-90-tp250us.yaml)
+  q.t_on = 125;
+  q.t_off = 125;
+  q.b = 1250;
+  q.g = 3750;
+  q.g_t = 12500;
+  CHECK(link_params_valid(q));
+  CHECK_EQ(link_grid_us(q), 125u);
+  q = p;  // t_p = 160 µs, ON 80: grid 80 µs
+  q.t_on = 80;
+  q.t_off = 80;
+  q.b = 800;
+  q.g = 2400;
+  q.g_t = 8000;
   CHECK(!link_params_valid(q));
-  q = p;  // t_p = 2000 with ON 1000 / OFF 990 is no pulse: the gcd drops to 10 µs
+  q = p;  // t_p = 2000 with ON 1000 / OFF 990 is no pulse: the grid drops to 10 µs
   q.t_on = 1000;
   q.t_off = 990;
   q.b = 10000;
@@ -98,10 +115,20 @@ TEST(fast_link_10us_resolution_and_edge_gap) {
   q.g = 15000;
   q.g_t = 50000;
   CHECK(link_params_valid(q));
-  q.g = 15005;  // not a multiple of 10 µs
+  q.g = 15005;  // the grid drops to 5 µs
   CHECK(!link_params_valid(q));
-  q.g = 15010;  // a multiple of 10 µs but the gcd drops to 10 µs
+  q.g = 15000;
+  q.g_t = 50005;  // G_T is not on the grid: it only separates transmissions (> G >= one grid)
+  CHECK(link_params_valid(q));
+  q = p;  // t_p = 39 ms, ON 100 µs: grid 100 µs; G = 254 t_p is 99,060 grids: beyond the 16-bit countdown
+  q.t_on = 100;
+  q.t_off = 38900;
+  q.b = 5 * 39000UL;
+  q.g = 254 * 39000UL;
+  q.g_t = 255 * 39000UL;
   CHECK(!link_params_valid(q));
+  q.g = 15 * 39000UL;  // 5,850 grids (+ the fixed frame: below 65,535)
+  CHECK(link_params_valid(q));
 }
 
 TEST(one_symbol_three_pulses) {

@@ -225,7 +225,8 @@ void LedEdgeGen::advance() {
 // ---------------------------------------------------------------------------------------------
 
 void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
-  const uint32_t grid = link_grid_us(*p);  // link_params_valid: >= kMinEdgeGapUs, intervals < kIdle grids
+  uint32_t grid = link_grid_us(*p);  // link_params_valid: >= kMinEdgeGapUs, intervals < kIdle grids
+  if (grid == 0 || grid > 0xFFFF) grid = 1;  // invalid timing: wrong edges at worst, never a division by 0
   grid_ = (uint16_t)grid;
   on_g_ = (uint16_t)(p->t_on / grid);
   off_g_ = (uint16_t)(p->t_off / grid);
