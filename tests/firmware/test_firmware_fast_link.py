@@ -146,3 +146,38 @@ def test_slower_fast_links_edges_within_1us_with_both_uarts_busy(tmp_path, name)
     print(f"{name}, both UARTs busy: {sum(len(e) for e in tl.edges)} edges, worst deviation {worst} us")
     groups = fwsim.group_messages(fwsim.decode(cb, sim).messages)
     assert len(groups) == 1 and sorted(m.leds[0] for m in groups[0] if m.status == "ok") == [0, 1, 2, 3], groups
+
+
+def test_tp200us_back_to_back_transmissions_start_on_time(tmp_path):
+    """t_p 200 µs (edge grid 100 µs, the firmware's limit; the tp250 codebook with t_p and ON edited):
+    two transmissions back to back, both UARTs busy. Before issue 14's fix the second one started
+    16.4 ms late: its refill (begin() ~10,000 cycles) outlasted the queued events of the first, and
+    the compare armed the idle wake instead of waking again soon (src/scheduler.h kBusyWakeTicks)."""
+    text = (ROOT / "codebooks" / "fast" / "paper-90-tp250us.yaml").read_text()
+    text = text.replace("pulse_period_us: 250", "pulse_period_us: 200").replace("pulse_on_us: 125", "pulse_on_us: 100")
+    text = text.replace("name: paper-90-tp250us", "name: test-tp200us")
+    (tmp_path / "tp200.yaml").write_text(text)
+    cb = load_codebook(tmp_path / "tp200.yaml")
+    assert cb.link.pulse_period_us == 200 and firmware_timing_problem(200, 100) is None
+    idx = cb.index_of
+    rnd = random.Random(1402)
+    cmds = [encode_frame(Cmd.SET_TIMING, 1, **set_timing_fields(cb.link, 3000)),
+            encode_frame(Cmd.SET_MODE, 2, mode=2, scheme=0),
+            encode_frame(Cmd.SEND_VALUE3, 3, sensor=2, x=0.37, y=-1.25, z=9.81),
+            encode_frame(Cmd.SEND_SYMBOLS, 4, led_mask=0b1011, count=4,
+                         symbols=[idx["Z"], idx["0"], idx["LED_1"], idx["Y"]])]
+    txs = [messages.mode2_values(cb, 2, {"x": 0.37, "y": -1.25, "z": 9.81}),
+           Transmission(tuple(("Z", "0", "LED_1", "Y") if k in (0, 1, 3) else () for k in range(P)))]
+    tl = build_timeline(cb, txs)
+    t_us = tl.end_us + 60_000
+    (tmp_path / "u0.bin").write_bytes(b"".join(cmds) + busy_host_stream(rnd, int(t_us * 11.6e-3), 10))
+    (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
+    sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
+                            extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
+                                   "--uart1", str(tmp_path / "u1.bin")])
+    acks = [(f.body["type"], f.seq, f.body["result"]) for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
+            if f.type == Cmd.ACK]
+    assert acks[:4] == [(5, 1, Result.OK), (1, 2, Result.OK), (4, 3, Result.OK), (7, 4, Result.OK)], acks[:4]
+    worst = fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US)
+    assert worst <= TOL_US
+    print(f"t_p 200 us, both UARTs busy: {sum(len(e) for e in tl.edges)} edges, worst deviation {worst} us")
