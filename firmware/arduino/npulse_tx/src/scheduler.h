@@ -99,11 +99,12 @@ class Scheduler {
   // ---- status (read with interrupts off on AVR) ----
   bool running() const { return running_; }  // generator busy (events may still be queued too)
   bool idle() const { return !running_ && q_head_ == q_tail_; }
-  // Whether the compare ISR should call refill() now: a transmission to start, an abort to finish,
+  // Whether the compare ISR should call refill() now: no transmission generating (one may be due to
+  // start: pending or not, refill() returns at once without one), an abort to finish,
   // or at least kRefillBatch free queue slots (issue 14: one refill call per kRefillBatch events
   // pays its entry cost once; the queue still holds kQueueLen - kRefillBatch events of runway).
   bool wants_refill() const {
-    return abort_ || pending_ || !running_ || (uint8_t)(q_tail_ - q_head_) <= kQueueLen - kRefillBatch;
+    return abort_ || !running_ || (uint8_t)(q_tail_ - q_head_) <= kQueueLen - kRefillBatch;
   }
   uint32_t tx_started() const { return tx_started_; }
   uint32_t events() const { return events_; }
