@@ -24,12 +24,18 @@ static uint32_t gcd32(uint32_t a, uint32_t b) {
   return a;
 }
 
+uint32_t link_grid_us(const LinkParams& p) { return gcd32(gcd32(p.t_on, p.t_off), gcd32(p.b, p.g)); }
+
 bool link_params_valid(const LinkParams& p) {
   const uint32_t q = kTimeQuantumUs;
   if (p.t_on < q || p.t_off < q || p.b < q) return false;
   if (p.t_on % q || p.t_off % q || p.b % q || p.g % q || p.g_t % q) return false;
-  // distinct edge times are multiples of this gcd apart (timeline.h)
-  if (gcd32(gcd32(gcd32(p.t_on, p.t_off), gcd32(p.b, p.g)), p.g_t) < kMinEdgeGapUs) return false;
+  // distinct edge times are multiples of the grid apart (timeline.h); TxEdgeGen counts 16 bits of it
+  const uint32_t grid = link_grid_us(p);
+  if (grid < kMinEdgeGapUs || grid > 0xFFFF) return false;
+  if ((p.t_off + p.g) / grid >= 0xFFFF || (p.t_off + p.b) / grid >= 0xFFFF ||
+      (uint32_t)p.n_frame * ((p.t_on + p.t_off) / grid) + p.g / grid >= 0xFFFF)
+    return false;
   if (p.g <= p.b || p.g_t <= p.g) return false;
   if (p.r < 1) return false;
   if (p.scheme != SCHEME_DYNAMIC && p.scheme != SCHEME_FIXED) return false;
@@ -219,46 +225,124 @@ void LedEdgeGen::advance() {
 // ---------------------------------------------------------------------------------------------
 
 void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
-  port_ = 0;
-  for (uint8_t l = 0; l < kLeds; ++l) led_[l].begin(p, tx->sym[l], tx->n[l]);
-  compute_next();
+  uint32_t grid = link_grid_us(*p);  // link_params_valid: >= kMinEdgeGapUs, intervals < kIdle grids
+  if (grid == 0 || grid > 0xFFFF) grid = 1;  // invalid timing: wrong edges at worst, never a division by 0
+  grid_ = (uint16_t)grid;
+  on_g_ = (uint16_t)(p->t_on / grid);
+  off_g_ = (uint16_t)(p->t_off / grid);
+  b_g_ = (uint16_t)(p->b / grid);
+  g_g_ = (uint16_t)(p->g / grid);
+  frame_g_ = (uint16_t)((uint32_t)p->n_frame * (on_g_ + off_g_));
+  r_ = p->r;
+  fixed_ = p->scheme == SCHEME_FIXED;
+  port_ = port_next_ = 0;
+  high_ = 0;
+  port_prev_ = 0;
+  end_ = 0;
+  now_g_ = 0;
+  t_next_ = 0;
+  for (uint8_t l = 0; l < kLeds; ++l) {
+    // the same symbols as LedEdgeGen: header (transmitter ID), data symbols with pulses, check
+    const uint8_t* syms = tx->sym[l];
+    const uint8_t n = tx->n[l];
+    uint8_t header = cb::kDroneIds ? drone_id() : 0;
+    const uint8_t check = cb::kCheckModulus ? check_pulses(syms, n, header) : 0;
+    if (cb::kDroneIds && check == 0) header = 0;
+    uint8_t k = 0;
+    if (header) pul_[l][k++] = header;
+    for (uint8_t i = 0; i < n; ++i) {
+      const uint8_t x = symbol_pulses(syms[i]);
+      if (x) pul_[l][k++] = x;
+    }
+    rem_[l] = kIdle;
+    np_[l] = 0;
+    if (k == 0) continue;  // no symbol with pulses: dark, end 0
+    if (check) pul_[l][k++] = check;
+    np_[l] = k;
+    idx_[l] = 0;
+    left_[l] = pul_[l][0];
+    copy_[l] = 0;
+    s_[l] = 0;
+    rem_[l] = 0;  // rising edge at 0
+  }
+  next_event();
 }
 
-void TxEdgeGen::compute_next() {
-  bool any = false;
-  uint32_t t = 0;
-  for (uint8_t l = 0; l < kLeds; ++l) {
-    if (led_[l].done()) continue;
-    uint32_t tl = led_[l].next_time();
-    if (!any || tl < t) t = tl;
-    any = true;
+// LED L's edge at now_g_ was just taken: its countdown to the next edge (kIdle: no edges left).
+// A template on the LED so that every member access has a constant offset (avr-gcc 5: half the
+// cycles of the indexed loop; the refill runs it once per LED edge).
+template <uint8_t L>
+inline void TxEdgeGen::step() {
+  constexpr uint8_t bit = (uint8_t)(1u << L);
+  if (!(high_ & bit)) {  // a rising edge: falling after t_on
+    high_ |= bit;
+    rem_[L] = on_g_;
+    return;
   }
-  if (!any) {
+  high_ &= (uint8_t)~bit;
+  if (--left_[L]) {  // next pulse of the symbol
+    rem_[L] = off_g_;
+    return;
+  }
+  symbol_end(L);
+}
+
+// After the last falling edge of LED l's symbol (at now_g_): the next symbol, copy or the end.
+void TxEdgeGen::symbol_end(uint8_t l) {
+  // end of the symbol's pulse periods (dynamic) or of its frame (fixed), in grid units from now
+  const uint16_t to_end = fixed_ ? (uint16_t)(s_[l] + frame_g_ - now_g_) : off_g_;
+  uint16_t gap;
+  if (++idx_[l] < np_[l]) {  // next symbol of this copy
+    gap = fixed_ ? 0 : b_g_;
+  } else {  // copy end e (SPEC Sect. 4 rule 1); the next copy at e + G (rule 2)
+    if (++copy_[l] >= r_) {
+      const uint32_t e = (now_g_ + to_end) * grid_;
+      if (e > end_) end_ = e;
+      rem_[l] = kIdle;
+      return;
+    }
+    idx_[l] = 0;
+    gap = g_g_;
+  }
+  left_[l] = pul_[l][idx_[l]];
+  rem_[l] = (uint16_t)(to_end + gap);
+  if (fixed_) s_[l] = now_g_ + rem_[l];
+}
+
+// The earliest countdown: the next event's time and the LEDs that toggle there.
+void TxEdgeGen::next_event() {
+  uint16_t m = rem_[0];
+  for (uint8_t l = 1; l < kLeds; ++l)
+    if (rem_[l] < m) m = rem_[l];
+  if (m == kIdle) {
     done_ = true;
-    end_ = 0;
-    for (uint8_t l = 0; l < kLeds; ++l)
-      if (led_[l].end_time() > end_) end_ = led_[l].end_time();
     return;
   }
   done_ = false;
-  t_next_ = t;
-  uint8_t v = port_;
-  for (uint8_t l = 0; l < kLeds; ++l) {
-    if (led_[l].done() || led_[l].next_time() != t) continue;
-    if (led_[l].next_level())
-      v |= (uint8_t)(1u << l);
-    else
-      v &= (uint8_t)~(1u << l);
+  uint8_t toggle = 0;
+  for (uint8_t l = 0, bit = 1; l < kLeds; ++l, bit = (uint8_t)(bit << 1)) {
+    uint16_t r = rem_[l];
+    if (r == kIdle) continue;
+    r = (uint16_t)(r - m);
+    rem_[l] = r;
+    if (r == 0) toggle |= bit;
   }
-  port_next_ = v;
+  now_g_ += m;
+  t_next_ += m == 1 ? (uint32_t)grid_ : (uint32_t)m * grid_;
+  port_next_ = (uint8_t)(port_ ^ toggle);
 }
 
 void TxEdgeGen::advance() {
   if (done_) return;
-  for (uint8_t l = 0; l < kLeds; ++l)
-    if (!led_[l].done() && led_[l].next_time() == t_next_) led_[l].advance();
   port_ = port_next_;
-  compute_next();
+  const uint8_t t = port_ ^ port_prev_;  // the LEDs that toggled at now_g_ (countdown 0)
+  port_prev_ = port_;
+  static_assert(kLeds <= 4, "TxEdgeGen::advance steps at most 4 LEDs");
+  if (t & 1) step<0>();
+  if (kLeds > 1 && (t & 2)) step<(kLeds > 1 ? 1 : 0)>();
+  if (kLeds > 2 && (t & 4)) step<(kLeds > 2 ? 2 : 0)>();
+  if (kLeds > 3 && (t & 8)) step<(kLeds > 3 ? 3 : 0)>();
+  next_event();
 }
 
 }  // namespace npulse
