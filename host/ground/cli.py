@@ -169,7 +169,8 @@ def _run(args) -> int:
         if m.status != "ok":
             return None
         d = {"latency_us": int(m.t_us - m.end_us)}
-        arrival = getattr(stream, "last_arrival", None)
+        at = getattr(stream, "arrival_at", None)  # the chunk that brought the stream to the emission
+        arrival = at(m.t_us) if at is not None else getattr(stream, "last_arrival", None)
         if arrival is not None:
             d["wall_ms"] = round((time.monotonic() - arrival) * 1e3, 3)
         latencies.append(d)

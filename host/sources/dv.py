@@ -3,7 +3,11 @@ read with the ``dv-processing`` package (optional extra ``live``), and ``serve_e
 
 Read: ``dv_processing.io.NetworkReader(HOST, PORT)``; each event batch becomes one chunk
 (timestamp µs -> t, polarity -> p); geometry from the stream's event resolution. The source is live:
-it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``.
+it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``,
+which reads the batches as they come (``next_raw``: the dv ``EventStore``, not converted) and
+converts them on the consumer's side (``to_events``: several batches into one array), so a batch
+that the drop policy drops is never converted. The reader polls (dv-processing has no blocking
+read): ``poll_s`` after a batch, doubling while none comes, up to ``max_poll_s`` (1 ms).
 
 Send (``npulse replay FILE --to dv://HOST:PORT``): a ``NetworkWriter`` on HOST:PORT; events go out in
 batches of ``batch_us`` of event time, paced at their own time with ``realtime``. The writer's
@@ -22,7 +26,7 @@ import time
 
 import numpy as np
 
-from npulse.host.events.dtype import make_events
+from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.events.meta import new_meta
 
 from .errors import SourceError, SourceUnavailableError
@@ -47,7 +51,7 @@ def parse_dv_url(url: str) -> tuple[str, int]:
 class DvSource:
     live = True
 
-    def __init__(self, url: str, poll_s: float = 0.0002):
+    def __init__(self, url: str, poll_s: float = 0.0002, max_poll_s: float = 0.001):
         dv = _dv()
         self.url = url
         host, port = parse_dv_url(url)
@@ -57,7 +61,7 @@ class DvSource:
             raise SourceError(f"{url}: cannot connect: {exc}") from None
         if not self.reader.isEventStreamAvailable():
             raise SourceError(f"{url}: the server sends no event stream")
-        self.poll_s = poll_s
+        self.poll_s, self.max_poll_s = poll_s, max(poll_s, max_poll_s)
         self.meta = new_meta(url, "dv", f"dv-processing network stream ({self.reader.getCameraName()})")
         w, h = self.reader.getEventResolution()
         self.meta["geometry"], self.meta["geometry_source"] = [int(w), int(h)], "header"
@@ -66,7 +70,10 @@ class DvSource:
     def __iter__(self):
         return self
 
-    def __next__(self) -> np.ndarray:
+    def next_raw(self):
+        """The next non-empty dv ``EventStore`` as it came (``raw_len`` events; ``to_events`` converts);
+        StopIteration at the end of the stream."""
+        wait = self.poll_s
         while not self._closed:
             try:
                 batch = self.reader.getNextEventBatch()
@@ -76,16 +83,39 @@ class DvSource:
             if batch is None:
                 if not self.reader.isRunning():
                     break
-                time.sleep(self.poll_s)  # nothing queued yet: wait for the next packet
+                time.sleep(wait)  # nothing queued yet: wait for the next packet
+                wait = min(2 * wait, self.max_poll_s)
                 continue
-            a = batch.numpy()
-            if not len(a):
+            n = batch.size()
+            if not n:
                 continue
-            ev = make_events(a["x"], a["y"], a["timestamp"], a["polarity"])
-            self.meta["n_events"] += len(ev)
-            return ev
+            self.meta["n_events"] += n
+            return batch
         self.meta["complete"] = True
         raise StopIteration
+
+    @staticmethod
+    def raw_len(batch) -> int:
+        return batch.size()
+
+    @staticmethod
+    def to_events(batches: list) -> np.ndarray:
+        """dv ``EventStore`` batches (in order) as one npulse event array (vectorised, one allocation)."""
+        arrays = [b.numpy() for b in batches]
+        ev = np.empty(sum(len(a) for a in arrays), dtype=EVENT_DTYPE)
+        at = 0
+        for a in arrays:
+            k = len(a)
+            part = ev[at:at + k]
+            part["x"] = a["x"]
+            part["y"] = a["y"]
+            part["t"] = a["timestamp"]
+            part["p"] = a["polarity"]
+            at += k
+        return ev
+
+    def __next__(self) -> np.ndarray:
+        return self.to_events([self.next_raw()])
 
     def close(self) -> None:
         self._closed = True

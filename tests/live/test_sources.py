@@ -151,8 +151,8 @@ def test_live_buffer_drops_oldest_and_counts():
     for c in chunks:
         buf.put(c)
     got = list(buf)
-    # 20 events into a buffer of 10: the three oldest chunks went, the two newest stayed
-    assert [int(c["x"][0]) for c in got] == [3, 4]
+    # 20 events into a buffer of 10: the three oldest chunks went, the two newest stayed (one read)
+    assert len(got) == 1 and got[0]["x"].tolist() == [3] * 4 + [4] * 4 and buf.stats["reads"] == 1
     assert buf.stats["dropped_chunks"] == 3 and buf.stats["dropped_events"] == 12
     assert buf.stats["received_events"] == 20 and buf.stats["max_buffered_events"] == 8
 
