@@ -125,7 +125,8 @@ def main(argv=None) -> int:
         "published": s.get("published"), "values": s.get("values"), "texts": s.get("texts"),
         "messages": s["receiver"].get("messages"), "latency": s.get("latency"),
         "receiver": {"wall_s": round(rx_wall, 2), **rx_use, "cpu_s_per_stream_s": round(rx_use["cpu_s"] / span, 3)},
-        "replay": {**{k: rsum.get(k) for k in ("events", "batches", "late_batches", "wall_s", "drained", "finished")},
+        "replay": {**{k: rsum.get(k) for k in ("events", "batches", "late_batches", "wall_s", "drained", "finished",
+                                                 "send_cpu_s", "preloaded")},
                    **rp_use},
     }
     if rp_use["rc"] != 0:

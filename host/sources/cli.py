@@ -11,6 +11,10 @@ flushes its output and ends the process with ``os._exit``. Before that it waits 
 was acknowledged by the receivers and shuts the connections down for writing (``DvServer.finish``;
 ``finished`` in the summary), so the last packet is not cut off; the receivers see the end of the
 stream at the FIN.
+
+``--preload`` builds every packet before ``listening on`` (not timed; about 16 bytes per event), so
+the paced sends cost only the writer's work (``send_cpu_s`` in the summary: the process's CPU
+seconds, all threads, from the first client to the end), as a camera costs its host nothing.
 """
 
 from __future__ import annotations
@@ -49,6 +53,9 @@ def register(sub) -> None:
                         "--realtime packets go out as fast as they are built, in bursts that can overrun a "
                         "dv-processing reader's queue (it drops silently)")
     r.add_argument("--batch-us", type=int, default=1000, help="event time per packet (default 1000 µs)")
+    r.add_argument("--preload", action="store_true",
+                   help="build every packet before listening (about 16 bytes of memory per event), so the "
+                        "paced sends cost only the writer's work, as a camera's would not cost the host")
     r.add_argument("--clients", type=int, default=1, help="receivers to wait for before sending (default 1)")
     r.add_argument("--clients-timeout", type=float, default=30.0, metavar="S")
     r.add_argument("--topic", help="ROS 2 bag topic, when SOURCE is a bag")
@@ -86,9 +93,13 @@ def run_export(args) -> int:
 
 
 def run_replay(args) -> int:
-    from .dv import DvServer, serve_events
+    from .dv import DvServer, preload_stores, serve_events
 
     geo = _geometry(args, args.topic)
+    pre = None
+    if args.preload:
+        with open_source(args.file, topic=args.topic, fmt=args.fmt) as s:
+            pre = preload_stores(s, geo, args.batch_us)
     server = DvServer(args.to, geo)
     try:
         print(f"listening on {args.to}", flush=True)
@@ -98,14 +109,16 @@ def run_replay(args) -> int:
                 raise SourceError(f"{args.to}: {server.clients()} of {args.clients} receivers connected "
                                   f"within {args.clients_timeout:g} s")
             time.sleep(0.01)
-        wall0 = time.monotonic()
+        wall0, cpu0 = time.monotonic(), time.process_time()
         with open_source(args.file, topic=args.topic, fmt=args.fmt) as s:
-            counts = serve_events(server, s, batch_us=args.batch_us, realtime=args.realtime, speed=args.speed)
+            counts = serve_events(server, s, batch_us=args.batch_us, realtime=args.realtime, speed=args.speed,
+                                  preloaded=pre)
         drained = server.drain()
         finished = server.finish() if drained else False
         counts.update({"summary": True, "file": args.file, "to": args.to, "realtime": args.realtime,
                        "speed": args.speed if args.realtime else None,
-                       "wall_s": round(time.monotonic() - wall0, 3), "drained": drained, "finished": finished})
+                       "wall_s": round(time.monotonic() - wall0, 3), "drained": drained, "finished": finished,
+                       "send_cpu_s": round(time.process_time() - cpu0, 3)})
     except BaseException:
         _exit_now(1 if not isinstance(sys.exc_info()[1], KeyboardInterrupt) else 130, sys.exc_info()[1])
     if args.json:

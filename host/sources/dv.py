@@ -277,27 +277,44 @@ def _prefetch(items, depth: int):
     return it(), stopping.set
 
 
+def preload_stores(chunks, geometry: tuple[int, int], batch_us: int = 1000) -> tuple[list, int]:
+    """Every dv store of ``chunks`` built ahead (``replay --preload``): ([(t_first, t_last, n, store)],
+    segments). About 16 bytes of memory per event; the paced sends then cost only the writer's."""
+    from .dvstore import StoreMaker
+    from .packets import packets as _packets
+
+    maker = StoreMaker(geometry)
+    out = [(int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in maker.stores(_packets(chunks, batch_us))]
+    return out, maker.segments
+
+
 def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool = False,
-                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256, speed: float = 1.0) -> dict:
+                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256, speed: float = 1.0,
+                 preloaded: tuple[list, int] | None = None) -> dict:
     """Send sorted event chunks in batches of ``batch_us`` of event time; pace at event time with
     ``realtime`` (a batch leaves when the wall clock reaches its last event's time; ``speed`` F: at
     F times the event time's pace). The dv stores
-    are built ``prefetch`` packets ahead on a thread. Returns counts: ``late_batches`` (sent more than
+    are built ``prefetch`` packets ahead on a thread, or taken from ``preloaded`` (``preload_stores``;
+    ``chunks`` is then not read). Returns counts: ``late_batches`` (sent more than
     one batch late), ``max_late_ms``, the event-time ``span_s`` and the store ``segments``."""
     from .dvstore import StoreMaker
     from .packets import packets as _packets
 
     if not speed > 0:
         raise SourceError(f"--speed must be > 0, not {speed}")
-    maker = StoreMaker(server.geometry)
-    items, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
+    if preloaded is not None:
+        maker = None
+        items, stop = iter(preloaded[0]), (lambda: None)
+    else:
+        maker = StoreMaker(server.geometry)
+        built, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
+        items = ((int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in built)
     wall0 = t0 = t_last = None
     behind, max_late = 0, 0.0
     try:
-        for part, store in items:
-            t_last = int(part["t"][-1])
+        for t_first, t_last, n, store in items:
             if t0 is None:
-                t0 = int(part["t"][0])
+                t0 = t_first
             if realtime:
                 if wall0 is None:
                     wall0 = clock()
@@ -308,10 +325,11 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
                     max_late = max(max_late, -wait)
                     if wait < -batch_us / 1e6 / speed:
                         behind += 1
-            server.write(store, len(part))
+            server.write(store, n)
     finally:
         stop()
-        maker.close()
+        if maker is not None:
+            maker.close()
     return {"events": server.sent_events, "batches": server.sent_batches, "late_batches": behind,
             "max_late_ms": round(max_late * 1e3, 3), "span_s": round((t_last - t0) / 1e6, 6) if t0 is not None else 0.0,
-            "segments": maker.segments}
+            "segments": maker.segments if maker is not None else preloaded[1], "preloaded": preloaded is not None}

@@ -134,3 +134,41 @@ def test_dv_batches_convert_to_the_event_dtype_exactly():
     got = DvSource.to_events(stores)
     assert got.dtype == EVENT_DTYPE and np.array_equal(got, ev)
     assert np.array_equal(DvSource.to_events(stores[1:2]), ev[1000:1001])
+
+
+def test_replay_preload_sends_the_same_events(tmp_path):
+    """``replay --preload`` (every packet built before ``listening on``) sends exactly the events of
+    the file, in packets of --batch-us, like the streamed build; read back through the live buffer."""
+    pytest.importorskip("dv_processing")
+    import json
+    import subprocess
+    import sys
+
+    from _livehelpers import free_tcp_port
+    from npulse.host.events.open import write_events
+    from npulse.host.sources import open_source
+
+    rng = np.random.default_rng(3)
+    n = 20_000
+    ev = make_events(rng.integers(0, 320, n), rng.integers(0, 240, n), np.sort(rng.integers(0, 200_000, n)),
+                     rng.integers(0, 2, n))
+    path = tmp_path / "ev.npy"
+    write_events(path, ev)
+    port = free_tcp_port()
+    p = subprocess.Popen([sys.executable, "-m", "npulse.host.cli", "replay", str(path), "--to",
+                          f"dv://127.0.0.1:{port}", "--json", "--preload", "--realtime", "--speed", "4",
+                          "--batch-us", "5000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().startswith("listening on dv://"), p.stderr.read()
+        with open_source(f"dv://127.0.0.1:{port}", max_events=10 * n) as src:
+            got = np.concatenate(list(src))
+            stats = dict(src.stats)
+        out, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert p.returncode == 0, err
+    summary = json.loads(out.splitlines()[-1])
+    assert summary["preloaded"] is True and summary["events"] == n and summary["finished"] is True
+    assert stats["received_events"] == n and stats["dropped_events"] == 0
+    assert stats["received_chunks"] == summary["batches"] == len(np.unique(ev["t"] // 5000))
+    assert np.array_equal(got, ev)
