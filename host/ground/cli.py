@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from npulse.host.cmd_decode import add_receiver_args, receiver_for
-from npulse.host.sources import DEFAULT_MAX_EVENTS, open_source
+from npulse.host.sources import DEFAULT_MAX_EVENTS, open_source, source_kind
 from npulse.host.output import emit_json, warn
 
 from npulse.host.bridge.signals import stop_on_signals
@@ -178,7 +178,12 @@ def _run(args) -> int:
 
     rx = relay = stream = view = None
     wall0 = t0 = None
+    warm = None
     try:
+        if source_kind(args.file) in ("dv", "stdin", "metavision"):  # live: pay imports and JIT before it streams
+            from npulse.host.sources.warmup import warm_up
+
+            warm = warm_up(lambda meta: receiver_for(args, meta))
         with open_source(args.file, topic=args.topic, fmt=args.fmt, max_events=args.max_buffer_events) as stream:
             rx = receiver_for(args, stream.meta)
             relay = Relay(rx.cb)
@@ -247,6 +252,8 @@ def _run(args) -> int:
                "sysid": pub.ident["sysid"] if pub else args.sysid, "interrupted": status == 130,
                "live": (stream.meta.get("live") if stream is not None else None),
                "latency": _latency_summary(latencies)}
+    if warm is not None:
+        summary["warm_up"] = warm
     if sink is not None:
         summary["view"] = {"out": args.out, "frames": len(sink.written), "frame_us": args.frame_us}
     if args.json:

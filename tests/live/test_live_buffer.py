@@ -172,3 +172,27 @@ def test_replay_preload_sends_the_same_events(tmp_path):
     assert stats["received_events"] == n and stats["dropped_events"] == 0
     assert stats["received_chunks"] == summary["batches"] == len(np.unique(ev["t"] // 5000))
     assert np.array_equal(got, ev)
+
+
+def test_warm_up_runs_the_decoder_on_a_throwaway_receiver():
+    """The live receive's warm-up reaches the decoder (messages come out of the synthetic blinkers),
+    on its own receiver: a fresh one afterwards starts from nothing."""
+    import argparse
+
+    from npulse.host.cmd_decode import add_receiver_args, receiver_for
+    from npulse.host.sources.warmup import blinker_events, warm_up
+
+    ev = blinker_events()
+    assert np.all(np.diff(ev["t"]) >= 0) and ev["x"].max() < 640 and ev["y"].max() < 480
+    p = argparse.ArgumentParser()
+    add_receiver_args(p)
+    args = p.parse_args(["--codebook", "paper-90"])
+    made = []
+
+    def make(meta):
+        made.append(receiver_for(args, meta))
+        return made[-1]
+
+    w = warm_up(make)
+    assert w["messages"] >= 1 and len(made) == 1 and made[0].stats["events"] == len(ev)
+    assert receiver_for(args, {"geometry": [640, 480]}).stats["events"] == 0
