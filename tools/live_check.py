@@ -1,7 +1,8 @@
 """Live from ``dv://`` end to end, in one go (issue 16's number): serve a recording with
 ``npulse replay FILE --to dv://127.0.0.1:PORT --realtime --json``, wait for its ``listening on``
 line (no fixed sleeps), receive it with ``npulse receive dv://127.0.0.1:PORT --codebook CB --json``,
-and print one JSON line: received / decoded / dropped events and chunks, published items, latency
+and print one JSON line: sent / received / decoded / dropped events and chunks (``lost_before_buffer``:
+sent but never received, lost inside dv-processing's reader), published items, latency
 (event time and wall), each process's wall and CPU seconds (CPU-s per stream second), the load
 average before and after, and, with ``--reference``, the file path's items and speed
 (``npulse receive FILE ...``) and whether the live run published the same items.
@@ -121,6 +122,10 @@ def main(argv=None) -> int:
         "received_events": lv.get("received_events"), "received_chunks": lv.get("received_chunks"),
         "decoded_events": s["receiver"].get("events"), "dropped_events": lv.get("dropped_events"),
         "dropped_chunks": lv.get("dropped_chunks"), "max_buffered_events": lv.get("max_buffered_events"),
+        "sent_events": rsum.get("events"),
+        # dv-processing's own reader queue drops packets silently when its reader thread is starved:
+        # those never reach npulse's buffer (its counters cannot see them); the sender's count can
+        "lost_before_buffer": (rsum.get("events") or 0) - (lv.get("received_events") or 0),
         "counts_exact": lv.get("received_events") == (s["receiver"].get("events") or 0) + (lv.get("dropped_events") or 0),
         "published": s.get("published"), "values": s.get("values"), "texts": s.get("texts"),
         "messages": s["receiver"].get("messages"), "latency": s.get("latency"),
