@@ -11,6 +11,9 @@ Usage (from the repository root, with the venv's npulse)::
 
     python tools/live_check.py [--raw uav2.raw] [--reference] [--receive-arg=--max-buffer-events=...]
 
+``--replay-arg=--preload`` builds the sender's packets before it listens (the sender then costs
+~0.3 CPU-s per stream second instead of ~2 on this 2-core machine); ``--receive-arg=--workers=2``
+runs the receiver's filter on a second thread.
 Without ``--raw`` (or when it does not exist) the recording is simulated first:
 ``npulse simulate uav-mode2 --seed 1 --duration 9 -o RAW`` (not timed).
 """
