@@ -3,7 +3,11 @@ read with the ``dv-processing`` package (optional extra ``live``), and ``serve_e
 
 Read: ``dv_processing.io.NetworkReader(HOST, PORT)``; each event batch becomes one chunk
 (timestamp µs -> t, polarity -> p); geometry from the stream's event resolution. The source is live:
-it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``.
+it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``,
+which reads the batches as they come (``next_raw``: the dv ``EventStore``, not converted) and
+converts them on the consumer's side (``to_events``: several batches into one array), so a batch
+that the drop policy drops is never converted. The reader polls (dv-processing has no blocking
+read): ``poll_s`` after a batch, doubling while none comes, up to ``max_poll_s`` (1 ms).
 
 Send (``npulse replay FILE --to dv://HOST:PORT``): a ``NetworkWriter`` on HOST:PORT; events go out in
 batches of ``batch_us`` of event time, paced at their own time with ``realtime``. The writer's
@@ -22,7 +26,7 @@ import time
 
 import numpy as np
 
-from npulse.host.events.dtype import make_events
+from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.events.meta import new_meta
 
 from .errors import SourceError, SourceUnavailableError
@@ -47,7 +51,7 @@ def parse_dv_url(url: str) -> tuple[str, int]:
 class DvSource:
     live = True
 
-    def __init__(self, url: str, poll_s: float = 0.0002):
+    def __init__(self, url: str, poll_s: float = 0.0002, max_poll_s: float = 0.001):
         dv = _dv()
         self.url = url
         host, port = parse_dv_url(url)
@@ -57,7 +61,7 @@ class DvSource:
             raise SourceError(f"{url}: cannot connect: {exc}") from None
         if not self.reader.isEventStreamAvailable():
             raise SourceError(f"{url}: the server sends no event stream")
-        self.poll_s = poll_s
+        self.poll_s, self.max_poll_s = poll_s, max(poll_s, max_poll_s)
         self.meta = new_meta(url, "dv", f"dv-processing network stream ({self.reader.getCameraName()})")
         w, h = self.reader.getEventResolution()
         self.meta["geometry"], self.meta["geometry_source"] = [int(w), int(h)], "header"
@@ -66,7 +70,10 @@ class DvSource:
     def __iter__(self):
         return self
 
-    def __next__(self) -> np.ndarray:
+    def next_raw(self):
+        """The next non-empty dv ``EventStore`` as it came (``raw_len`` events; ``to_events`` converts);
+        StopIteration at the end of the stream."""
+        wait = self.poll_s
         while not self._closed:
             try:
                 batch = self.reader.getNextEventBatch()
@@ -76,16 +83,39 @@ class DvSource:
             if batch is None:
                 if not self.reader.isRunning():
                     break
-                time.sleep(self.poll_s)  # nothing queued yet: wait for the next packet
+                time.sleep(wait)  # nothing queued yet: wait for the next packet
+                wait = min(2 * wait, self.max_poll_s)
                 continue
-            a = batch.numpy()
-            if not len(a):
+            n = batch.size()
+            if not n:
                 continue
-            ev = make_events(a["x"], a["y"], a["timestamp"], a["polarity"])
-            self.meta["n_events"] += len(ev)
-            return ev
+            self.meta["n_events"] += n
+            return batch
         self.meta["complete"] = True
         raise StopIteration
+
+    @staticmethod
+    def raw_len(batch) -> int:
+        return batch.size()
+
+    @staticmethod
+    def to_events(batches: list) -> np.ndarray:
+        """dv ``EventStore`` batches (in order) as one npulse event array (vectorised, one allocation)."""
+        arrays = [b.numpy() for b in batches]
+        ev = np.empty(sum(len(a) for a in arrays), dtype=EVENT_DTYPE)
+        at = 0
+        for a in arrays:
+            k = len(a)
+            part = ev[at:at + k]
+            part["x"] = a["x"]
+            part["y"] = a["y"]
+            part["t"] = a["timestamp"]
+            part["p"] = a["polarity"]
+            at += k
+        return ev
+
+    def __next__(self) -> np.ndarray:
+        return self.to_events([self.next_raw()])
 
     def close(self) -> None:
         self._closed = True
@@ -247,27 +277,44 @@ def _prefetch(items, depth: int):
     return it(), stopping.set
 
 
+def preload_stores(chunks, geometry: tuple[int, int], batch_us: int = 1000) -> tuple[list, int]:
+    """Every dv store of ``chunks`` built ahead (``replay --preload``): ([(t_first, t_last, n, store)],
+    segments). About 16 bytes of memory per event; the paced sends then cost only the writer's."""
+    from .dvstore import StoreMaker
+    from .packets import packets as _packets
+
+    maker = StoreMaker(geometry)
+    out = [(int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in maker.stores(_packets(chunks, batch_us))]
+    return out, maker.segments
+
+
 def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool = False,
-                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256, speed: float = 1.0) -> dict:
+                 clock=time.monotonic, sleep=time.sleep, prefetch: int = 256, speed: float = 1.0,
+                 preloaded: tuple[list, int] | None = None) -> dict:
     """Send sorted event chunks in batches of ``batch_us`` of event time; pace at event time with
     ``realtime`` (a batch leaves when the wall clock reaches its last event's time; ``speed`` F: at
     F times the event time's pace). The dv stores
-    are built ``prefetch`` packets ahead on a thread. Returns counts: ``late_batches`` (sent more than
+    are built ``prefetch`` packets ahead on a thread, or taken from ``preloaded`` (``preload_stores``;
+    ``chunks`` is then not read). Returns counts: ``late_batches`` (sent more than
     one batch late), ``max_late_ms``, the event-time ``span_s`` and the store ``segments``."""
     from .dvstore import StoreMaker
     from .packets import packets as _packets
 
     if not speed > 0:
         raise SourceError(f"--speed must be > 0, not {speed}")
-    maker = StoreMaker(server.geometry)
-    items, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
+    if preloaded is not None:
+        maker = None
+        items, stop = iter(preloaded[0]), (lambda: None)
+    else:
+        maker = StoreMaker(server.geometry)
+        built, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
+        items = ((int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in built)
     wall0 = t0 = t_last = None
     behind, max_late = 0, 0.0
     try:
-        for part, store in items:
-            t_last = int(part["t"][-1])
+        for t_first, t_last, n, store in items:
             if t0 is None:
-                t0 = int(part["t"][0])
+                t0 = t_first
             if realtime:
                 if wall0 is None:
                     wall0 = clock()
@@ -278,10 +325,11 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
                     max_late = max(max_late, -wait)
                     if wait < -batch_us / 1e6 / speed:
                         behind += 1
-            server.write(store, len(part))
+            server.write(store, n)
     finally:
         stop()
-        maker.close()
+        if maker is not None:
+            maker.close()
     return {"events": server.sent_events, "batches": server.sent_batches, "late_batches": behind,
             "max_late_ms": round(max_late * 1e3, 3), "span_s": round((t_last - t0) / 1e6, 6) if t0 is not None else 0.0,
-            "segments": maker.segments}
+            "segments": maker.segments if maker is not None else preloaded[1], "preloaded": preloaded is not None}
