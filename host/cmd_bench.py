@@ -3,7 +3,9 @@
 1. EVT 3.0 decoding alone (synthetic events, ``npulse.host.events.bench``).
 2. End to end: a simulated scenario (default ``bench-dense``, >= 10 million events/s) is written
    to an EVT 3.0 file (not timed), then read in chunks and decoded by the receiver on one core:
-   million events per second of wall time.
+   million events per second of wall time. Compile time is not measured: before the timed runs the
+   first 0.3 s of the file is decoded (fed and flushed, every stage runs) by each receiver the
+   runs use (``warm_up`` in the report), so numba's kernels are compiled or loaded from their cache.
 3. Latency: for every ok message, stream time of its emission minus the end of its last pulse
    period (the bound is G + t_p); plus the wall time of the receiver's steps (p50, p99, max), which
    adds to it when running live; peak RSS of the process that reads and decodes (the EVT 3.0
@@ -102,6 +104,33 @@ def _decode(path, cb, cfg, workers: int, stages: bool):
     return msgs, wall, n, read_s, rx
 
 
+WARM_US = 300_000  # stream time decoded before the timed runs (at least this, the first chunks up to it)
+
+
+def _warm_up(path, cb, cfg, workers: int) -> dict:
+    """Decode the first ``WARM_US`` of ``path`` (fed chunk by chunk, then flushed: every stage's steps
+    run, numba's kernels are compiled or loaded from their cache; bench-dense's first track discs
+    are painted after ~0.1 s) with each receiver the timed runs use, so that no compile time is
+    measured. Returns what it decoded (events, wall s)."""
+    t0 = time.perf_counter()
+    n = 0
+    for w in sorted({1, workers}):
+        rx = Receiver(cb, cfg, workers=w)
+        n = 0
+        with iter_events(path, chunk_events=65_536) as st:
+            first = None
+            for c in st:
+                first = int(c["t"][0]) if first is None else first
+                rx.feed(c)
+                n += c.size
+                if int(c["t"][-1]) - first >= WARM_US:
+                    break
+        rx.flush()
+        rx.hot._census()  # the hot-pixel census kernel (it runs once a period: 1 s into the timed run)
+        rx.close()
+    return {"events": n, "stream_us": WARM_US, "wall_s": time.perf_counter() - t0}
+
+
 def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str, codebook: str | None = None,
              sensor_preset: str | None = None):
     """(EVT 3.0 decode kernel speed, the simulation's truth), the simulation written to ``path``
@@ -141,16 +170,12 @@ def run(args) -> int:
                                   str(path), cb_path, args.sensor_preset).result()
     n_file = int(truth["events_file"]["count"])
     size = os.path.getsize(path)
-    # warm the numba kernels on a short prefix so compile time is not measured
-    with iter_events(path, chunk_events=50_000) as st:
-        warm = next(iter(st))
-    Receiver(cb, ReceiverConfig(detector=args.detector)).feed(warm)
     cfg = ReceiverConfig(detector=args.detector, scheme=truth["scheme"])
+    warm = _warm_up(path, cb, cfg, args.workers)
     one = None
     if args.workers > 1:  # the one-worker reference, same file, same process
         msgs1, wall1, _, _, _ = _decode(path, cb, cfg, 1, False)
         one = {"end_to_end_mev_s": n_file / wall1 / 1e6, "wall_s": wall1}
-        Receiver(cb, cfg, workers=args.workers).feed(warm)  # the band kernel's threads warm too
     msgs, wall, n, read_s, rx = _decode(path, cb, cfg, args.workers, args.stages)
     ok = [m for m in msgs if m.status == "ok" and m.kind == "led"]
     lat = np.array([m.t_us - m.end_us for m in ok], dtype=float)
@@ -170,7 +195,7 @@ def run(args) -> int:
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,  # this process: reader + receiver
         "steps": rx.stats["steps"], "steps_run": rx.stats["steps_run"],
         "read_s": read_s, "ratio_end_to_end_vs_evt3_kernel": n / wall / 1e6 / evt3["kernel_mev_s"],
-        "workers": args.workers,
+        "workers": args.workers, "warm_up": warm,
     }
     if one is not None:
         report["one_worker"] = one

@@ -18,6 +18,7 @@ it is counted as the anomaly ``truncated_tail_bytes`` at its byte offset.
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 from typing import Callable
 
@@ -28,6 +29,9 @@ from .dtype import EVENT_DTYPE
 from .errors import EventFileError
 from .meta import new_meta, note_anomaly
 from .stream import EventStream, check_chunk_events, finish_whole
+
+
+_FREE_REFS = 3  # sys.getrefcount of a pool buffer that nothing outside the pool refers to
 
 
 @dataclass(frozen=True)
@@ -120,6 +124,29 @@ def read_raw(path, wf: WordFormat, strict: bool = False, header=None) -> tuple[n
     return finish_whole(meta, out[:n], strict)
 
 
+class _ChunkPool:
+    """Output buffers for the chunks of one stream, each reused once nothing refers to it any more.
+
+    A chunk handed out is a view of its buffer (``out[:n]``), and every view of it (slices, field
+    columns, ...) holds a reference to that buffer; so a buffer that only this pool refers to
+    cannot be seen by anyone and can be written again. Reusing them saves the page faults (and the
+    kernel's zeroing of fresh pages) of a new 13 MB array per chunk; a consumer that keeps its
+    chunks simply makes the pool allocate new ones."""
+
+    def __init__(self, cap: int, most: int = 8):
+        self.cap, self.most = cap, most
+        self.bufs: list[np.ndarray] = []
+
+    def take(self) -> np.ndarray:
+        for b in self.bufs:
+            if sys.getrefcount(b) <= _FREE_REFS:  # the list's reference, the loop's, the call's
+                return b
+        b = np.empty(self.cap, dtype=EVENT_DTYPE)
+        if len(self.bufs) < self.most:
+            self.bufs.append(b)
+        return b
+
+
 def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
              header=None) -> EventStream:
     """Stream a RAW file of format ``wf`` in chunks of at most ``chunk_events`` events."""
@@ -130,20 +157,24 @@ def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
 
     def gen():
         cap = chunk_events
-        out = np.empty(cap, dtype=EVENT_DTYPE)
+        pool = _ChunkPool(cap)
+        out = pool.take()
         n = 0
         base = 0
-        pending = b""
+        # one block read into the same buffer each time (no bytes object, no copy), after the partial
+        # word the last block left (``carry`` bytes at its start)
+        raw = np.empty(block_bytes + ws, dtype=np.uint8)
+        view = memoryview(raw)
+        carry = 0
         offset = header.data_offset
         while True:
-            buf = f.read(block_bytes)
-            if not buf:
+            got = f.readinto(view[carry:carry + block_bytes])
+            if not got:
                 break
-            if pending:
-                buf = pending + buf
-            usable = len(buf) - len(buf) % ws
-            pending = buf[usable:]
-            words = np.frombuffer(buf, dtype=wf.word_dtype, count=usable // ws)
+            have = carry + got
+            usable = have - have % ws
+            words = raw[:usable].view(wf.word_dtype)
+            words.flags.writeable = False  # the kernel's signature of read_raw's words
             pos = 0
             nw = len(words)
             while pos < nw:
@@ -152,12 +183,15 @@ def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
                 _sync(meta, wf, counts)
                 if n + wf.max_per_word > cap:
                     yield out[:n]
-                    out = np.empty(cap, dtype=EVENT_DTYPE)
+                    out = pool.take()
                     n = 0
             base += nw
             offset += usable
-        if pending:
-            note_anomaly(meta, "truncated_tail_bytes", offset, len(pending))
+            carry = have - usable
+            if carry:
+                raw[:carry] = raw[usable:have]
+        if carry:
+            note_anomaly(meta, "truncated_tail_bytes", offset, carry)
         if n:
             yield out[:n]
 

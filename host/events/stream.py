@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Callable, Iterator
 
 import numpy as np
+from numba import njit
 
 from .dtype import EVENT_DTYPE
 from .errors import CorruptFileError
@@ -31,15 +32,28 @@ def count_out_of_geometry(meta: dict, chunk: np.ndarray, first_index: int) -> No
     g = meta.get("geometry")
     if not g or meta.get("geometry_source") in (None, "inferred") or not len(chunk):
         return
-    bad = (chunk["x"] >= g[0]) | (chunk["y"] >= g[1])
-    n = int(np.count_nonzero(bad))
+    n, i = _outside(chunk["x"], chunk["y"], int(g[0]), int(g[1]))
     if not n:
         return
-    meta["anomalies"]["out_of_geometry"] = meta["anomalies"].get("out_of_geometry", 0) + n
+    meta["anomalies"]["out_of_geometry"] = meta["anomalies"].get("out_of_geometry", 0) + int(n)
     if meta.get("first_out_of_geometry") is None:
-        i = int(np.flatnonzero(bad)[0])
+        i = int(i)
         meta["first_out_of_geometry"] = {"event": first_index + i, "x": int(chunk["x"][i]),
                                          "y": int(chunk["y"][i])}
+
+
+@njit(cache=True, nogil=True)
+def _outside(x, y, width, height):
+    """(count of events with x >= width or y >= height, index of the first; -1 when none): one pass
+    over the chunk, no temporary arrays."""
+    n = 0
+    first = -1
+    for i in range(x.size):
+        if x[i] >= width or y[i] >= height:
+            if n == 0:
+                first = i
+            n += 1
+    return n, first
 
 
 def _settle_offset(meta: dict) -> None:

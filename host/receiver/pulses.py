@@ -86,7 +86,7 @@ def new_state(n_tracks: int) -> np.ndarray:
     return st
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_track, out_t, out_level):
     width, coarse_w = prm[P_WIDTH], prm[P_COARSE_W]
     burst_us, burst_min, strong_min = prm[P_BURST_US], prm[P_BURST_MIN], prm[P_STRONG_MIN]
@@ -223,7 +223,7 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: n
     return out_track[:n], out_t[:n], out_level[:n]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _paint_discs(cx, cy, r, rows, width, height, coarse_w, label, coarse, out_idx, out_blocks):
     """Label the pixels of disc j (centre cx[j], cy[j], radius r[j]: (x - cx)^2 + (y - cy)^2 <= r^2)
     with rows[j], in order (a later disc owns the pixels it shares with an earlier one), and mark
