@@ -246,3 +246,32 @@ def test_read_ahead_keeps_order_raises_where_the_source_failed_and_stops_early()
     n = len(pulled)
     assert not any(t.name == "npulse-read-ahead" for t in threading.enumerate())
     assert len(pulled) == n <= 5
+
+
+def test_kernels_on_worker_threads_release_the_gil():
+    """``--workers``: the reader, filter and pulses kernels run beside each other on threads, so
+    each must drop the GIL while it runs (numba ``nogil``); pulses' kernels held it before."""
+    from npulse.host.events import evt2, evt3, stream
+    from npulse.host.receiver import filters, pulses
+
+    for k in (evt3.decode_evt3, evt2.EVT2.kernel,
+              stream._outside, filters._filter_band, filters._census_kernel, pulses._extract, pulses._paint_discs):
+        assert k.targetoptions.get("nogil") is True, k.py_func.__name__
+
+
+def test_bench_warm_up_runs_every_stage(tmp_path, monkeypatch):
+    """``npulse bench`` warms up on the file's first 0.3 s, fed and flushed, so that the kernels
+    are compiled before the timed runs: the pulses stage extracts edges in it (the old warm-up fed
+    50,000 events, less than one step: no step ran, pulses' kernels compiled inside the timed run)."""
+    from npulse.host import cmd_bench
+    from npulse.host.events.open import write_events
+    from npulse.host.receiver.pulses import PulseStage
+
+    path = tmp_path / "scene.raw"
+    write_events(path, SCENE, fmt="evt3", geometry=(1280, 720))
+    calls = []
+    real = PulseStage._edges
+    monkeypatch.setattr(PulseStage, "_edges", lambda self, ev, keep: calls.append(ev.size) or real(self, ev, keep))
+    rep = cmd_bench._warm_up(path, CB, ReceiverConfig(), 2)
+    assert calls and sum(calls) > 0
+    assert rep["events"] > 0 and rep["stream_us"] == cmd_bench.WARM_US >= 300_000
