@@ -128,7 +128,26 @@ def _warm_up(path, cb, cfg, workers: int) -> dict:
         rx.flush()
         rx.hot._census()  # the hot-pixel census kernel (it runs once a period: 1 s into the timed run)
         rx.close()
+    del rx
+    _give_back_freed_memory()
     return {"events": n, "stream_us": WARM_US, "wall_s": time.perf_counter() - t0}
+
+
+def _give_back_freed_memory() -> None:
+    """Hand the memory the warm-up freed back to the system (glibc ``malloc_trim``; elsewhere
+    nothing), so that the peak RSS reported is the timed run's, not the warm-up's left in the heap."""
+    import ctypes
+    import ctypes.util
+    import gc
+
+    gc.collect()
+    name = ctypes.util.find_library("c")
+    try:
+        trim = ctypes.CDLL(name).malloc_trim if name else None
+    except (OSError, AttributeError):
+        trim = None
+    if trim is not None:
+        trim(0)
 
 
 def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str, codebook: str | None = None,
