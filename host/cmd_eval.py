@@ -42,8 +42,9 @@ def register(sub) -> None:
                    "processes (default 1: in this process); the results do not depend on it")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
                    help="run on the Dask scheduler at this address instead (its workers need npulse installed)")
-    p.add_argument("--codebook", metavar="FILE", help="codebook YAML for the simulated transmitter and the "
-                   "receiver (default: paper-90), e.g. codebooks/fast/paper-90-tp500us.yaml")
+    p.add_argument("--codebook", metavar="FILE|NAME", help="codebook YAML, or the name of a shipped one, for the "
+                   "simulated transmitter and the receiver (default: paper-90), e.g. "
+                   "codebooks/fast/paper-90-tp500us.yaml or paper-90-tp500us")
     p.add_argument("--sensor-preset", metavar="NAME", help="simulator sensor bias preset (npulse simulate --help)")
     p.add_argument("--key-file", metavar="FILE", help="--codebook with link.auth: the key the simulated transmitter "
                    "signs with and the receiver verifies with (default: the all-zero key); SPEC.md 1, Authentication")
@@ -122,16 +123,19 @@ def run(args) -> int:
               f"({r.events:,} events, sim {r.sim_s:.1f} s, decode {r.decode_s:.1f} s){eta}", file=sys.stderr)
 
     if not args.table1:
-        if args.codebook:  # fail before any run on a bad file (file:line)
+        codebook_path = None
+        if args.codebook:  # a path or a shipped name (npulse.data.resolve); fail before any run on a bad file
+            from npulse.data import resolve
             from npulse.protocol.codebook import load_codebook
 
-            load_codebook(args.codebook)
+            codebook_path = str(resolve("codebook", args.codebook))
+            load_codebook(codebook_path)
         if args.sensor_preset:
             from .sim.presets import preset_overrides
 
             preset_overrides(args.sensor_preset)
         results = _runs(args.scenarios, seeds, args.duration, args.detector, progress, args.jobs,
-                        args.scheduler, args.codebook, args.sensor_preset,
+                        args.scheduler, codebook_path, args.sensor_preset,
                         read_key_file(args.key_file).hex() if args.key_file else None)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
@@ -139,7 +143,7 @@ def run(args) -> int:
             if args.json:
                 emit_json({"scenario": name, "seeds": seeds, "SAR": mean_std_json(sar),
                            "MAR": mean_std_json(mar), **lies(rs), **({"per_drone": per_drone(rs)} if per_drone(rs) else {}),
-                           "detector": args.detector, "codebook": args.codebook,
+                           "detector": args.detector, "codebook": args.codebook, "codebook_path": codebook_path,
                            "sensor_preset": args.sensor_preset, "runs": [r.to_dict() for r in rs]})
             else:
                 lie = lies(rs)

@@ -40,3 +40,23 @@ def test_eval_takes_codebook_and_preset(tmp_path):
     assert bad.returncode != 0 and "unknown sensor preset" in bad.stderr
     bad = npulse("eval", "indoor-dark", "--codebook", tmp_path / "missing.yaml", check=False)
     assert bad.returncode != 0 and "missing.yaml" in bad.stderr
+
+
+def test_eval_takes_a_shipped_codebook_name():
+    """``--codebook paper-90-tp100us`` (a name, as decode and bench take) runs that codebook: in
+    0.4 s only its fast link completes a transmission (paper-90's first takes longer than that); an
+    unknown name is an error that names the known ones."""
+    d = json.loads(npulse("eval", "indoor-dark", "--seeds", "1", "--duration", "0.4", "--codebook",
+                          "paper-90-tp100us", "--json").stdout)
+    assert d["codebook"] == "paper-90-tp100us"
+    assert Path(d["codebook_path"]).name == "paper-90-tp100us.yaml"
+    assert d["runs"][0]["messages_sent"] >= 1
+    bad = npulse("eval", "indoor-dark", "--codebook", "no-such-codebook", check=False)
+    assert bad.returncode != 0 and "no-such-codebook" in bad.stderr and "paper-90-tp500us" in bad.stderr
+
+
+def test_simulate_takes_a_shipped_codebook_name(tmp_path):
+    out = tmp_path / "s.raw"
+    summ = json.loads(npulse("simulate", "indoor-dark", "--seed", "3", "--duration", "0.2", "--codebook",
+                             "paper-90-tp250us", "-o", out, "--json").stdout)
+    assert summ["codebook"] == "paper-90-tp250us"

@@ -22,8 +22,8 @@ def register(sub) -> None:
     p.add_argument("--edges", metavar="FILE.csv",
                    help="LED edges (led,t_us,level) recorded from the firmware emulator instead of the "
                         "scenario's message schedule")
-    p.add_argument("--codebook", metavar="FILE", help="codebook YAML whose link timing and symbols the LEDs "
-                   "send (default: the built-in paper-90), e.g. codebooks/fast/paper-90-tp100us.yaml")
+    p.add_argument("--codebook", metavar="FILE|NAME", help="codebook YAML (or a shipped one's name) whose link timing "
+                   "and symbols the LEDs send (default: the built-in paper-90), e.g. paper-90-tp100us")
     p.add_argument("--sensor-preset", metavar="NAME", help="sensor bias preset applied on top of the "
                    "scenario's biases: " + ", ".join(_preset_names()) + " (host/sim/presets.py)")
     p.add_argument("-o", "--output", metavar="OUT.raw", help="event file to write (EVT 3.0)")
@@ -69,9 +69,10 @@ def cmd_simulate(args) -> int:
 
     cb = None
     if args.codebook:
+        from npulse.data import resolve
         from npulse.protocol.codebook import load_codebook
 
-        cb = load_codebook(args.codebook)
+        cb = load_codebook(resolve("codebook", args.codebook))
     if args.sensor_preset is not None:
         from .presets import preset_overrides
 
