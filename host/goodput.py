@@ -120,8 +120,9 @@ def _latency(msgs, tr: dict, start: int, until: int) -> float | None:
     return float(max(got.values()) - start)
 
 
-def summarize(point: Point, runs: list[dict]) -> dict:
-    """One CSV row: MAR, lies, goodput and latency of a point over its runs."""
+def summarize(point: Point, runs: list[dict], preset: str | None = None) -> dict:
+    """One CSV row: MAR, lies, goodput and latency of a point over its runs (``preset``: the
+    simulator's sensor bias preset they ran with, recorded in the row; None: each scenario's own)."""
     sent = sum(r["messages_sent"] for r in runs)
     ok = sum(r["messages_ok"] for r in runs)
     mar = 100.0 * ok / sent if sent else float("nan")
@@ -133,7 +134,8 @@ def summarize(point: Point, runs: list[dict]) -> dict:
     good = (mar / 100.0) * VALUES_PER_TX[point.mode] * BITS_PER_VALUE / (air_ms / 1000) if air else float("nan")
     meets = bool(sent and mar >= MAR_TARGET and wrong == 0 and phantom == 0)
     return {"rig": point.rig, "mode": point.mode, "distance_m": point.distance_m, "t_p_us": point.t_p_us,
-            "codebook": point.codebook, "seeds": " ".join(str(r["seed"]) for r in runs), "runs": len(runs),
+            "codebook": point.codebook, "sensor_preset": preset or "none",
+            "seeds": " ".join(str(r["seed"]) for r in runs), "runs": len(runs),
             "messages_sent": sent, "messages_ok": ok, "MAR": round(mar, 3), "wrong_ok": wrong, "phantom_ok": phantom,
             "meets": meets, "bits_per_value": round(BITS_PER_VALUE, 3), "values_per_tx": VALUES_PER_TX[point.mode],
             "airtime_ms": round(air_ms, 3), "goodput_bps": round(good, 2),
@@ -149,7 +151,7 @@ def sweep(points: list[Point], seeds: list[int], readings: int, preset: str | No
 
     work = [(p, s, readings, preset) for p in points for s in seeds]
     res = run_jobs(run_point, work, jobs, scheduler, progress)
-    return [summarize(p, [r for r in res if r["point"] == p]) for p in points]
+    return [summarize(p, [r for r in res if r["point"] == p], preset) for p in points]
 
 
 # the paper's point (issue 14's measurement at t_p = 2 ms) and the field's anchors (issue 14), bits/s

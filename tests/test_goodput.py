@@ -32,6 +32,7 @@ def test_goodput_counts_float5_bits_over_the_airtime():
     assert row["MAR"] == 100.0 and row["meets"] and row["seeds"] == "1 2"
     assert math.isclose(row["goodput_bps"], 3 * G.BITS_PER_VALUE / 0.032, rel_tol=1e-3)  # 3 values per 32 ms
     assert row["latency_ms_median"] == 25.0
+    assert row["sensor_preset"] == "none" and G.summarize(p, [_run(1, 10, 10)], "fast")["sensor_preset"] == "fast"
     # one lie, or one message lost in 1000, and the point does not meet the target
     assert not G.summarize(p, [_run(1, 10, 10, wrong=1)])["meets"]
     assert not G.summarize(p, [_run(1, 1000, 998)])["meets"]
@@ -55,6 +56,7 @@ def test_figures_goodput_small_run(tmp_path):
     assert png.stat().st_size > 0 and len(rows) == 1
     r = rows[0]
     assert (r["rig"], r["t_p_us"], r["codebook"], r["seeds"]) == ("lab", "100", "paper-90-tp100us", "1000")
+    assert r["sensor_preset"] == "fast"  # the default preset, recorded in every row
     assert int(r["messages_sent"]) >= 1 and float(r["bits_per_value"]) == round(G.BITS_PER_VALUE, 3)
 
 

@@ -90,6 +90,15 @@ class VoteConfig:
 # Every receiver time that follows the codebook's link: field -> (rule, its value for a link). The
 # factors make the paper's link (t_p 2 ms, t_on 1 ms, B 10 ms, G 30 ms, G_T 100 ms) give the values
 # of its Table I (5 ms steps, 20 ms window, 400 µs bursts, ...); a field set by name wins.
+# The step (B / 2) is the shortest of them and what the receiver's cost scales with (a fixed cost per
+# step: at t_p 100 us, 4000 steps per second of stream). What it has to bound (issue 14): a message is
+# emitted at the end of the step after its copy ends (latency + <= 1 step), the detection window must
+# hold >= 2 steps (a born track reads back the window's earlier steps), the tentative timeout (G_T)
+# and the vote hold are counted in steps, and a LED must move < its disc radius (5 px) within one step;
+# edge times are event times, not step times. So anything up to B (2 steps per detection window) keeps
+# every bound at the fast links; measured on the UAV at 20 m, t_p 100 us (seed 5001, 0-110 ms): 500 us
+# steps decode the same 8 of 8 messages in about half the wall time. B / 2 is kept: it is Table I's
+# 5 ms at the paper's link, and a rule that differs there needs Table I re-run (README, issue 14).
 LINK_RULES = {
     "step_us": ("B / 2", lambda L: L.B // 2),
     "detect_window_us": ("2 B", lambda L: 2 * L.B),
