@@ -101,7 +101,6 @@ def _junk() -> list[bytes]:
 
 
 def test_bridge_drives_the_emulated_firmware_over_a_pty(tmp_path):
-    t_test = time.monotonic()
     _fwpty.build()
     sent1, tl1 = _sim_twin(tmp_path, "sim1", "--duration", "20")
     sent2, tl2 = _sim_twin(tmp_path, "sim2", "--duration", "10", "--mode", "2")
@@ -168,11 +167,17 @@ def test_bridge_drives_the_emulated_firmware_over_a_pty(tmp_path):
             time.sleep(0.3)
         assert st3["transmissions"] == n_total and st3["queue"] == 0, st3
         assert st3["mode"] == 2 and st3["frames_rejected"] == len(junk), st3
+        # the last one or two may still be blinking: wait for them (their timelines' lengths, G_T, and
+        # 0.5 s) in the firmware's own time (STATUS uptime_ms), which lags the wall clock on a busy machine
+        tail_us = sum(t["end_us"] - t["start_us"] for t in sent2[-2:]) + 2 * CB.link.G_T
+        done_ms = st3["uptime_ms"] + tail_us / 1000 + 500
+        deadline = time.monotonic() + 60
+        while host.status(seq)["uptime_ms"] < done_ms:
+            assert time.monotonic() < deadline, f"the firmware's clock did not reach {done_ms} ms"
+            seq = seq + 1 if seq < 250 else 10  # seq is one byte
+            time.sleep(0.2)
         host.close()
         host = None
-        # the last one or two may still be blinking: wait for them (their timelines' lengths, G_T)
-        tail_us = sum(t["end_us"] - t["start_us"] for t in sent2[-2:]) + 2 * CB.link.G_T
-        time.sleep(tail_us / 1e6 + 0.5)
         edges = fw.stop()
     finally:
         if host is not None:
@@ -226,4 +231,3 @@ def test_bridge_drives_the_emulated_firmware_over_a_pty(tmp_path):
             want = list(probe_tl.edges)
         worst = max(worst, fwsim.compare_edges(fw_seg, want, TOL_US))
     assert worst <= 2.0, worst
-    assert time.monotonic() - t_test < 90

@@ -7,12 +7,13 @@ import subprocess
 
 import pytest
 
-from fwsim import ROOT
+from fwsim import NATIVE_RUNNER, ROOT, make
 
 
 @pytest.mark.skipif(shutil.which("g++") is None or shutil.which("make") is None,
                     reason="g++ or make not found: native firmware tests need a host C++ compiler")
 def test_native_unit_tests():
+    make(NATIVE_RUNNER)  # built under fwsim's lock (pytest-xdist workers share build/firmware-native); run unlocked
     r = subprocess.run(["make", "-s", "firmware-test-native"], cwd=ROOT, capture_output=True, text=True,
                        timeout=300)
     out = r.stdout + r.stderr
