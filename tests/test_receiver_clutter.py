@@ -68,9 +68,10 @@ def test_blades_at_the_rim_do_not_corrupt_the_led():
 
 def test_without_the_centroid_rule_the_blades_corrupt_it():
     """The same scene with the spatial-coincidence rule switched off: the blades' bursts become
-    edges (the rule above is what keeps them out)."""
+    edges (the rule above is what keeps them out; the per-pixel sweep rule, which keeps these
+    blades out too, is off here: tests/test_receiver_blades.py)."""
     want, ev = _scene(_blades)
-    got = _decode(ev, burst_offset_min_px=100.0)
+    got = _decode(ev, burst_offset_min_px=100.0, sweep_rule=False)
     assert not any(m.symbols == want and m.status == "ok" and m.agree == 3 for m in got)
 
 

@@ -166,6 +166,13 @@ class ReceiverConfig:
     burst_offset_min_px: float = 2.0
     burst_strong_min: int = 8  # a strong burst (counted anywhere in the disc) has at least this many events
     guard_us: int | None = None  # ignore other-polarity events this soon after an edge (None: 0.3 t_on)
+    # per-pixel blade evidence (host/receiver/sweeps.py): a pixel whose level changes twice within half
+    # the shortest ON/OFF interval (no LED does) is swept by a blade; its events make no edges while the
+    # blade keeps coming back (False: off, for comparison)
+    sweep_rule: bool = True
+    # a track not locked passes edges to its decoder only from a good pulse on (host/receiver/darkgate.py):
+    # a dark LED's track does not turn clutter edges into pulses (False: off, for comparison)
+    dark_gate: bool = True
     # decoding: edge jitter bound used by the decoder (None: the codebook's)
     jitter_tolerance: float | None = 0.45
     scheme: str = "dynamic"

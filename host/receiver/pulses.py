@@ -166,7 +166,7 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
                     fill = edge_t - 1
                 out_track[n_out] = k
                 out_t[n_out] = fill
-                out_level[n_out] = 1 - pol
+                out_level[n_out] = 1 - pol + 2  # + darkgate.INSERTED: no burst showed this edge
                 n_out += 1
                 if pol == 0:
                     state[k, S_RISE] = -(2**62)  # an inserted rise makes no good pulse
@@ -194,7 +194,8 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: n
     hold any labelled pixel; ``cx``, ``cy``, ``offset_px``: per state row, the track's centre and
     the radius around it of the LED's own pixels (px); ``prm``: ``PulseParams.kernel_params()``. A
     good pulse (its time kept in ``S_GOOD``) is a rise and a fall, both found from bursts,
-    ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED."""
+    ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED. Levels: 1 rise, 0 fall, plus 2
+    (``darkgate.INSERTED``) for an edge inserted for a missed burst."""
     cap = 2 * int(keep.sum()) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
@@ -299,14 +300,17 @@ class PulseStage:
 
         The radius comes from the track's blob, capped, and is at most 0.45 x the distance to any
         other track — for a locked track, any other locked track: the clutter near a LED does not
-        shrink its disc. Locked tracks are painted last, so where discs overlap they own the pixels."""
+        shrink its disc. Locked tracks are painted last, so where discs overlap they own the pixels.
+        ``locked`` may give ranks instead of booleans (the receiver: 2 for a track that has carried
+        an ok message, 1 locked, 0 neither): a track's disc is shrunk only by tracks of at least its
+        rank (rank > 0), and higher ranks are painted later."""
         cfg, W, H = self.cfg, self.width, self.height
         painted = []
         if self.cx.size < self.state.shape[0]:
             n = self.state.shape[0]
             self.cx, self.cy, self.offset = np.resize(self.cx, n), np.resize(self.cy, n), np.resize(self.offset, n)
         xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
-        lock_mask = np.array([locked[tr.id] for tr in others], dtype=bool)
+        rank = np.array([int(locked[tr.id]) for tr in others], dtype=np.int64)
         index = {tr.id: i for i, tr in enumerate(others)}
         order = sorted(tracks, key=lambda tr: locked[tr.id])
         n = len(order)
@@ -316,7 +320,7 @@ class PulseStage:
             i = index[tr.id]
             cx, cy = xy[i]
             r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
-            near = lock_mask.copy() if locked[tr.id] else np.ones(len(others), dtype=bool)
+            near = rank >= rank[i] if rank[i] > 0 else np.ones(len(others), dtype=bool)
             near[i] = False
             if near.any():
                 r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))

@@ -27,11 +27,13 @@ from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
 from .config import ReceiverConfig
+from .darkgate import DarkGate
 from .detect import DetectorError, DetectStage
 from .filters import FilterStage
 from .message import Message
 from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, PulseParams, PulseStage
 from .stream_decode import StreamDecoder
+from .sweeps import SweepMask
 from .track import Track, Tracker
 from .vote import VoteStage
 
@@ -74,10 +76,13 @@ class Receiver:
         except DetectorError as exc:
             raise ReceiverError(str(exc)) from None
         self.filter = FilterStage(cfg.filter, W, H)
+        L = res.link  # swept pixels (host/receiver/sweeps.py): their events make no edges
+        self.sweeps = SweepMask(W, H, res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2)) if cfg.sweep_rule else None
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
                                                  res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
+        self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate else None  # host/receiver/darkgate.py
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
         self.vote = VoteStage(self.cb, res.hold_us)
@@ -85,7 +90,7 @@ class Receiver:
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
-                      "messages": 0}
+                      "messages": 0, "dark_edges_dropped": 0}
         self.warnings: list[str] = []
         self._warned: set[str] = set()
         self._quiet = 0  # empty steps processed in a row
@@ -275,9 +280,14 @@ class Receiver:
             t3 = time.perf_counter()
             prof["track"] += t3 - t2
         # pulses
-        locked = {tr.id: self.tracker.locked(tr, mid) for tr in tracks}
+        if self.gate is not None:
+            for tr in tracks:
+                self.gate.step(tr.id, self.tracker.locked(tr, mid))
+        # the pulse stage's ranks: a track that has carried an ok message, then a locked one (_paint)
+        locked = {tr.id: 2 if self.tracker.proven(tr) else int(self.tracker.locked(tr, mid)) for tr in tracks}
         born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]
-        rows, times, levels = self.pulses.run(ev, keep_raw, tracks, born, locked, mid)
+        keep_edges = keep_raw if self.sweeps is None else keep_raw & ~self.sweeps.run(ev, keep_raw)
+        rows, times, levels = self.pulses.run(ev, keep_edges, tracks, born, locked, mid)
         if prof is not None:
             t4 = time.perf_counter()
             prof["pulses"] += t4 - t3
@@ -312,6 +322,8 @@ class Receiver:
         self.pulses.compact(keep)
         self.decoders = {tid: self.decoders[tid] for tid in keep}
         self.track_obj = {tid: t for tid, t in self.track_obj.items() if tid in self.decoders}
+        if self.gate is not None:
+            self.gate.forget(set(keep))
 
     def _move_tracks(self, tracks: list[Track], mid: int) -> None:
         """A locked track follows the centroid of its own burst events (its LED's pixels, else the
@@ -347,7 +359,14 @@ class Receiver:
             r_sorted, t_sorted, l_sorted = rows[order], times[order], levels[order]
             bounds = np.flatnonzero(np.diff(r_sorted)) + 1
             for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [r_sorted.size]))):
-                self.decoders[row_to_tid[int(r_sorted[a])]].add(t_sorted[a:b], l_sorted[a:b])
+                tid = row_to_tid[int(r_sorted[a])]
+                t_e, l_e = t_sorted[a:b], l_sorted[a:b]
+                if self.gate is not None:
+                    t_e, l_e = self.gate.admit(tid, t_e, l_e)
+                    self.stats["dark_edges_dropped"] = self.gate.dropped
+                else:
+                    l_e = l_e & 1
+                self.decoders[tid].add(t_e, l_e)
         out: list[Message] = []
         for tid, dec in list(self.decoders.items()):
             if dec.n:
@@ -371,6 +390,8 @@ class Receiver:
                 # one lone copy is weak evidence (a single stray pulse reads as LED_1): not "ok"
                 # on its own, though it still takes part in the vote across LEDs (mode 1)
                 status, reason = "incomplete", f"only {agree} of {self.cb.link.redundancy} copies agree"
+            if status == "ok" and track is not None:
+                track.proven_us = now  # its LED's track: not taken over (Tracker.proven)
             if status == "ok" and m.content.kind == "led_id" and track is not None:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,

@@ -13,6 +13,8 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
+from .transmissions import vote_within_transmissions
+
 
 class StreamDecoder:
     def __init__(self, cb: Codebook, scheme: str):
@@ -60,8 +62,11 @@ class StreamDecoder:
         if not (final or dark >= self.thr_tx or len(in_last) >= R):
             return []
         self.parts, self.levels, self.n = [], [], 0
+        messages = result.messages
+        if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
+            messages = vote_within_transmissions(self.cb, result.copies)
         out = []
-        for m in result.messages:
+        for m in messages:
             copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]
             out.append((m, copies))
         return out

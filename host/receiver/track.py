@@ -30,6 +30,7 @@ class Track:
     last_edge_us: int | None = None  # last time its pixels produced an edge
     last_good_us: int | None = None  # last good pulse (host/receiver/pulses.py): the track is a LED's
     reacquired_us: int | None = None  # when a cluster re-found it after a long dark
+    proven_us: int | None = None  # when it last carried an ok message: its LED's track (``proven``)
     history: list[tuple[int, float, float]] = field(default_factory=list)
 
     HISTORY_MAX = 4096  # history entries kept (~40 s of observation at one per 10 ms): bounded memory
@@ -69,6 +70,12 @@ class Tracker:
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
         return tr.last_good_us is not None and t_us - tr.last_good_us <= self.lock_us
+
+    @staticmethod
+    def proven(tr: Track) -> bool:
+        """A track that has carried an ok message is its LED's: no newer track at the same place
+        takes it over (``_merge`` keeps it; the pulse stage gives it the pixels it shares)."""
+        return tr.proven_us is not None
 
     def alive(self, tr: Track, t_us: int) -> bool:
         """A track that has shown a good pulse lives ``timeout`` after it was last seen; a
@@ -121,8 +128,10 @@ class Tracker:
         return self.tracks
 
     def _merge(self, tracks: list[Track], t_us: int) -> list[Track]:
-        """Two tracks closer than ``merge_px`` are one LED: a locked one is kept over one that is
-        not, else the older one."""
+        """Two tracks closer than ``merge_px`` are one LED: one that has carried an ok message is
+        kept over one that has not (a clutter track locked by stray good pulses while the LED is dark
+        between transmissions does not take it over), then a locked one over one that is not, else
+        the older one."""
         if len(tracks) < 2:
             return tracks
         xy = np.array([(t.x, t.y) for t in tracks])
@@ -131,8 +140,8 @@ class Tracker:
         np.fill_diagonal(close, False)
         if not close.any():
             return tracks
-        order = sorted(range(len(tracks)), key=lambda i: (not self.locked(tracks[i], t_us), tracks[i].born_us,
-                                                          tracks[i].id))
+        order = sorted(range(len(tracks)), key=lambda i: (not self.proven(tracks[i]), not self.locked(tracks[i], t_us),
+                                                          tracks[i].born_us, tracks[i].id))
         kept: list[int] = []
         for i in order:
             if not any(close[i, j] for j in kept):

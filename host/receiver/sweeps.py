@@ -1,0 +1,84 @@
+"""Per-pixel evidence against propeller blades (issue 12): which events are a blade's, not a LED's.
+
+A LED holds each level at least the scheme's shortest interval ``min(t_on, t_off)`` (SPEC.md,
+Sect. 4), so on any of its pixels two polarity changes are never closer than that (less the
+latency jitter; the rule uses half of it, ``sweep_us``, the same bound as the detection band-pass).
+A blade crossing a pixel changes its level twice within its dwell — OFF as the dark blade enters,
+ON a few hundred µs later as it leaves (ON-then-OFF for a bright blade on a dark body) — and it
+comes back at the blade-pass rate. So, per pixel:
+
+- a **sweep** is a polarity change less than ``sweep_us`` after the pixel's previous one; a polarity
+  change is the first event of a run of one polarity (the run's later events are the tail of the
+  same transition, however slow, so a LED's slow halo pixels do not look like sweeps);
+- the pixel is **swept** (its events are clutter, not LED evidence) from a sweep on, until twice its
+  last sweep-to-sweep interval has passed without another (a periodic blade is due again after one
+  interval; two allow one pass to be missed); after a first sweep, or when the interval is longer
+  than the transmission-gap threshold (no blade is that slow; a pixel swept once that long ago is no
+  longer known to be), it stays swept that threshold long.
+
+The mask is per pixel, not per blob: a LED one pixel from a blade keeps its own pixels, while the
+blade's pixels — also those inside the LED's disc — stop making edges. State is carried across
+calls (chunking does not change it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+NEVER = -(2**62)
+# state columns per pixel: polarity of the last run (-1 none), time of the last polarity change,
+# time of the last sweep, interval between the last two sweeps (0: one sweep so far)
+C_POL, C_CHANGE, C_SWEEP, C_PERIOD = range(4)
+
+
+@njit(cache=True)
+def _sweep_kernel(x, y, t, p, keep, width, height, sweep_us, hold_max_us, state, clutter):
+    for i in range(t.size):
+        clutter[i] = False
+        if not keep[i]:
+            continue
+        xi, yi = np.int64(x[i]), np.int64(y[i])
+        if xi >= width or yi >= height:
+            continue
+        k = yi * width + xi
+        ti = t[i]
+        pol = 1 if p[i] > 0 else 0
+        if state[k, C_POL] != pol:  # a polarity change: the first event of a new run
+            if ti - state[k, C_CHANGE] < sweep_us:  # two changes closer than a LED makes: a sweep
+                last = state[k, C_SWEEP]
+                if last > NEVER:
+                    state[k, C_PERIOD] = ti - last
+                state[k, C_SWEEP] = ti
+            state[k, C_POL] = pol
+            state[k, C_CHANGE] = ti
+        last = state[k, C_SWEEP]
+        if last > NEVER:
+            period = state[k, C_PERIOD]
+            hold = 2 * period if 0 < period <= hold_max_us else hold_max_us
+            clutter[i] = ti - last <= hold
+
+
+class SweepMask:
+    """Stage 1b: ``run(ev, keep) -> clutter``, the events (among ``keep``) on swept pixels.
+
+    ``sweep_us``: half the shortest ON/OFF interval (``Resolved.highpass_min_us``); ``hold_max_us``:
+    the transmission-gap threshold t_off + (G + G_T) / 2 (the longest a pixel stays swept on one
+    sweep, and the longest blade-pass interval taken as periodic)."""
+
+    def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int):
+        self.width, self.height = width, height
+        self.sweep_us, self.hold_max_us = int(sweep_us), int(hold_max_us)
+        self.state = np.zeros((width * height, 4), dtype=np.int64)
+        self.state[:, C_POL] = -1
+        self.state[:, C_CHANGE] = NEVER
+        self.state[:, C_SWEEP] = NEVER
+        self.swept_events = 0
+
+    def run(self, ev: np.ndarray, keep: np.ndarray) -> np.ndarray:
+        clutter = np.zeros(ev.size, dtype=np.bool_)
+        if ev.size:
+            _sweep_kernel(ev["x"], ev["y"], ev["t"], ev["p"], keep, self.width, self.height, self.sweep_us,
+                          self.hold_max_us, self.state, clutter)
+            self.swept_events += int(clutter.sum())
+        return clutter

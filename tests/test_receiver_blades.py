@@ -1,0 +1,166 @@
+"""A LED kept apart from a propeller blade a few pixels away (issue 12 item 2): the per-pixel sweep
+rule (host/receiver/sweeps.py), proven tracks (track.py ``Tracker.proven``), the dark gate
+(darkgate.py) and votes within one transmission (transmissions.py), on small synthetic arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from npulse.host.events.dtype import EVENT_DTYPE
+from npulse.host.receiver import Receiver, ReceiverConfig
+from npulse.host.receiver.stream_decode import StreamDecoder
+from npulse.host.receiver.sweeps import SweepMask
+from npulse.protocol import messages
+from npulse.protocol.generated import Paper90Codec
+from npulse.protocol.timeline import build_timeline
+
+from blade_synth import blade
+from receiver_synth import render
+
+CB = Paper90Codec.codebook()
+LED = (400, 300)
+
+
+def _events(x, y, t, p) -> np.ndarray:
+    ev = np.empty(len(t), dtype=EVENT_DTYPE)
+    ev["x"], ev["y"], ev["t"], ev["p"] = x, y, t, p
+    return ev
+
+
+def _sorted(*parts) -> np.ndarray:
+    ev = np.concatenate(parts)
+    return ev[np.argsort(ev["t"], kind="stable")]
+
+
+def _message(values, t0_us: int) -> tuple[tuple, np.ndarray]:
+    tr = messages.mode2_values(CB, "accelerometer", values)
+    return tr.per_led[0], build_timeline(CB, [tr]).edges[0] + t0_us
+
+
+def _led_beside_blade(gap_px: int, seed: int, values=(0.12, -9.81, 0.53)):
+    want, edges = _message(values, 100_000)
+    ev = render([edges], [LED], seed=seed)
+    return want, _sorted(ev, blade(LED, gap_px, int(ev["t"][-1]), seed=seed))
+
+
+def _decode(ev, **cfg):
+    rx = Receiver(CB, ReceiverConfig(**cfg))
+    return rx, rx.feed(ev) + rx.flush()
+
+
+values = st.tuples(*[st.sampled_from([0.12, -9.81, 0.53, 1.5, -0.25, 3.0])] * 3)
+
+
+@settings(max_examples=6, deadline=None)
+@given(gap=st.sampled_from([1, 2, 4]), seed=st.integers(0, 2**16), vals=values,
+       dwell=st.sampled_from([150, 300, 450]))
+def test_a_led_beside_a_blade_is_decoded_and_never_misread(gap, seed, vals, dwell):
+    want, edges = _message(vals, 100_000)
+    ev = render([edges], [LED], seed=seed)
+    ev = _sorted(ev, blade(LED, gap, int(ev["t"][-1]), seed=seed, dwell_us=dwell))
+    _, msgs = _decode(ev)
+    ok = [m for m in msgs if m.status == "ok"]
+    assert any(m.symbols == want for m in ok)
+    assert all(m.symbols == want for m in ok)  # never a wrong ok
+
+
+def test_without_the_sweep_rule_a_blade_one_pixel_away_corrupts_the_led():
+    """The same scene with the sweep rule off: the blade's pixels, inside the LED's disc, make edges."""
+    want, ev = _led_beside_blade(1, seed=0)
+    assert any(m.status == "ok" and m.symbols == want for m in _decode(ev)[1])
+    assert not any(m.status == "ok" and m.symbols == want for m in _decode(ev, sweep_rule=False)[1])
+
+
+def test_sweeps_are_per_pixel_and_a_slow_led_tail_is_not_one():
+    mask = SweepMask(16, 16, sweep_us=500, hold_max_us=66_000)
+    # pixel (1, 1): a blade, OFF then ON 300 µs later, every 5 ms; pixel (5, 5): a LED pulse whose ON
+    # events trail for 900 µs (slow pixel) before its fall at 1 ms, then its next rise 1 ms after
+    xs, ys, ts, ps = [], [], [], []
+    for t0 in range(0, 20_000, 5_000):
+        xs += [1, 1]; ys += [1, 1]; ts += [t0, t0 + 300]; ps += [0, 1]
+    for t0 in range(0, 20_000, 4_000):
+        for dt, p in ((0, 1), (450, 1), (900, 1), (1_000, 0), (1_100, 0)):
+            xs.append(5); ys.append(5); ts.append(t0 + dt); ps.append(p)
+    ev = _sorted(_events(xs, ys, ts, ps))
+    clutter = mask.run(ev, np.ones(ev.size, dtype=bool))
+    blade_px = ev["x"] == 1
+    assert clutter[blade_px & (ev["t"] > 300)].all()  # swept from its first pass on
+    assert not clutter[~blade_px].any()  # the LED's pixel: two changes never closer than 1 ms
+
+
+def _takeover_scene(seed=4):
+    """A LED sends a message, is dark, and sends another; while it is dark, 3 px from it, a clutter
+    source makes pulse-shaped flashes (ON, OFF 1 ms later: they lock a track) at irregular times."""
+    want1, e1 = _message((0.12, -9.81, 0.53), 100_000)
+    want2, e2 = _message((1.5, -0.25, 3.0), int(e1[-1]) + 700_000)
+    led = render([np.concatenate([e1, e2])], [LED], seed=seed, noise_hz=0.0)
+    rng = np.random.default_rng(seed)
+    t, flashes = int(e1[-1]) + 300_000, []
+    while t < int(e2[0]) - 50_000:
+        flashes += [t, t + 1_000]
+        t += int(rng.integers(3_000, 9_000))
+    clutter = render([np.array(flashes, dtype=np.int64)], [(LED[0] + 3, LED[1])], seed=seed + 1, radius=1,
+                     noise_hz=0.0)
+    return (want1, want2), _sorted(led, clutter)
+
+
+def test_a_track_that_carried_a_good_message_is_not_taken_over():
+    (want1, want2), ev = _takeover_scene()
+    _, msgs = _decode(ev)
+    got = {m.symbols: m for m in msgs if m.status == "ok" and m.kind == "led"}
+    assert want1 in got and want2 in got
+    assert got[want1].track == got[want2].track  # both on the LED's one track
+    assert all(m.symbols in (want1, want2) for m in msgs if m.status == "ok")
+
+
+def _dark_gate_scene(seed=5):
+    """A LED sends a message, is dark for 600 ms, and sends another; 12 ms before the second one's
+    first pulse a blade's pass dims the LED's pixels (an OFF burst, its ON 600 µs later: slower
+    than the sweep rule's bound)."""
+    want1, e1 = _message((0.12, -9.81, 0.53), 100_000)
+    want2, e2 = _message((1.5, -0.25, 3.0), int(e1[-1]) + 600_000)
+    led = render([np.concatenate([e1, e2])], [LED], seed=seed)
+    rng = np.random.default_rng(seed)
+    t0 = int(e2[0]) - 12_000
+    px = [(LED[0] + dx, LED[1] + dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+    xs, ys, ts, ps = [], [], [], []
+    for x, y in px:
+        for dt, p in ((0, 0), (600, 1)):
+            for _ in range(2):
+                xs.append(x); ys.append(y); ts.append(t0 + dt + int(rng.integers(0, 60))); ps.append(p)
+    return (want1, want2), _sorted(led, _events(xs, ys, ts, ps))
+
+
+def test_a_dark_leds_track_does_not_merge_clutter_into_the_first_copy():
+    (want1, want2), ev = _dark_gate_scene()
+    rx, msgs = _decode(ev)
+    got = {m.symbols: m for m in msgs if m.status == "ok" and m.kind == "led"}
+    assert want2 in got
+    assert got[want2].agree == 3  # the first copy is the LED's own: all three copies agree
+    assert got[want2].copy_symbols[0] == want2
+    assert rx.stats["dark_edges_dropped"] > 0
+
+
+def test_copies_are_voted_only_within_one_transmission():
+    """One copy of a message at 0.1 s, one at 1.2 s (the other copies of both transmissions lost),
+    and between them clutter pulses every 40 ms (darks of the copy-gap class, outside its band): no
+    transmission-class dark separates them, yet they are two transmissions, not one message."""
+    want, e = _message((0.12, -9.81, 0.53), 0)
+    L = CB.link
+    first = e[: e.size // 3 + (0 if (e.size // 3) % 2 == 0 else 1)]
+    n1 = next(i for i in range(2, e.size, 2) if e[i] - e[i - 1] > L.t_off + L.G / 2)  # end of copy 1
+    copy = e[:n1] - e[0]
+    edges = [copy + 100_000]
+    t = int(edges[0][-1]) + 40_000
+    while t < 1_200_000 - 40_000:
+        edges.append(np.array([t, t + L.t_on], dtype=np.int64))
+        t += 40_000
+    edges.append(copy + 1_200_000)
+    dec = StreamDecoder(CB, "dynamic")
+    dec.add(np.concatenate(edges))
+    out = dec.poll(1_400_000, final=True)
+    assert out and first.size
+    for m, copies in out:
+        assert not (m.status == "ok" and m.agree >= 2)  # no copy of one transmission agrees with the other's
+        assert m.end_us - m.start_us < 1_000_000
