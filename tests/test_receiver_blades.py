@@ -85,33 +85,9 @@ def test_sweeps_are_per_pixel_and_a_slow_led_tail_is_not_one():
     ev = _sorted(_events(xs, ys, ts, ps))
     clutter = mask.run(ev, np.ones(ev.size, dtype=bool))
     blade_px = ev["x"] == 1
-    assert clutter[blade_px & (ev["t"] > 300)].all()  # swept from its first pass on
+    assert clutter[blade_px & (ev["t"] > 5_300)].all()  # swept from its second pass on
+    assert not clutter[blade_px & (ev["t"] < 5_000)].any()  # one pass alone marks nothing
     assert not clutter[~blade_px].any()  # the LED's pixel: two changes never closer than 1 ms
-
-
-def _takeover_scene(seed=4):
-    """A LED sends a message, is dark, and sends another; while it is dark, 3 px from it, a clutter
-    source makes pulse-shaped flashes (ON, OFF 1 ms later: they lock a track) at irregular times."""
-    want1, e1 = _message((0.12, -9.81, 0.53), 100_000)
-    want2, e2 = _message((1.5, -0.25, 3.0), int(e1[-1]) + 700_000)
-    led = render([np.concatenate([e1, e2])], [LED], seed=seed, noise_hz=0.0)
-    rng = np.random.default_rng(seed)
-    t, flashes = int(e1[-1]) + 300_000, []
-    while t < int(e2[0]) - 50_000:
-        flashes += [t, t + 1_000]
-        t += int(rng.integers(3_000, 9_000))
-    clutter = render([np.array(flashes, dtype=np.int64)], [(LED[0] + 3, LED[1])], seed=seed + 1, radius=1,
-                     noise_hz=0.0)
-    return (want1, want2), _sorted(led, clutter)
-
-
-def test_a_track_that_carried_a_good_message_is_not_taken_over():
-    (want1, want2), ev = _takeover_scene()
-    _, msgs = _decode(ev)
-    got = {m.symbols: m for m in msgs if m.status == "ok" and m.kind == "led"}
-    assert want1 in got and want2 in got
-    assert got[want1].track == got[want2].track  # both on the LED's one track
-    assert all(m.symbols in (want1, want2) for m in msgs if m.status == "ok")
 
 
 def _dark_gate_scene(seed=5):
@@ -164,3 +140,21 @@ def test_copies_are_voted_only_within_one_transmission():
     for m, copies in out:
         assert not (m.status == "ok" and m.agree >= 2)  # no copy of one transmission agrees with the other's
         assert m.end_us - m.start_us < 1_000_000
+
+
+def test_a_newer_locked_clutter_track_does_not_take_over_a_proven_one():
+    """Between transmissions the LED's track is not locked (dark longer than ``lock_us``) while a
+    clutter track born 3 px from it is (stray good pulses): the merge keeps the track that carried an
+    ok message; before, the locked newcomer was kept and the LED's next message went to it."""
+    from npulse.host.receiver.detect import Cluster
+    from npulse.host.receiver.track import Tracker
+
+    tk = Tracker(merge_px=4.0, lock_us=250_000)
+    tk.update([Cluster(400.0, 300.0, 50, 1.0)], 0)
+    led = tk.tracks[0]
+    led.last_good_us, led.proven_us = 0, 0  # it carried an ok message; dark since
+    tk.update([Cluster(460.0, 300.0, 50, 1.0)], 400_000)  # a cluster far away: a new track ...
+    clutter = next(t for t in tk.tracks if t is not led)
+    clutter.x, clutter.last_good_us = 403.0, 400_000  # ... now 3 px from the LED, locked by clutter
+    left = tk.update([], 405_000)
+    assert led in left and clutter not in left

@@ -10,11 +10,11 @@ comes back at the blade-pass rate. So, per pixel:
 - a **sweep** is a polarity change less than ``sweep_us`` after the pixel's previous one; a polarity
   change is the first event of a run of one polarity (the run's later events are the tail of the
   same transition, however slow, so a LED's slow halo pixels do not look like sweeps);
-- the pixel is **swept** (its events are clutter, not LED evidence) from a sweep on, until twice its
-  last sweep-to-sweep interval has passed without another (a periodic blade is due again after one
-  interval; two allow one pass to be missed); after a first sweep, or when the interval is longer
-  than the transmission-gap threshold (no blade is that slow; a pixel swept once that long ago is no
-  longer known to be), it stays swept that threshold long.
+- the pixel is **swept** (its events are clutter, not LED evidence) from its second sweep on — a
+  blade comes back at the blade-pass rate, a noise event beside a LED's edge does not: one sweep
+  alone marks nothing — until twice its last sweep-to-sweep interval has passed without another (a
+  periodic blade is due again after one interval; two allow one pass to be missed). Two sweeps
+  farther apart than the transmission-gap threshold are not periodic (no blade is that slow).
 
 The mask is per pixel, not per blob: a LED one pixel from a blade keeps its own pixels, while the
 blade's pixels — also those inside the LED's disc — stop making edges. State is carried across
@@ -55,16 +55,15 @@ def _sweep_kernel(x, y, t, p, keep, width, height, sweep_us, hold_max_us, state,
         last = state[k, C_SWEEP]
         if last > NEVER:
             period = state[k, C_PERIOD]
-            hold = 2 * period if 0 < period <= hold_max_us else hold_max_us
-            clutter[i] = ti - last <= hold
+            clutter[i] = 0 < period <= hold_max_us and ti - last <= 2 * period
 
 
 class SweepMask:
     """Stage 1b: ``run(ev, keep) -> clutter``, the events (among ``keep``) on swept pixels.
 
     ``sweep_us``: half the shortest ON/OFF interval (``Resolved.highpass_min_us``); ``hold_max_us``:
-    the transmission-gap threshold t_off + (G + G_T) / 2 (the longest a pixel stays swept on one
-    sweep, and the longest blade-pass interval taken as periodic)."""
+    the transmission-gap threshold t_off + (G + G_T) / 2 (the longest blade-pass interval taken as
+    periodic)."""
 
     def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int):
         self.width, self.height = width, height
