@@ -158,3 +158,19 @@ def test_a_newer_locked_clutter_track_does_not_take_over_a_proven_one():
     clutter.x, clutter.last_good_us = 403.0, 400_000  # ... now 3 px from the LED, locked by clutter
     left = tk.update([], 405_000)
     assert led in left and clutter not in left
+
+
+def test_a_clutter_track_racing_along_a_blade_does_not_drag_the_dark_leds():
+    """The rigid-body rule takes the median of the pulsing tracks' residuals: three LEDs say the body
+    moved 1 px right, a locked clutter track following a blade's bursts says 12 px up; a dark LED
+    moves with the three (the mean moved it 3 px up, and its next pulses fell outside its disc)."""
+    from npulse.host.receiver.detect import Cluster
+    from npulse.host.receiver.track import Tracker
+
+    tk = Tracker(gate_px=10.0, position_gain=0.5, velocity_gain=0.25)
+    tk.update([Cluster(100.0, 100.0, 50, 1.0)], 0)
+    dark = tk.tracks[0]
+    residuals = [(140.0, 100.0, 1.0, 0.0, 5_000), (100.0, 140.0, 1.0, 0.0, 5_000), (140.0, 140.0, 1.0, 0.0, 5_000),
+                 (120.0, 120.0, 0.0, -12.0, 5_000)]
+    tk.share(residuals, [dark], gain=1.0, within_px=150.0, t_us=5_000)
+    assert np.allclose((dark.x, dark.y), (100.5, 100.0))

@@ -82,6 +82,7 @@ class Receiver:
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
                                                  res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
+        self._within_tx = res.link.t_off + res.link.G + 2 * res.link.jitter_us  # _move_tracks
         self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate else None  # host/receiver/darkgate.py
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
@@ -340,7 +341,10 @@ class Receiver:
             n = st[S_SN] + st[S_OSN]
             if n >= 3:
                 px, py = tr.predict(mid)
-                if locked and st[S_SN] >= 3:  # the LED's own pixels: a measure of the body's motion
+                # the LED's own pixels: a measure of the body's motion — from a track that is transmitting
+                # now (a good pulse within the longest dark inside a transmission, t_off + G + 2J), not
+                # one locked by a stray good pulse of clutter (issue 12: blade-following tracks dragged LEDs)
+                if locked and st[S_SN] >= 3 and mid - tr.last_good_us <= self._within_tx:
                     residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us))
                 self.tracker.follow(tr, (st[S_SX] + st[S_OSX]) / n, (st[S_SY] + st[S_OSY]) / n, mid)
                 st[S_SX] = st[S_SY] = st[S_SN] = st[S_OSX] = st[S_OSY] = st[S_OSN] = 0

@@ -163,8 +163,9 @@ class Tracker:
         """Rigid body: the LEDs of one transmitter move together in the image, so the locked tracks
         dark in this step take ``gain`` x the alpha-beta update of the LEDs that pulsed (as one
         filter of the body's translation would): each of ``others`` moves by gain x a x the mean
-        residual (measurement - prediction, px) of the followed tracks within ``within_px`` of it,
-        and its velocity by gain x b x their mean residual over the time since their last update
+        residual (measurement - prediction, px; the median, so one outlier moves nothing) of the
+        followed tracks within ``within_px`` of it,
+        and its velocity by gain x b x their median residual over the time since their last update
         (gaps under ``follow_max_dt_us`` only). Each such track is first carried to ``t_us`` by its
         own prediction, so velocities taken up step by step add up as the body's motion does.
         ``residuals`` holds (x, y, rx, ry, dt_us) per followed track."""
@@ -178,10 +179,12 @@ class Tracker:
             if near.any():
                 tr.x, tr.y = tr.predict(t_us)  # moved from here on with the body's velocity
                 tr.t_us = t_us
-                tr.x += gain * self.a * float(res[near, 2].mean())
-                tr.y += gain * self.a * float(res[near, 3].mean())
-                tr.vx += gain * self.b * float((res[near, 2] * rate[near]).mean())
-                tr.vy += gain * self.b * float((res[near, 3] * rate[near]).mean())
+                # the median, not the mean (issue 12): the body's motion is what most of its LEDs show;
+                # a locked clutter track following a blade's bursts must not drag the dark LEDs
+                tr.x += gain * self.a * float(np.median(res[near, 2]))
+                tr.y += gain * self.a * float(np.median(res[near, 3]))
+                tr.vx += gain * self.b * float(np.median(res[near, 2] * rate[near]))
+                tr.vy += gain * self.b * float(np.median(res[near, 3] * rate[near]))
 
     def settle(self, tr: Track, t_us: int) -> bool:
         """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its
