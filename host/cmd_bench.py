@@ -5,11 +5,18 @@
    to an EVT 3.0 file (not timed), then read in chunks and decoded by the receiver on one core:
    million events per second of wall time.
 3. Latency: for every ok message, stream time of its emission minus the end of its last pulse
-   period (the bound is G + 2 ms); plus the wall time of the receiver's steps (p50, p99, max), which
+   period (the bound is G + t_p); plus the wall time of the receiver's steps (p50, p99, max), which
    adds to it when running live; peak RSS of the process that reads and decodes (the EVT 3.0
    bench and the simulation run in a child process).
 4. ``--stages``: each stage's share of the end-to-end wall time (filter, detect, track, pulses,
    decode, vote, reading the file, the rest).
+5. ``--workers N`` (N > 1): the receiver on N threads (``Receiver(workers=N)``, the file read ahead
+   on a thread), after a one-worker run on the same file in the same process: the speed-up over one
+   worker, and whether the messages are identical.
+6. ``--codebook FILE|NAME`` (and ``--sensor-preset NAME``): the simulated LEDs send that codebook's
+   link and the receiver decodes it (its times follow the link), e.g. the fast codebooks'
+   ``--codebook paper-90-tp100us --scenario uav-mode2 --sensor-preset fast``: the event rates of
+   short pulses.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from npulse.protocol.generated import Paper90Codec
 
 from .output import emit_json
 from .receiver import Receiver, ReceiverConfig
+from .receiver.readahead import read_ahead
 
 
 def register(sub) -> None:
@@ -42,6 +50,11 @@ def register(sub) -> None:
     p.add_argument("--evt3-events", type=int, default=5_000_000, help="events for the EVT 3.0 decode bench")
     p.add_argument("--stages", action="store_true", help="also time each stage of the receiver and print its "
                    "share of the receiver's time (adds a little timing overhead)")
+    p.add_argument("--workers", type=_workers, default=1, metavar="N",
+                   help="threads for the receiver (N > 1: also a one-worker run for the speed-up)")
+    p.add_argument("--codebook", metavar="FILE|NAME", help="codebook the simulated LEDs send and the receiver "
+                   "decodes (default: paper-90), e.g. codebooks/fast/paper-90-tp100us.yaml")
+    p.add_argument("--sensor-preset", metavar="NAME", help="simulator sensor bias preset (npulse simulate --help)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -56,44 +69,25 @@ class _TimedReceiver(Receiver):
         return out
 
 
-def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str):
-    """(EVT 3.0 decode kernel speed, the simulation's truth), the simulation written to ``path``."""
-    from npulse.host.events.bench import bench_evt3
-    from npulse.host.sim import write_simulation
+def _workers(text: str) -> int:
+    from .cmd_decode import _workers as parse
 
-    evt3 = bench_evt3(n_events=evt3_events, repeat=3)
-    return evt3, write_simulation(scenario, seed, duration, Path(path))
+    return parse(text)
 
 
-def run(args) -> int:
-    cb = Paper90Codec.codebook()
-    tmpdir = None
-    if args.keep:
-        path = Path(args.keep)
-    else:
-        tmpdir = tempfile.TemporaryDirectory()
-        path = Path(tmpdir.name) / "bench.raw"
-    # the EVT 3.0 kernel bench and the simulation run in a child process, so that this process's
-    # peak RSS is the receiver's (with the reader), not the simulator's
-    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
-        evt3, truth = pool.submit(_prepare, args.evt3_events, args.scenario, args.seed, args.duration,
-                                  str(path)).result()
-    n_file = int(truth["events_file"]["count"])
-    size = os.path.getsize(path)
-    # warm the numba kernels on a short prefix so compile time is not measured
-    with iter_events(path, chunk_events=50_000) as st:
-        warm = next(iter(st))
-    Receiver(cb, ReceiverConfig(detector=args.detector)).feed(warm)
-    rx = _TimedReceiver(cb, ReceiverConfig(detector=args.detector, scheme=truth["scheme"]))
+def _decode(path, cb, cfg, workers: int, stages: bool):
+    """(messages, wall s, events, s spent waiting for the reader, receiver): ``path`` decoded in
+    chunks, the reading timed apart (with ``workers`` > 1 it runs ahead on a thread: the wait)."""
+    rx = _TimedReceiver(cb, cfg, workers=workers)
     rx.step_times = []
-    if args.stages:
+    if stages:
         rx.profile()
     msgs = []
     t0 = time.perf_counter()
     n = 0
     read_s = 0.0
     with iter_events(path) as st:
-        it = iter(st)
+        it = iter(read_ahead(st) if workers > 1 else st)
         while True:
             a = time.perf_counter()
             chunk = next(it, None)
@@ -104,24 +98,84 @@ def run(args) -> int:
             msgs += rx.feed(chunk)
     msgs += rx.flush()
     wall = time.perf_counter() - t0
+    rx.close()
+    return msgs, wall, n, read_s, rx
+
+
+def _prepare(evt3_events: int, scenario: str, seed: int, duration: float, path: str, codebook: str | None = None,
+             sensor_preset: str | None = None):
+    """(EVT 3.0 decode kernel speed, the simulation's truth), the simulation written to ``path``
+    (``codebook``: a YAML path, None: paper-90)."""
+    from npulse.host.events.bench import bench_evt3
+    from npulse.host.sim import write_simulation
+    from npulse.protocol.codebook import load_codebook
+
+    evt3 = bench_evt3(n_events=evt3_events, repeat=3)
+    cb = load_codebook(codebook) if codebook else None
+    return evt3, write_simulation(scenario, seed, duration, Path(path), codebook=cb, sensor_preset=sensor_preset)
+
+
+def run(args) -> int:
+    cb_path = None
+    cb = Paper90Codec.codebook()
+    if args.codebook:  # before the simulation: a bad file fails at once (file:line)
+        from npulse.data import resolve
+        from npulse.protocol.codebook import load_codebook
+
+        cb_path = str(resolve("codebook", args.codebook))
+        cb = load_codebook(cb_path)
+    if args.sensor_preset:
+        from .sim.presets import preset_overrides
+
+        preset_overrides(args.sensor_preset)
+    tmpdir = None
+    if args.keep:
+        path = Path(args.keep)
+    else:
+        tmpdir = tempfile.TemporaryDirectory()
+        path = Path(tmpdir.name) / "bench.raw"
+    # the EVT 3.0 kernel bench and the simulation run in a child process, so that this process's
+    # peak RSS is the receiver's (with the reader), not the simulator's
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        evt3, truth = pool.submit(_prepare, args.evt3_events, args.scenario, args.seed, args.duration,
+                                  str(path), cb_path, args.sensor_preset).result()
+    n_file = int(truth["events_file"]["count"])
+    size = os.path.getsize(path)
+    # warm the numba kernels on a short prefix so compile time is not measured
+    with iter_events(path, chunk_events=50_000) as st:
+        warm = next(iter(st))
+    Receiver(cb, ReceiverConfig(detector=args.detector)).feed(warm)
+    cfg = ReceiverConfig(detector=args.detector, scheme=truth["scheme"])
+    one = None
+    if args.workers > 1:  # the one-worker reference, same file, same process
+        msgs1, wall1, _, _, _ = _decode(path, cb, cfg, 1, False)
+        one = {"end_to_end_mev_s": n_file / wall1 / 1e6, "wall_s": wall1}
+        Receiver(cb, cfg, workers=args.workers).feed(warm)  # the band kernel's threads warm too
+    msgs, wall, n, read_s, rx = _decode(path, cb, cfg, args.workers, args.stages)
     ok = [m for m in msgs if m.status == "ok" and m.kind == "led"]
     lat = np.array([m.t_us - m.end_us for m in ok], dtype=float)
     steps = np.array(rx.step_times) * 1e6
     report = {
         "scenario": args.scenario, "seed": args.seed, "duration_s": args.duration, "detector": args.detector,
+        "codebook": cb.name, "t_p_us": cb.link.t_p, "sensor_preset": args.sensor_preset,
         "events": n, "event_rate_mev_s": n / args.duration / 1e6, "file_bytes": size,
         "evt3_decode_mev_s": evt3,
         "end_to_end_mev_s": n / wall / 1e6, "wall_s": wall, "realtime_factor": args.duration / wall,
         "messages_ok": len(ok), "messages": len(msgs),
         "latency_stream_us": {"max": float(lat.max()) if lat.size else None,
                               "median": float(np.median(lat)) if lat.size else None},
-        "latency_bound_us": cb.link.G + 2000,
+        "latency_bound_us": cb.link.G + cb.link.t_p,
         "step_wall_us": {"p50": float(np.percentile(steps, 50)), "p99": float(np.percentile(steps, 99)),
                          "max": float(steps.max())},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,  # this process: reader + receiver
         "steps": rx.stats["steps"], "steps_run": rx.stats["steps_run"],
         "read_s": read_s, "ratio_end_to_end_vs_evt3_kernel": n / wall / 1e6 / evt3["kernel_mev_s"],
+        "workers": args.workers,
     }
+    if one is not None:
+        report["one_worker"] = one
+        report["speedup_vs_one_worker"] = one["wall_s"] / wall
+        report["messages_identical_to_one_worker"] = ([m.to_dict() for m in msgs] == [m.to_dict() for m in msgs1])
     if args.stages:
         rx_s = sum(rx.stage_s.values())
         report["stages_s"] = dict(rx.stage_s)
@@ -136,15 +190,21 @@ def run(args) -> int:
         emit_json(report)
         return 0
     print(f"scenario {args.scenario} (seed {args.seed}), {args.duration:g} s: {n:,} events "
-          f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}")
+          f"({report['event_rate_mev_s']:.1f} Mev/s of stream), detector {args.detector}, codebook {cb.name} "
+          f"(t_p {cb.link.t_p} us){', sensor preset ' + args.sensor_preset if args.sensor_preset else ''}")
     print(f"EVT 3.0 decode alone ({args.evt3_events:,} synthetic events): kernel {evt3['kernel_mev_s']:.0f} Mev/s, "
           f"read_evt3 {evt3['read_mev_s']:.0f} Mev/s")
-    print(f"end to end, EVT 3.0 file -> messages, one core: {report['end_to_end_mev_s']:.1f} Mev/s "
+    who = "one core" if args.workers == 1 else f"{args.workers} workers"
+    print(f"end to end, EVT 3.0 file -> messages, {who}: {report['end_to_end_mev_s']:.1f} Mev/s "
           f"({report['realtime_factor']:.2f}x real time)")
+    if one is not None:
+        print(f"one worker, same file, same run: {one['end_to_end_mev_s']:.1f} Mev/s: {args.workers} workers "
+              f"{report['speedup_vs_one_worker']:.2f}x that; messages "
+              f"{'identical' if report['messages_identical_to_one_worker'] else 'DIFFERENT'}")
     l = report["latency_stream_us"]
     if lat.size:
         print(f"latency (end of last pulse -> emission, stream time): median {l['median'] / 1000:.1f} ms, "
-              f"max {l['max'] / 1000:.1f} ms (bound G + 2 ms = {report['latency_bound_us'] / 1000:.0f} ms); "
+              f"max {l['max'] / 1000:.1f} ms (bound G + t_p = {report['latency_bound_us'] / 1000:g} ms); "
               f"{len(ok)} ok messages")
     s = report["step_wall_us"]
     print(f"receiver step ({rx.cfg.step_us / 1000:g} ms of stream) wall time: p50 {s['p50'] / 1000:.2f} ms, "

@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
+from npulse.protocol.auth import read_key_file
 from npulse.protocol.errors import NpulseError
 
 from . import evaluate as E
@@ -44,6 +45,8 @@ def register(sub) -> None:
     p.add_argument("--codebook", metavar="FILE", help="codebook YAML for the simulated transmitter and the "
                    "receiver (default: paper-90), e.g. codebooks/fast/paper-90-tp500us.yaml")
     p.add_argument("--sensor-preset", metavar="NAME", help="simulator sensor bias preset (npulse simulate --help)")
+    p.add_argument("--key-file", metavar="FILE", help="--codebook with link.auth: the key the simulated transmitter "
+                   "signs with and the receiver verifies with (default: the all-zero key); SPEC.md 1, Authentication")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -51,13 +54,14 @@ def register(sub) -> None:
 def _run_one(job):
     """One (scenario, seed) run, without its messages and truth (small enough to return from a process)."""
     name, seed, duration, detector, *more = job
-    codebook, preset = (more + [None, None])[:2]
+    codebook, preset, key_hex = (more + [None, None, None])[:3]
     cb = None
     if codebook is not None:
         from npulse.protocol.codebook import load_codebook
 
         cb = load_codebook(codebook)
-    r = E.run_scenario(name, seed, duration, codebook=cb, sensor_preset=preset, detector=detector)
+    r = E.run_scenario(name, seed, duration, codebook=cb, sensor_preset=preset, detector=detector,
+                       auth_key=bytes.fromhex(key_hex) if key_hex else None)
     return replace(r, messages=[], truth={})
 
 
@@ -66,14 +70,31 @@ def lies(rs) -> dict:
     return {"wrong_ok": sum(r.score.wrong_ok for r in rs), "phantom_ok": sum(r.score.phantom_ok for r in rs)}
 
 
+def per_drone(rs) -> dict:
+    """Several drones in view (issue 13): per body (0-based, as in the truth), summed over runs ``rs``:
+    units sent / received (MAR), ``decoded`` (an ok message carried the content, naming any drone),
+    ``attributed`` (... naming the right drone) and ``attribution`` = attributed / decoded in %.
+    Empty when no run had several bodies."""
+    out: dict = {}
+    for r in rs:
+        for body, d in r.score.per_drone.items():
+            t = out.setdefault(str(body), {"messages_sent": 0, "messages_ok": 0, "decoded": 0, "attributed": 0})
+            for k in t:
+                t[k] += d[k]
+    for t in out.values():
+        t["attribution"] = 100.0 * t["attributed"] / t["decoded"] if t["decoded"] else float("nan")
+    return out
+
+
 def seeds_text(seeds: list[int]) -> str:
     return f"seeds {seeds[0]}..{seeds[-1]}" if len(seeds) > 1 else f"seed {seeds[0]}"
 
 
-def _runs(names, seeds, duration, detector, progress, jobs=1, scheduler=None, codebook=None, sensor_preset=None):
+def _runs(names, seeds, duration, detector, progress, jobs=1, scheduler=None, codebook=None, sensor_preset=None,
+          key_hex=None):
     """Every (scenario, seed) run for ``seeds`` (a list), in that order, on Dask (``host/sweep.py``):
     the results do not depend on ``jobs`` or ``scheduler``."""
-    work = [(name, seed, duration, detector, codebook, sensor_preset) for name in names for seed in seeds]
+    work = [(name, seed, duration, detector, codebook, sensor_preset, key_hex) for name in names for seed in seeds]
     return run_jobs(_run_one, work, jobs, scheduler, progress)
 
 
@@ -110,18 +131,23 @@ def run(args) -> int:
 
             preset_overrides(args.sensor_preset)
         results = _runs(args.scenarios, seeds, args.duration, args.detector, progress, args.jobs,
-                        args.scheduler, args.codebook, args.sensor_preset)
+                        args.scheduler, args.codebook, args.sensor_preset,
+                        read_key_file(args.key_file).hex() if args.key_file else None)
         for name in args.scenarios:
             rs = [r for r in results if r.scenario == name]
             sar, mar = E.mean_std([r.score.sar for r in rs]), E.mean_std([r.score.mar for r in rs])
             if args.json:
                 emit_json({"scenario": name, "seeds": seeds, "SAR": mean_std_json(sar),
-                           "MAR": mean_std_json(mar), **lies(rs), "detector": args.detector, "codebook": args.codebook,
+                           "MAR": mean_std_json(mar), **lies(rs), **({"per_drone": per_drone(rs)} if per_drone(rs) else {}),
+                           "detector": args.detector, "codebook": args.codebook,
                            "sensor_preset": args.sensor_preset, "runs": [r.to_dict() for r in rs]})
             else:
                 lie = lies(rs)
                 print(f"{name:<22} SAR {E.fmt_pm(sar):>16} %   MAR {E.fmt_pm(mar):>16} %   wrong_ok {lie['wrong_ok']}"
                       f"   phantom_ok {lie['phantom_ok']}   {seeds_text(seeds)}")
+                for body, t in per_drone(rs).items():
+                    print(f"  drone body {body}: {t['messages_ok']} of {t['messages_sent']} transmissions received, "
+                          f"attributed right {t['attributed']} of {t['decoded']} decoded ({t['attribution']:.2f} %)")
         return 0
     rows = []
     every = [name for row in E.TABLE1 for name in row.scenarios]

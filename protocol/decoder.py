@@ -15,7 +15,8 @@ from typing import Sequence
 
 import numpy as np
 
-from . import check
+from . import auth as _auth
+from . import check, droneid
 from .codebook import Codebook
 from .messages import Content, interpret
 from .schemes import effective
@@ -33,6 +34,8 @@ class DecodedCopy:
     symbols: tuple[str | None, ...]
     status: str
     reason: str | None = None
+    counter: int | None = None  # authenticated framing: the message counter of a copy whose tag matched
+    drone: int | None = None  # the transmitter ID of the copy's header (link.drone_ids; None: none or bad)
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,8 @@ class DecodedMessage:
     agree: int
     reason: str | None = None
     vote: str = "sequence"  # sequence | positional | none
+    counter: int | None = None  # authenticated framing: the counter of the ok copies (protocol/auth.py)
+    drone: int | None = None  # the transmitter ID the voted copies carry (link.drone_ids; None: none)
 
     @property
     def led(self) -> int | None:
@@ -86,12 +91,21 @@ class _Bands:
 
 
 def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
-                 end_us: int | None = None, start_us: int | None = None) -> DecodeResult:
+                 end_us: int | None = None, start_us: int | None = None,
+                 start_is_edge: bool = False, auth=None, replay=None) -> DecodeResult:
     """Decode every LED's edges.
+
+    ``auth``: an ``auth.Verifier`` (its key) for a codebook with ``link.auth``; without one such a
+    codebook's copies are ``unauthenticated``. ``replay``: the ``auth.ReplayGuard`` whose state
+    carries over between calls (None: a fresh one for this call); an ok message whose counter it has
+    accepted before becomes ``replayed``.
 
     ``end_us`` is where observation stopped, ``start_us`` where it began (None: the stream is
     taken to begin and end in a long enough dark). A first copy with less than the symbol-gap band
     of dark after ``start_us`` may have lost its beginning and is ``incomplete`` (SPEC.md, Sect. 5).
+    ``start_is_edge``: ``start_us`` is the last edge seen before these edges (a streaming receiver's
+    previous copy), so the leading dark is known exactly and must fit a copy-boundary class, else
+    the first copy is ``invalid``.
     """
     ecb, timing = effective(cb, scheme)
     result = DecodeResult()
@@ -101,22 +115,37 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
             copies = _dynamic_copies(ecb, led, e, end_us)
         elif timing == "fixed":
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=False)
-        elif ecb.link.check_modulus is not None:
+        elif ecb.link.check_modulus is not None or ecb.link.drone_ids is not None:
             copies = [DecodedCopy(led, 0, int(e[0]), int(e[-1]), (), (), INVALID,
                                   "the ASCII baseline carries no check symbol (checked codebook)")] if e.size else []
         else:
             copies = _framed_copies(ecb, led, e, end_us, ascii_mode=True)
         if start_us is not None and copies and e.size:
-            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us))
+            copies[0] = _leading_dark(ecb, copies[0], int(e[0]) - int(start_us), start_is_edge)
+        if ecb.link.auth is not None:  # strip and verify the counter and tag symbols (protocol/auth.py)
+            verifier = auth if auth is not None else _auth.Verifier(None)
+            if verifier.fingerprint is None:  # the tag covers the codebook's own fingerprint
+                verifier = replace(verifier, fingerprint=cb.fingerprint)
+            copies = [verifier.copy(ecb, c) for c in copies]
         result.copies.extend(copies)
         result.messages.extend(vote_copies(ecb, copies))
     result.messages.sort(key=lambda m: (m.start_us, m.leds))
+    if ecb.link.auth is not None:  # anti-replay, in time order (protocol/auth.py ReplayGuard)
+        guard = replay if replay is not None else _auth.ReplayGuard.for_codebook(ecb)
+        result.messages = [guard.message(m) for m in result.messages]
     return result
 
 
-def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
-    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band."""
+def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int, exact: bool = False) -> DecodedCopy:
+    """Bounded gaps at the stream start: the observed dark must exceed the symbol-gap band; a dark
+    known ``exact``ly (from a previous edge) must fit the message gap or the transmission gap."""
     bands = _Bands.of(cb)
+    if exact:
+        fits = abs(dark - (bands.t_off + bands.G)) <= bands.j2 or dark >= bands.t_off + bands.G_T - bands.j2
+        if fits:
+            return first
+        why = f"gap {dark} µs before the copy at {first.start_us} µs fits no copy-boundary class"
+        return replace(first, status=INVALID, reason="; ".join(r for r in (first.reason, why) if r))
     limit = bands.t_off + bands.B + bands.j2
     if dark > limit or first.status == INVALID:
         return first
@@ -126,10 +155,10 @@ def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int) -> DecodedCopy:
 
 def _checked(cb: Codebook, counts: list[int], reasons: list[str]) -> list[int]:
     """The data counts of a copy; with the checked framing, strips and verifies the check symbol."""
-    q = cb.link.check_modulus
-    if q is None:
+    rule = check.rule_of(cb)
+    if rule is None:
         return counts
-    why = check.verify(counts, q)
+    why = rule.verify(counts)
     if why:
         reasons.append(why)
     return counts[:-1] if len(counts) >= 2 else counts
@@ -178,6 +207,8 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             if 0 <= k < dark.size and dark_bad[k]:
                 reasons.append(f"gap {int(dark[k])} µs at {int(falls[k])} µs between copies outside its band")
         data = _checked(cb, counts, reasons)
+        drone, data = droneid.split_header(cb.link, data, reasons)
+        drone = None if reasons else drone  # an ID the check or the timing did not confirm is no ID
         symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
         if None in symbols:
             unknown = sorted({c for c, s in zip(data, symbols) if s is None})
@@ -191,7 +222,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
             elif end_us is not None and end_us - last_fall < bands.t_off + bands.G - bands.j2:
                 status, reasons = INCOMPLETE, reasons + ["stream ends before the message gap"]
         copies.append(DecodedCopy(led, int(group[ci]), int(rises[a]), end, tuple(counts), symbols, status,
-                                  "; ".join(reasons) or None))
+                                  "; ".join(reasons) or None, drone))
     return copies
 
 
@@ -245,6 +276,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
         incomplete = open_end and i >= rises.size
         if end_us is not None and i >= rises.size and stream_end - end < bands.G - bands.j2:
             incomplete = True
+        drone = None
         if ascii_mode:
             text = "".join(chars)
             symbols = _text_symbols(cb, text)
@@ -254,6 +286,8 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             counts = [ord(c) for c in chars]
         else:
             data = _checked(cb, counts, reasons) if counts else counts
+            drone, data = droneid.split_header(cb.link, data, reasons) if counts else (None, data)
+            drone = None if reasons else drone  # an ID the check or the timing did not confirm is no ID
             symbols = tuple(cb.by_pulses[c].name if c in cb.by_pulses else None for c in data)
             if None in symbols:
                 reasons.append(f"no symbol has {sorted({c for c, s in zip(data, symbols) if s is None})} pulses")
@@ -273,7 +307,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             next_group = group
         status = INCOMPLETE if incomplete else (INVALID if reasons else OK)
         copies.append(DecodedCopy(led, group, start, end, tuple(counts), tuple(symbols), status,
-                                  "; ".join(reasons) or None))
+                                  "; ".join(reasons) or None, drone))
         group = next_group
         if k == 0:  # defensive: never loop without progress
             i += 1
@@ -337,32 +371,41 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     start, end = min(c.start_us for c in cs), max(c.end_us for c in cs)
     ok = [c for c in cs if c.status == OK and interpret(cb, c.symbols).kind not in (INCOMPLETE, INVALID)]
     if ok:
-        tally = Counter(c.symbols for c in ok)
+        # the transmitter ID is part of what is voted: copies of another drone never agree (droneid.py);
+        # the counter likewise (None unless authenticated)
+        tally = Counter((c.drone, c.symbols, c.counter) for c in ok)
         best = max(tally.values())
-        winner = next(c.symbols for c in ok if tally[c.symbols] == best)
-        agree = sum(1 for c in cs if c.symbols == winner)
-        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree)
+        drone, winner, counter = next(k for k in ((c.drone, c.symbols, c.counter) for c in ok) if tally[k] == best)
+        # checked framing: only copies that passed their check agree (a failed copy with the same data
+        # symbols is no evidence: its check says something in it is wrong)
+        agree = sum(1 for c in (ok if cb.link.check_modulus is not None else cs)
+                    if c.symbols == winner and c.counter == counter and c.drone == drone)
+        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, counter=counter,
+                              drone=drone)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.
     # With the checked framing only copies that passed their check are voted: a positional majority
     # would build a sequence that no copy's check covered.
     positional = (_positional(cs) if len(cs) <= cb.link.redundancy * len(leds)
-                  and cb.link.check_modulus is None else None)
+                  and cb.link.check_modulus is None and cb.link.auth is None and cb.link.drone_ids is None else None)
     if positional is not None:
         content = interpret(cb, positional)
         if content.kind not in (INCOMPLETE, INVALID):
             agree = sum(1 for c in cs if c.symbols == positional)
             return DecodedMessage(leds, start, end, positional, content, OK, len(cs), agree, vote="positional")
-    first = cs[0]
+    first = next((c for c in cs if c.status == _auth.UNAUTHENTICATED), cs[0])
     content = interpret(cb, [s for s in first.symbols if s is not None])
-    if any(c.status == INCOMPLETE for c in cs):
+    if first.status == _auth.UNAUTHENTICATED:  # a good frame whose tag does not match
+        status = _auth.UNAUTHENTICATED
+    elif any(c.status == INCOMPLETE for c in cs):
         status = INCOMPLETE
     elif all(c.status == INVALID for c in cs):
         status = INVALID
     else:  # the copies are well-timed but their symbols do not form a message
         status = INCOMPLETE if content.kind == INCOMPLETE else INVALID
     reason = first.reason or content.reason
-    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none")
+    return DecodedMessage(leds, start, end, first.symbols, content, status, len(cs), 0, reason, vote="none",
+                          drone=first.drone)
 
 
 def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] | None:
@@ -385,7 +428,13 @@ def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] |
 
 
 def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage]) -> list[DecodedMessage]:
-    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them."""
+    """Mode 1: messages of different LEDs that overlap in time are one message; vote across them.
+    With transmitter IDs (``link.drone_ids``) messages of different drones are never voted together."""
+    if cb.link.drone_ids is not None and len({m.drone for m in messages}) > 1:
+        out = []
+        for d in sorted({m.drone for m in messages}, key=lambda d: (d is None, d or 0)):
+            out += vote_across_leds(cb, [m for m in messages if m.drone == d])
+        return sorted(out, key=lambda m: (m.start_us, m.leds))
     out: list[DecodedMessage] = []
     pending = sorted(messages, key=lambda m: m.start_us)
     cluster: list[DecodedMessage] = []

@@ -15,6 +15,8 @@ match or the spec should say otherwise):
   is not a ``message`` symbol; SEND_VALUE1/3 with an unknown sensor or axis code, a NaN/inf
   SEND_VALUE1 value, an inf SEND_VALUE3 component or three NaN ones (a NaN component is
   "unavailable": its LED stays dark, SPEC Sect. 3); SET_MAVLINK_SOURCE with sysid 0, compid != 0;
+  SET_AUTH_KEY when the codebook has no link.auth (otherwise the key is stored, ``auth_key``; the
+  stand-in's timeline is not signed);
   SET_TIMING that is not a valid link (t_on >= t_p, B < 1, G <= B, G_T <= G, R < 1); SEND_SYMBOLS
   with an empty or out-of-range LED mask or symbol index. Values beyond float5's range saturate.
 - BUSY (3): ``queue_max`` (default 4) transmissions are waiting or being sent. A transmission
@@ -53,7 +55,7 @@ from npulse.protocol.messages import Transmission
 from npulse.protocol.timeline import Timeline, build_timeline
 
 COMMANDS = {Cmd.SET_MODE, Cmd.SEND_PREDEFINED, Cmd.SEND_VALUE1, Cmd.SEND_VALUE3, Cmd.SET_TIMING, Cmd.QUERY_STATUS,
-            Cmd.SEND_SYMBOLS, Cmd.SET_MAVLINK_SOURCE}
+            Cmd.SEND_SYMBOLS, Cmd.SET_MAVLINK_SOURCE, Cmd.SET_AUTH_KEY}
 SCHEMES = {v: k for k, v in SCHEME_CODES.items()}
 _SENDS = {Cmd.SEND_PREDEFINED, Cmd.SEND_VALUE1, Cmd.SEND_VALUE3, Cmd.SEND_SYMBOLS}
 
@@ -86,6 +88,7 @@ class StandIn:
         self.t_start = clock()
         self.link = codebook.link
         self.mode = 2
+        self.auth_key: bytes | None = None  # SET_AUTH_KEY (codebooks with link.auth)
         self.mavlink_source = (0, 0)  # SET_MAVLINK_SOURCE (sysid, compid); 0, 0: automatic
         self.scheme = "dynamic"
         self.online_period_ms = 3000
@@ -185,6 +188,11 @@ class StandIn:
             if body["mode"] == 3:
                 return self._queue(cmd, seq, body, messages.mode3_ids(cb), now, SCHEMES[body["scheme"]])
             self.mode, self.scheme = body["mode"], SCHEMES[body["scheme"]]
+            return Result.OK
+        if cmd == Cmd.SET_AUTH_KEY:  # stored only; the stand-in's timeline is not signed
+            if cb.link.auth is None:
+                raise _BadValue("the codebook has no link.auth")
+            self.auth_key = bytes(body["key"])
             return Result.OK
         if cmd == Cmd.SET_MAVLINK_SOURCE:
             if body["sysid"] == 0 and body["compid"] != 0:

@@ -14,8 +14,12 @@ burst's tail (a new burst of that level cannot come sooner), and events of the o
 a millisecond after its edge). A burst of the polarity the LED already has (later than that, and at
 least three quarters of the mean burst, uncapped: the slow decay after a transition, long in a dark
 room, is no burst) means an edge was missed: the missing edge is inserted ``t_on`` after (or before)
-the last one, so one lost burst does not merge two pulses. All state is carried across calls, so
-chunking does not change the result.
+the last one, so one lost burst does not merge two pulses. A burst counts only while its events
+outnumber the events of the current level that came since it began: a transition changes which
+polarity dominates the LED's disc (in a dark room the dim rim pixels keep decaying after a fall,
+OFF events amid the next pulse's ON events, for longer than a short t_p). A burst makes one edge and is then spent
+(the next burst starts afresh), and every edge of a track is later than the one before: a track's
+edges strictly increase. All state is carried across calls, so chunking does not change the result.
 """
 
 from __future__ import annotations
@@ -28,13 +32,14 @@ from numba import njit
 
 # state columns per track
 (S_LEVEL, S_CAND_T, S_CAND_POL, S_CAND_N, S_LAST_EDGE, S_BURST_N, S_MEAN16, S_SX, S_SY, S_SN, S_CSX, S_CSY, S_RISE,
- S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY, S_OSX, S_OSY, S_OSN) = range(22)
-NSTATE = 22  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
+ S_GOOD, S_CAND_MID, S_CN, S_CMID, S_CCX, S_CCY, S_OSX, S_OSY, S_OSN, S_CAND_OPP) = range(23)
+NSTATE = 23  # S_SX, S_SY, S_SN: sums of x, y and count of the events in accepted bursts (the LED's
 # own pixels); S_CSX, S_CSY: sums of x, y of the candidate burst's events; S_RISE: the last rising
 # edge found from a burst (not inserted); S_GOOD: the last fall that ended a good pulse; S_CAND_MID:
 # the time of the candidate's middle event of the first ``need`` (a strong burst's edge time);
 # S_CN, S_CMID, S_CCX, S_CCY: the same for its centred events (within ``offset_px`` of the centre);
-# S_OSX, S_OSY, S_OSN: sums of x, y and count of the events of accepted strong (off-centre) bursts
+# S_OSX, S_OSY, S_OSN: sums of x, y and count of the events of accepted strong (off-centre) bursts;
+# S_CAND_OPP: events of the current level in the disc since the candidate burst began
 
 
 BLOCK_SHIFT = 3  # the coarse table marks blocks of BLOCK_PX x BLOCK_PX pixels that hold a track's disc
@@ -102,6 +107,7 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
         since = ti - state[k, S_LAST_EDGE]
         centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]  # on the LED's own pixels
         if pol == state[k, S_LEVEL] and since < t_p - guard_us:
+            state[k, S_CAND_OPP] += 1  # the current level still shows: against a candidate of the other
             if since <= burst_us:
                 state[k, S_BURST_N] += 1  # size of the burst that made the current edge
                 if centred:
@@ -120,6 +126,7 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
             state[k, S_CN] = 0
             state[k, S_CCX] = 0
             state[k, S_CCY] = 0
+            state[k, S_CAND_OPP] = 0
         else:
             state[k, S_CAND_N] += 1
             state[k, S_CSX] += xi
@@ -141,11 +148,14 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
             state[k, S_CCY] += yi
             if state[k, S_CN] == mid:
                 state[k, S_CMID] = ti
-            on_led = state[k, S_CN] == need  # need events on the LED's own pixels: its burst
+            on_led = state[k, S_CN] >= need  # need events on the LED's own pixels: its burst
         # a strong burst (three quarters of the LED's mean burst) counts wherever it lies in the disc:
         # the LED moved
-        strong = n == max(need + 1, (3 * state[k, S_MEAN16]) // 64, strong_min)
-        if on_led or strong:
+        strong = n >= max(need + 1, (3 * state[k, S_MEAN16]) // 64, strong_min)
+        # a transition changes which polarity dominates the disc: a burst counts only while its events
+        # outnumber those of the current level since it began (in a dark room the dim rim pixels still
+        # decay from the last fall, OFF events amid the ON ones, for longer than a short t_p)
+        if (on_led or strong) and n > state[k, S_CAND_OPP]:
             if on_led:
                 state[k, S_SX] += state[k, S_CCX]  # the accepted burst's events are the LED's own pixels
                 state[k, S_SY] += state[k, S_CCY]
@@ -157,6 +167,11 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
                 state[k, S_OSN] += n
                 edge_t = state[k, S_CAND_MID]
             level = state[k, S_LEVEL]
+            # edges strictly increase: an edge comes after the last one (and leaves room for a missed
+            # edge inserted between them); only events with equal times could break it
+            lo = state[k, S_LAST_EDGE] + (2 if pol == level else 1)
+            if edge_t < lo:
+                edge_t = lo
             if pol == level:
                 # the opposite edge was missed: insert it at its nominal place
                 fill = state[k, S_LAST_EDGE] + t_on if pol == 1 else edge_t - t_on
@@ -183,6 +198,10 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
             state[k, S_BURST_N] = state[k, S_CAND_N]
             state[k, S_LEVEL] = pol
             state[k, S_LAST_EDGE] = edge_t
+            # the burst is spent: the next one starts afresh (a burst that began before this edge and
+            # lived on, when burst_us is long against t_p, made edges before it: out of order)
+            state[k, S_CAND_POL] = -1
+            state[k, S_CAND_T] = -(2**62)
     return n_out
 
 
@@ -196,7 +215,7 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: n
     good pulse (its time kept in ``S_GOOD``) is a rise and a fall, both found from bursts,
     ``t_on`` ± ``good_us`` apart: the evidence that a track is a LED. Levels: 1 rise, 0 fall, plus 2
     (``darkgate.INSERTED``) for an edge inserted for a missed burst."""
-    cap = 2 * int(keep.sum()) + 2
+    cap = 2 * int(np.count_nonzero(keep)) + 2
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
@@ -314,22 +333,25 @@ class PulseStage:
         index = {tr.id: i for i, tr in enumerate(others)}
         order = sorted(tracks, key=lambda tr: locked[tr.id])
         n = len(order)
-        pcx, pcy, pr = np.empty(n), np.empty(n), np.empty(n)
-        prow = np.empty(n, dtype=np.int32)
-        for j, tr in enumerate(order):
-            i = index[tr.id]
-            cx, cy = xy[i]
-            r = min(max(cfg.radius_px, 2.0 * tr.radius + 1.0), cfg.radius_max_px)
-            near = rank >= rank[i] if rank[i] > 0 else np.ones(len(others), dtype=bool)
-            near[i] = False
-            if near.any():
-                r = min(r, 0.45 * float(np.min(np.hypot(xy[near, 0] - cx, xy[near, 1] - cy))))
-            row = self.rows[tr.id]
-            self.cx[row], self.cy[row] = cx, cy
-            self.offset[row] = max(cfg.burst_offset_min_px, cfg.burst_offset_ratio * r)
-            pcx[j], pcy[j], pr[j], prow[j] = cx, cy, r, row
         if n == 0:
             return painted
+        # all discs at once (element by element the same arithmetic as one disc at a time)
+        oi = np.array([index[tr.id] for tr in order], dtype=np.int64)
+        pcx, pcy = xy[oi, 0].copy(), xy[oi, 1].copy()
+        r = np.minimum(np.maximum(cfg.radius_px, 2.0 * np.array([tr.radius for tr in order], dtype=float) + 1.0),
+                       cfg.radius_max_px)
+        own_rank = rank[oi]
+        # which others bound each disc: for a ranked track, those of at least its rank; else all
+        near = np.where(own_rank[:, None] > 0, rank[None, :] >= own_rank[:, None], True)
+        near[np.arange(n), oi] = False
+        if near.any():
+            d = np.hypot(xy[None, :, 0] - pcx[:, None], xy[None, :, 1] - pcy[:, None])
+            dmin = np.where(near, d, np.inf).min(axis=1)
+            r = np.where(near.any(axis=1), np.minimum(r, 0.45 * dmin), r)
+        pr = r
+        prow = np.array([self.rows[tr.id] for tr in order], dtype=np.int32)
+        self.cx[prow], self.cy[prow] = pcx, pcy
+        self.offset[prow] = np.maximum(cfg.burst_offset_min_px, cfg.burst_offset_ratio * pr)
         cap = int(np.sum((2 * np.ceil(pr) + 2) ** 2))
         idx = np.empty(cap, dtype=np.int64)
         blocks = np.empty(cap, dtype=np.int64)

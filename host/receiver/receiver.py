@@ -15,14 +15,17 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from bisect import bisect_right
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import numpy as np
 
 from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.protocol.codebook import Codebook
+from npulse.protocol import auth as _auth
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
@@ -55,17 +58,39 @@ class Receiver:
     (t, x, y, p); aliases ``ts``/``timestamp``, ``polarity``). Bad input is counted, not raised
     (``stats``: out of view, late, unsorted) and each kind gives one line in ``warnings``. Every
     decoded copy is reported; a message that is not certain has ``status`` other than ``"ok"``.
+
+    ``workers``: threads that share the work; the messages do not depend on it. With 2 or more, the
+    filter of the next step with events runs on a thread of its own while this step goes through
+    detect ... vote (``_filter_ahead``: the filter needs only the pixel state its previous step
+    left); with 3 or more, that filter also cuts the sensor into ``workers - 1`` bands of pixel rows
+    filtered at once (``filters.filter_events``). ``close()`` (or dropping the receiver) ends the threads.
     """
 
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
 
-    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None):
-        cfg = config or ReceiverConfig()
+    def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, key: bytes | None = None,
+                 workers: int = 1):
+        """``key``: the 32-byte key of a codebook with ``link.auth`` (SPEC.md 1, Authentication);
+        without it such a codebook's messages are ``unauthenticated``, never ok. ``workers``: threads
+        (see ``--workers``); the messages do not depend on it."""
+        cfg = (config or ReceiverConfig()).resolved(codebook.link)  # the times that follow the link
         if cfg.step_us <= 0 or cfg.detect_window_us < cfg.step_us:
             raise ReceiverError("step_us must be > 0 and detect_window_us >= step_us")
+        if not isinstance(workers, int) or workers < 1:
+            raise ReceiverError(f"workers must be an integer >= 1, not {workers!r}")
+        self.workers = workers
+        self._pool = self._band_pool = None  # the filter-ahead thread; the other bands' threads
+        self._ahead = None  # (step, future of the filter's result) of the step filtered ahead
+        self._complete_until = -math.inf  # stream time up to which buffered steps run in this call
+        if workers > 1:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="npulse-receiver-filter")
+            self._close = weakref.finalize(self, self._pool.shutdown, wait=False)
+        if workers > 2:
+            self._band_pool = ThreadPoolExecutor(workers - 2, thread_name_prefix="npulse-receiver-band")
+            self._close_bands = weakref.finalize(self, self._band_pool.shutdown, wait=False)
         res = cfg.resolve(codebook.link)
         self.res = res
-        # the config as run: the high-pass bounds resolved (reported in summaries)
+        # the config as run: the link's times and the high-pass bounds resolved (reported in summaries)
         self.cfg = cfg = replace(cfg, highpass_us=res.highpass_us, highpass_min_us=res.highpass_min_us)
         self.cb = replace(codebook, link=res.link)
         self.n_hist = res.n_hist
@@ -75,7 +100,7 @@ class Receiver:
             self.detect = DetectStage(cfg.detect, W, H, res.n_hist)
         except DetectorError as exc:
             raise ReceiverError(str(exc)) from None
-        self.filter = FilterStage(cfg.filter, W, H)
+        self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool)
         L = res.link  # swept pixels (host/receiver/sweeps.py): their events make no edges
         self.sweeps = SweepMask(W, H, res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2)) if cfg.sweep_rule else None
         self.tracker = Tracker(cfg.track)
@@ -86,12 +111,17 @@ class Receiver:
         self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate else None  # host/receiver/darkgate.py
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
-        self.vote = VoteStage(self.cb, res.hold_us)
+        self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement)
         self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
                       "messages": 0, "dark_edges_dropped": 0}
+        self.auth = self.replay = None
+        if codebook.link.auth is not None:  # tags checked per copy, replays per receiver run
+            self.auth = _auth.Verifier(key, codebook.fingerprint)  # self.cb's link is the receiver's
+            self.replay = _auth.ReplayGuard.for_codebook(self.cb)
+            self.stats.update(unauthenticated=0, replayed=0)
         self.warnings: list[str] = []
         self._warned: set[str] = set()
         self._quiet = 0  # empty steps processed in a row
@@ -105,6 +135,19 @@ class Receiver:
     @property
     def pixels(self):
         return self.filter.pixels
+
+    def close(self) -> None:
+        """End the worker threads (``workers`` > 1); the receiver then runs on one thread."""
+        if self._ahead is not None:
+            self._ahead[1].result()  # (none is pending between feed calls)
+            self._ahead = None
+        if self._pool is not None:
+            self._close()
+            self._pool = None
+        if self._band_pool is not None:
+            self._close_bands()
+            self._band_pool = self.filter.pool = None
+            self.filter.workers = 1
 
     def profile(self) -> None:
         """Record the wall time of each stage from now on (``stage_s``; ``npulse bench --stages``)."""
@@ -151,6 +194,7 @@ class Receiver:
         else:
             self.chunks.append((events, t))
         last = int(self.chunks[-1][1][-1])
+        self._complete_until = last  # the steps that end by this run in this call (the filter may go ahead to them)
         out: list[Message] = []
         while (self.step + 1) * self.cfg.step_us <= last:
             if self._skip_idle() and (self.step + 1) * self.cfg.step_us > last:
@@ -163,6 +207,7 @@ class Receiver:
         out: list[Message] = []
         if self.step is None:
             return out
+        self._complete_until = math.inf
         while self.chunks:
             self._skip_idle()
             out += self._run_step()
@@ -240,6 +285,35 @@ class Receiver:
             return np.zeros(0, dtype=EVENT_DTYPE)
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
+    def _peek_step_events(self, k: int) -> np.ndarray:
+        """The buffered events of step ``k`` when they lead the buffer, left there (what
+        ``_take_step_events`` gives when step ``k`` runs)."""
+        end = (k + 1) * self.cfg.step_us
+        parts = []
+        for ev, t in self.chunks:
+            i = int(np.searchsorted(t, end, side="left"))
+            parts.append(ev[:i])
+            if i < t.size:
+                break
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def _filter(self, ev: np.ndarray, k: int):
+        """The filter stage of step ``k``: (keep_raw, det, outside, hot pixels masked so far)."""
+        keep_raw, det, outside = self.filter.run(ev, k, k * self.cfg.step_us)
+        return keep_raw, det, outside, self.filter.hot.masked_total
+
+    def _filter_ahead(self) -> None:
+        """Start the filter of the next step with events on the filter thread (``workers`` > 1),
+        when all its events are buffered and it runs in this call. The filter's result depends on
+        its events and the pixel state only; the empty steps before it are not filtered (their
+        hot-pixel census has no new counts: the one at the step filtered ahead gives the same mask)."""
+        if self._pool is None or self._ahead is not None or not self.chunks:
+            return
+        k = int(self.chunks[0][1][0]) // self.cfg.step_us
+        if (k + 1) * self.cfg.step_us > self._complete_until:
+            return
+        self._ahead = (k, self._pool.submit(self._filter, self._peek_step_events(k), k))
+
     def _run_step(self, final: bool = False) -> list[Message]:
         cfg, prof = self.cfg, self.stage_s
         ev = self._take_step_events()
@@ -252,13 +326,22 @@ class Receiver:
         self._quiet = self._quiet + 1 if ev.size == 0 else 0
         if prof is not None:
             t0 = time.perf_counter()
-        # filter
-        keep_raw, det, outside = self.filter.run(ev, k, end - cfg.step_us)
-        self.stats["hot_pixels"] = self.filter.hot.masked_total
+        # filter (gone ahead on the filter thread when workers > 1)
+        if self._ahead is None:
+            keep_raw, det, outside, hot = self._filter(ev, k)
+        elif self._ahead[0] == k:
+            keep_raw, det, outside, hot = self._ahead[1].result()
+            self._ahead = None
+        else:  # an empty step before the one filtered ahead
+            if ev.size:
+                raise ReceiverError(f"step {k} has events but the filter went ahead to step {self._ahead[0]}")
+            keep_raw, det, outside, hot = np.zeros(0, dtype=bool), ev, 0, self.stats["hot_pixels"]
+        self._filter_ahead()
+        self.stats["hot_pixels"] = hot
         if outside:
             self.stats["out_of_view"] += outside
             self._warn("view", f"events outside the {cfg.width}x{cfg.height} sensor were ignored")
-        self.stats["kept_raw"] += int(keep_raw.sum())
+        self.stats["kept_raw"] += int(np.count_nonzero(keep_raw))
         self.stats["kept_detect"] += int(det.size)
         if prof is not None:
             t1 = time.perf_counter()
@@ -274,8 +357,11 @@ class Receiver:
             prof["detect"] += t2 - t1
         # track
         tracks = self.tracker.update(clusters, mid)
+        # a new track's edges reach back over the detection window's earlier steps (PulseStage):
+        # its observation began at the first of them (bounded gaps, stream_decode)
+        observed_from = end - cfg.step_us * (1 + len(self.pulses.prev))
         for tr in tracks:  # rows first: making one may compact the table, which renumbers rows
-            self._row(tr.id)
+            self._row(tr.id, observed_from)
             self.track_obj[tr.id] = tr
         if prof is not None:
             t3 = time.perf_counter()
@@ -307,13 +393,13 @@ class Receiver:
             prof["vote"] += time.perf_counter() - t6
         return out
 
-    def _row(self, tid: int) -> int:
+    def _row(self, tid: int, observed_from: int | None = None) -> int:
         row = self.pulses.rows.get(tid)
         if row is None:
             if self.pulses.full():
                 self._compact()
             row = self.pulses.add_row(tid)
-            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme)
+            self.decoders[tid] = StreamDecoder(self.cb, self.cfg.scheme, self.auth, start_us=observed_from)
         return row
 
     def _compact(self) -> None:
@@ -386,7 +472,8 @@ class Receiver:
         need = min(self.cfg.min_agree, self.cb.link.redundancy)
         for m, copies in decoded:
             status, reason = m.status, m.reason
-            support = [c for c in copies if self._carries(c, m.symbols)]
+            support = [c for c in copies if self._carries(c, m.symbols)
+                       and (c.status == "ok" or self.cb.link.check_modulus is None)]  # checked: passed copies only
             agree = max(m.agree, len(support))
             last = (support or copies)[-1].start_us if copies else m.start_us
             pos, pos_us = self._position(tid, last)
@@ -394,13 +481,22 @@ class Receiver:
                 # one lone copy is weak evidence (a single stray pulse reads as LED_1): not "ok"
                 # on its own, though it still takes part in the vote across LEDs (mode 1)
                 status, reason = "incomplete", f"only {agree} of {self.cb.link.redundancy} copies agree"
+            if self.replay is not None:
+                if status == "ok" and m.counter is not None:
+                    why = self.replay.check(m.counter, m.start_us, tuple(m.symbols))
+                    if why:
+                        status, reason = _auth.REPLAYED, why
+                        m = replace(m, status=status, reason=why)
+                if status in (_auth.UNAUTHENTICATED, _auth.REPLAYED):
+                    self.stats[status] += 1
             if status == "ok" and track is not None:
                 track.proven_us = now  # its LED's track: not taken over (Tracker.proven)
             if status == "ok" and m.content.kind == "led_id" and track is not None:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
                           m.content, status, m.copies, m.agree, tuple(c.symbols for c in copies),
-                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us, replace(m, leds=(tid,)))
+                          tuple(c.start_us for c in copies), pos, "led", reason, pos_us, replace(m, leds=(tid,)),
+                          drone=m.drone)
             out.append(msg)
             self.vote.offer(msg)
         self.stats["messages"] += len(out)
@@ -416,6 +512,14 @@ class Receiver:
         when it begins with them (the copy ran on into stray pulses after the message)."""
         n = len(symbols)
         return tuple(copy.symbols) == symbols or (n >= 3 and tuple(copy.symbols[:n]) == symbols)
+
+    def _displacement(self, tid: int, t0: int, t1: int) -> tuple[float, float] | None:
+        """How far track ``tid`` moved from ``t0`` to ``t1`` (px, from its history; None: unknown),
+        the rigid-motion cue of the body grouping (bodies.py)."""
+        (p0, u0), (p1, u1) = self._position(tid, t0), self._position(tid, t1)
+        if p0 is None or p1 is None or u1 <= u0:
+            return None
+        return p1[0] - p0[0], p1[1] - p0[1]
 
     def _position(self, tid: int, t_us: int) -> tuple[tuple[float, float] | None, int | None]:
         """Where track ``tid`` was at ``t_us`` (the start of a copy: its LED was transmitting then),
