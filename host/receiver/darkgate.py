@@ -6,7 +6,10 @@ pulse**, a rise and a fall both found from bursts (not inserted for a missed bur
 ``t_on`` ± ``good_us`` apart — the same evidence that locks a track (host/receiver/pulses.py). So
 the gate of a track not locked at the start of a step is closed: its edges are dropped (counted)
 until a good pulse, which opens the gate and passes with every edge after it; the gate closes again
-at the first step that starts with the track unlocked. A blade next to a dark LED makes single edges
+at the first step that starts with the track unlocked. The gate closes between pulses: a rise it passed
+whose fall would come after it closed is taken back from the decoder (half a pulse held would put
+every later pulse out of phase; uav-mode3 seed 3000 lost LED 3's message at 4.7 s on a track whose
+decoder held an odd edge count from 1.99 s on). A blade next to a dark LED makes single edges
 (an OFF burst as it enters, an ON burst as it leaves, blade passes apart) and pulses whose rise was
 inserted, never a good pulse, so it adds nothing in front of the LED's first copy; a LED's copy
 begins with a good pulse (every pulse of the N-pulse code lasts ``t_on``).
@@ -26,11 +29,15 @@ class DarkGate:
         self.rise: dict[int, int | None] = {}  # track id -> the last rise from a burst while closed
         self.dropped = 0  # edges dropped while closed
 
-    def step(self, tid: int, locked: bool) -> None:
-        """At the start of a step: the gate of a track not locked closes."""
+    def step(self, tid: int, locked: bool) -> bool:
+        """At the start of a step: the gate of a track not locked closes; returns whether it closed
+        now (the caller then takes back a rise the gate passed whose fall it would drop:
+        ``StreamDecoder.take_back_rise``, counted in ``dropped``)."""
         if not locked and self.open.get(tid, False):
             self.open[tid] = False
             self.rise[tid] = None
+            return True
+        return False
 
     def admit(self, tid: int, times: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The edges of track ``tid`` (in time order, ``levels`` with the ``INSERTED`` flag) that

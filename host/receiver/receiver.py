@@ -369,7 +369,10 @@ class Receiver:
         # pulses
         if self.gate is not None:
             for tr in tracks:
-                self.gate.step(tr.id, self.tracker.locked(tr, mid))
+                dec = self.decoders.get(tr.id)
+                if self.gate.step(tr.id, self.tracker.locked(tr, mid)) and dec is not None and dec.take_back_rise():
+                    self.gate.dropped += 1  # half a pulse: its fall is behind the closed gate
+                    self.stats["dark_edges_dropped"] = self.gate.dropped
         # the pulse stage's ranks: a track that has carried an ok message, then a locked one (_paint)
         locked = {tr.id: 2 if self.tracker.proven(tr) else int(self.tracker.locked(tr, mid)) for tr in tracks}
         born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]

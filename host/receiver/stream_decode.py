@@ -56,6 +56,26 @@ class StreamDecoder:
             self.n += int(times.size)
             self.last = int(times[-1])
 
+    def take_back_rise(self) -> bool:
+        """Drop the last edge held when it is a rise without its fall (an odd count: half a pulse);
+        returns whether one was dropped. The dark gate calls it when it closes (host/receiver/darkgate.py):
+        a gate that drops the fall would leave every later pulse out of phase, and the decoder, which
+        waits while the held edges end ON, would wait for the stream's end."""
+        if self.n % 2 == 0:
+            return False
+        if len(self.parts) > 1:
+            self.parts = [np.concatenate(self.parts)]
+        self.parts[0] = self.parts[0][:-1]
+        if self.levels:
+            lv = np.concatenate(self.levels)
+            self.levels = [lv[:-1]]
+        self.n -= 1
+        if self.n:
+            self.last = int(self.parts[0][-1])
+        else:
+            self.parts, self.levels = [], []
+        return True
+
     def poll(self, now_us: int, final: bool = False) -> list[tuple[DecodedMessage, list[DecodedCopy]]]:
         """Decode what is complete at stream time ``now_us`` (``final``: the stream has ended)."""
         if not self.n:
