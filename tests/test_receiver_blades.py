@@ -174,3 +174,30 @@ def test_a_clutter_track_racing_along_a_blade_does_not_drag_the_dark_leds():
                  (120.0, 120.0, 0.0, -12.0, 5_000)]
     tk.share(residuals, [dark], gain=1.0, within_px=150.0, t_us=5_000)
     assert np.allclose((dark.x, dark.y), (100.5, 100.0))
+
+
+def test_the_dark_gate_closing_mid_pulse_leaves_no_half_pulse():
+    """uav-mode3 seed 3000 (issue 12): a stray rise on a LED's track just before its lock ran out
+    (``lock_us`` after the last good pulse) went to the decoder; the gate closed at the next step and
+    dropped its fall, so the decoder held an odd edge count, waited (held edges ending ON) for the
+    stream's end and lost the LED's next message. The gate takes the half pulse back when it closes."""
+    want1, e1 = _message((0.12, -9.81, 0.53), 100_000)
+    lock = Receiver(CB, ReceiverConfig()).tracker.lock_us
+    ta = int(e1[-1]) + lock - 10_000
+    stray = np.array([ta, ta + 40_000], dtype=np.int64)  # ON 40 ms: no good pulse; its fall is after the lock
+    want2, e2 = _message((1.5, -0.25, 3.0), ta + 400_000)
+    ev = render([np.concatenate([e1, stray, e2])], [LED], seed=3)
+    rx = Receiver(CB, ReceiverConfig())
+    live = rx.feed(ev)  # before the stream's end: the message is not held until flush
+    assert [m.agree for m in live if m.kind == "led" and m.status == "ok" and m.symbols == want2] == [3]
+    assert [m.status for m in live + rx.flush() if m.kind == "led" and m.symbols == want1] == ["ok"]
+
+
+def test_take_back_rise_drops_only_half_a_pulse():
+    dec = StreamDecoder(CB, "dynamic")
+    dec.add(np.array([100, 1100], dtype=np.int64), np.array([1, 0], dtype=np.int8))
+    assert not dec.take_back_rise() and dec.n == 2
+    dec.add(np.array([5000], dtype=np.int64), np.array([1], dtype=np.int8))
+    assert dec.take_back_rise()
+    assert dec.n == 2 and dec.last == 1100 and list(np.concatenate(dec.parts)) == [100, 1100]
+    assert list(np.concatenate(dec.levels)) == [1, 0]
