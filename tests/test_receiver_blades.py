@@ -201,3 +201,18 @@ def test_take_back_rise_drops_only_half_a_pulse():
     assert dec.take_back_rise()
     assert dec.n == 2 and dec.last == 1100 and list(np.concatenate(dec.parts)) == [100, 1100]
     assert list(np.concatenate(dec.levels)) == [1, 0]
+
+
+def test_ascii_frames_pass_without_a_dark_gate():
+    """uav-mode2-ascii regression (issue 12 branch): an ASCII frame's ON runs last 1..8 t_p, never
+    t_on, so no ASCII pulse is a dark gate's good pulse; a gate made for the ASCII scheme held every
+    edge back and the message was lost (SAR 69.6 % -> 24.6 % on uav-mode2-ascii seed 0). A clean LED
+    sending two ASCII transmissions decodes ok both times, and nothing is dropped as dark."""
+    tr = messages.mode2_values(CB, "accelerometer", (0.12, -9.81, 0.53))
+    edges = build_timeline(CB, [tr, tr], scheme="ascii").edges[0] + 100_000
+    ev = render([edges], [LED], seed=3)
+    rx = Receiver(CB, ReceiverConfig(scheme="ascii"))
+    msgs = rx.feed(ev) + rx.flush()
+    ok = [m for m in msgs if m.status == "ok"]
+    assert len(ok) == 2 and all(m.symbols == tr.per_led[0] for m in ok)
+    assert rx.stats["dark_edges_dropped"] == 0

@@ -198,7 +198,8 @@ class ReceiverConfig:
     # the shortest ON/OFF interval (no LED does) is swept by a blade; its events make no edges while the
     # blade keeps coming back (False: off, for comparison)
     sweep_rule: bool = True
-    # a track not locked passes edges to its decoder only from a good pulse on (host/receiver/darkgate.py):
+    # a track not locked passes edges to its decoder only from a good pulse on (host/receiver/darkgate.py;
+    # dynamic and fixed timing only: no ASCII pulse lasts t_on):
     # a dark LED's track does not turn clutter edges into pulses (False: off, for comparison)
     dark_gate: bool = True
     # decoding: edge jitter bound used by the decoder, a ratio: J = 0.45 x min(t_on, t_off) (None: the codebook's)

@@ -13,6 +13,11 @@ decoder held an odd edge count from 1.99 s on). A blade next to a dark LED makes
 (an OFF burst as it enters, an ON burst as it leaves, blade passes apart) and pulses whose rise was
 inserted, never a good pulse, so it adds nothing in front of the LED's first copy; a LED's copy
 begins with a good pulse (every pulse of the N-pulse code lasts ``t_on``).
+
+Only for timings whose every pulse lasts ``t_on`` (dynamic and fixed N-pulse). The ASCII baseline
+keys bits of ``t_p``: its ON runs last 1 to 8 ``t_p``, never ``t_on``, so no ASCII pulse is a good
+pulse and the gate would pass only what clutter opened it with (uav-mode2-ascii seed 0: SAR 69.6 %
+-> 24.6 %, every copy shifted onto stray edges); the receiver makes no gate for ``scheme="ascii"``.
 """
 
 from __future__ import annotations

@@ -108,7 +108,9 @@ class Receiver:
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
                                                  res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
         self._within_tx = res.link.t_off + res.link.G + 2 * res.link.jitter_us  # _move_tracks
-        self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate else None  # host/receiver/darkgate.py
+        # host/receiver/darkgate.py: its evidence (a good pulse lasts t_on) holds where every pulse lasts
+        # t_on (dynamic, fixed); an ASCII frame's ON runs last 1..8 t_p, no t_on pulse opens the gate
+        self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate and cfg.scheme != "ascii" else None
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
         self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement)
