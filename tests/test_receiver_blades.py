@@ -216,3 +216,38 @@ def test_ascii_frames_pass_without_a_dark_gate():
     ok = [m for m in msgs if m.status == "ok"]
     assert len(ok) == 2 and all(m.symbols == tr.per_led[0] for m in ok)
     assert rx.stats["dark_edges_dropped"] == 0
+
+
+def test_a_pixel_repeating_one_polarity_is_swept_and_a_dip_before_a_led_is_not():
+    """The repeat rule (sweeps.py): a blade edge whose reverse transition never fires makes the same
+    polarity on each pass (uav-mode2 seed 4: OFF every 4.7 ms, 5 px from LED 0, took its track's
+    second copy); a LED's pixel alternates. Pixel (1, 1): OFF only, every 5 ms; pixel (5, 5): one
+    slow dip (OFF, ON 600 µs later) 12 ms before a LED's pulses (its ON after the dip's ON is a
+    single repeat: marks nothing)."""
+    mask = SweepMask(16, 16, sweep_us=500, hold_max_us=66_000)
+    xs, ys, ts, ps = [], [], [], []
+    for t0 in range(0, 30_000, 5_000):
+        xs += [1, 1]; ys += [1, 1]; ts += [t0, t0 + 40]; ps += [0, 0]
+    xs += [5, 5]; ys += [5, 5]; ts += [0, 600]; ps += [0, 1]
+    for t0 in range(12_600, 30_000, 2_000):  # the LED: ON at t0, OFF 1 ms later
+        xs += [5, 5]; ys += [5, 5]; ts += [t0, t0 + 1_000]; ps += [1, 0]
+    ev = _sorted(_events(xs, ys, ts, ps))
+    clutter = mask.run(ev, np.ones(ev.size, dtype=bool))
+    blade_px = ev["x"] == 1
+    # its first run is a change, the second pass the first repeat: swept from the second repeat on
+    assert clutter[blade_px & (ev["t"] >= 10_000)].all()
+    assert not clutter[blade_px & (ev["t"] < 10_000)].any()
+    assert not clutter[~blade_px].any()
+    no_repeats = SweepMask(16, 16, sweep_us=500, hold_max_us=66_000, repeats=False)
+    assert not no_repeats.run(ev, np.ones(ev.size, dtype=bool)).any()  # without the rule: nothing
+
+
+def test_a_blade_edge_that_fires_only_off_beside_a_led_does_not_corrupt_it():
+    """The blade of ``blade_synth`` with its ON events gone (only the OFF as it enters fires), 1 px
+    beside the LED: with the repeat rule the LED's message is ok; without it, it is lost."""
+    want, edges = _message((0.12, -9.81, 0.53), 100_000)
+    ev = render([edges], [LED], seed=1)
+    b = blade(LED, 1, int(ev["t"][-1]), seed=1, per_pixel=3)
+    ev = _sorted(ev, b[b["p"] == 0])
+    assert any(m.status == "ok" and m.symbols == want for m in _decode(ev)[1])
+    assert not any(m.status == "ok" and m.symbols == want for m in _decode(ev, sweep_repeats=False)[1])

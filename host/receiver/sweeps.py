@@ -10,6 +10,13 @@ comes back at the blade-pass rate. So, per pixel:
 - a **sweep** is a polarity change less than ``sweep_us`` after the pixel's previous one; a polarity
   change is the first event of a run of one polarity (the run's later events are the tail of the
   same transition, however slow, so a LED's slow halo pixels do not look like sweeps);
+- a **repeat** is a run of the same polarity as the pixel's last one, starting ``sweep_us`` or more
+  after the pixel's last event: the level went the same way twice. A LED alone alternates; a blade
+  edge whose reverse transition is too weak or slow to fire makes the same polarity on every pass
+  (uav-mode2 seed 4: OFF every 4.7 ms, 5 px from LED 0, and LED 0's track took it as its second
+  copy). One repeat is no evidence (a LED rising after a blade's slow dip, OFF then ON, repeats ON
+  once; a noise event); a repeat of the same polarity as the pixel's previous repeat is a sweep
+  (``repeats=False``, config ``sweep_repeats``: off, for comparison);
 - the pixel is **swept** (its events are clutter, not LED evidence) from its second sweep on — a
   blade comes back at the blade-pass rate, a noise event beside a LED's edge does not: one sweep
   alone marks nothing — until twice its last sweep-to-sweep interval has passed without another (a
@@ -26,35 +33,59 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .prefetch import prefetch
+
 NEVER = -(2**62)
 # state columns per pixel: polarity of the last run (-1 none), time of the last polarity change,
-# time of the last sweep, interval between the last two sweeps (0: one sweep so far)
-C_POL, C_CHANGE, C_SWEEP, C_PERIOD = range(4)
+# time of the last sweep, interval between the last two sweeps (0: one sweep so far), time of the
+# pixel's last event, the last repeat (2 x its time + its polarity)
+C_POL, C_CHANGE, C_SWEEP, C_PERIOD, C_LAST, C_REPEAT = range(6)
+NCOL = 6
+
+
+PREFETCH_AHEAD = 32  # events: the state of event i + this is prefetched while event i is read (prefetch.py)
 
 
 @njit(cache=True)
-def _sweep_kernel(x, y, t, p, keep, width, height, sweep_us, hold_max_us, state, clutter):
-    for i in range(t.size):
+def _sweep_kernel(x, y, t, p, keep, width, height, sweep_us, hold_max_us, repeats, flat, clutter):
+    """``flat``: the state, 4 int64 per pixel (one 32-byte row, half a cache line, prefetched ahead:
+    events land on random pixels of a 29 MB table, as in ``filters._filter_kernel``)."""
+    n = t.size
+    for i in range(n):
+        j = i + PREFETCH_AHEAD
+        if j < n:
+            xj, yj = np.int64(x[j]), np.int64(y[j])
+            if xj < width and yj < height:
+                prefetch(flat, (yj * width + xj) * NCOL)
         clutter[i] = False
         if not keep[i]:
             continue
         xi, yi = np.int64(x[i]), np.int64(y[i])
         if xi >= width or yi >= height:
             continue
-        k = yi * width + xi
+        k = (yi * width + xi) * NCOL
         ti = t[i]
         pol = 1 if p[i] > 0 else 0
-        if state[k, C_POL] != pol:  # a polarity change: the first event of a new run
-            if ti - state[k, C_CHANGE] < sweep_us:  # two changes closer than a LED makes: a sweep
-                last = state[k, C_SWEEP]
+        if flat[k + C_POL] != pol:  # a polarity change: the first event of a new run
+            if ti - flat[k + C_CHANGE] < sweep_us:  # two changes closer than a LED makes: a sweep
+                last = flat[k + C_SWEEP]
                 if last > NEVER:
-                    state[k, C_PERIOD] = ti - last
-                state[k, C_SWEEP] = ti
-            state[k, C_POL] = pol
-            state[k, C_CHANGE] = ti
-        last = state[k, C_SWEEP]
+                    flat[k + C_PERIOD] = ti - last
+                flat[k + C_SWEEP] = ti
+            flat[k + C_POL] = pol
+            flat[k + C_CHANGE] = ti
+        elif repeats and ti - flat[k + C_LAST] >= sweep_us:  # a new run of the same polarity: a repeat
+            prev = flat[k + C_REPEAT]
+            if prev > NEVER and (prev & 1) == pol:  # the same polarity repeats again: a sweep
+                last = flat[k + C_SWEEP]
+                flat[k + C_PERIOD] = ti - (last if last > prev >> 1 else prev >> 1)
+                flat[k + C_SWEEP] = ti
+            flat[k + C_REPEAT] = 2 * ti + pol
+            flat[k + C_CHANGE] = ti
+        flat[k + C_LAST] = ti
+        last = flat[k + C_SWEEP]
         if last > NEVER:
-            period = state[k, C_PERIOD]
+            period = flat[k + C_PERIOD]
             clutter[i] = 0 < period <= hold_max_us and ti - last <= 2 * period
 
 
@@ -65,19 +96,22 @@ class SweepMask:
     the transmission-gap threshold t_off + (G + G_T) / 2 (the longest blade-pass interval taken as
     periodic)."""
 
-    def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int):
+    def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int, repeats: bool = True):
         self.width, self.height = width, height
         self.sweep_us, self.hold_max_us = int(sweep_us), int(hold_max_us)
-        self.state = np.zeros((width * height, 4), dtype=np.int64)
+        self.state = np.zeros((width * height, NCOL), dtype=np.int64)
+        self.repeats = bool(repeats)
         self.state[:, C_POL] = -1
         self.state[:, C_CHANGE] = NEVER
         self.state[:, C_SWEEP] = NEVER
+        self.state[:, C_LAST] = NEVER
+        self.state[:, C_REPEAT] = NEVER
         self.swept_events = 0
 
     def run(self, ev: np.ndarray, keep: np.ndarray) -> np.ndarray:
         clutter = np.zeros(ev.size, dtype=np.bool_)
         if ev.size:
             _sweep_kernel(ev["x"], ev["y"], ev["t"], ev["p"], keep, self.width, self.height, self.sweep_us,
-                          self.hold_max_us, self.state, clutter)
+                          self.hold_max_us, self.repeats, self.state.reshape(-1), clutter)
             self.swept_events += int(clutter.sum())
         return clutter

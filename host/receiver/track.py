@@ -174,17 +174,24 @@ class Tracker:
         res = np.array(residuals, dtype=np.float64)
         dt = res[:, 4]
         rate = np.where((dt > 0) & (dt < self.follow_max_dt), 1.0 / np.maximum(dt, 1.0), 0.0)
+        # per followed track: rx, ry and their rates; the median of each column over the near ones
+        cols = np.column_stack((res[:, 2], res[:, 3], res[:, 2] * rate, res[:, 3] * rate))
+        medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
             if near.any():
+                key = near.tobytes()
+                med = medians.get(key)
+                if med is None:
+                    med = medians[key] = np.median(cols[near], axis=0)
                 tr.x, tr.y = tr.predict(t_us)  # moved from here on with the body's velocity
                 tr.t_us = t_us
                 # the median, not the mean (issue 12): the body's motion is what most of its LEDs show;
                 # a locked clutter track following a blade's bursts must not drag the dark LEDs
-                tr.x += gain * self.a * float(np.median(res[near, 2]))
-                tr.y += gain * self.a * float(np.median(res[near, 3]))
-                tr.vx += gain * self.b * float(np.median(res[near, 2] * rate[near]))
-                tr.vy += gain * self.b * float(np.median(res[near, 3] * rate[near]))
+                tr.x += gain * self.a * float(med[0])
+                tr.y += gain * self.a * float(med[1])
+                tr.vx += gain * self.b * float(med[2])
+                tr.vy += gain * self.b * float(med[3])
 
     def settle(self, tr: Track, t_us: int) -> bool:
         """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its
