@@ -102,8 +102,9 @@ class Receiver:
             raise ReceiverError(str(exc)) from None
         self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool)
         L = res.link  # swept pixels (host/receiver/sweeps.py): their events make no edges
-        self.sweeps = (SweepMask(W, H, res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2), cfg.sweep_repeats)
-                       if cfg.sweep_rule else None)
+        # repeats only where the bright level lasts t_on (sweeps.py: not the ASCII baseline's long levels)
+        self.sweeps = (SweepMask(W, H, res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2),
+                                 cfg.sweep_repeats and cfg.scheme != "ascii") if cfg.sweep_rule else None)
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
