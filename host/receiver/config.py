@@ -198,7 +198,7 @@ class ReceiverConfig:
     # the shortest ON/OFF interval (no LED does) is swept by a blade; its events make no edges while the
     # blade keeps coming back (False: off, for comparison)
     sweep_rule: bool = True
-    sweep_repeats: bool = True  # ... and a run of the same polarity after a pause counts as a sweep
+    sweep_repeats: bool = True  # ... and one polarity repeating after a pause is a sweep (not for ascii: sweeps.py)
     # a track not locked passes edges to its decoder only from a good pulse on (host/receiver/darkgate.py;
     # dynamic and fixed timing only: no ASCII pulse lasts t_on):
     # a dark LED's track does not turn clutter edges into pulses (False: off, for comparison)
