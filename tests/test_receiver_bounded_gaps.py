@@ -69,14 +69,20 @@ def test_clean_transmission_all_copies_ok():
 
 def test_trailing_dark_between_the_classes_rejects_the_last_copy():
     """A stray pulse 23 ms after copy 3 (above the symbol/message threshold, below the message-gap
-    band t_off + G - 2J): copy 3's trailing dark fits no class, so copy 3 is invalid."""
+    band t_off + G - 2J): copy 3's trailing dark fits no class, so copy 3 is invalid. The stray
+    itself is voted on its own (host/receiver/transmissions.py: a new vote group at every boundary
+    dark outside the message-gap band), an invalid message."""
     want, e = _edges(300_000)
     stray = _pulse(int(e[-1]) + 23_000)
     out = _stream(np.concatenate([e, stray]), start_us=0)
-    assert _statuses(out, want) == [["ok", "ok", "invalid", "invalid"]]
-    assert [m.status for m, _ in out] == ["ok"]
-    # the receiver: the stray is decoded with the transmission (4 copies), not after it was emitted
-    assert _value(_decode(np.concatenate([e, stray])), want) == [("ok", 4)]
+    assert _statuses(out, want) == [["ok", "ok", "invalid"]]
+    assert [m.status for m, _ in out] == ["ok", "invalid"]
+    assert [m.agree for m, _ in out if m.symbols == want] == [2]
+    # the receiver: the stray is decoded with the transmission (copy 3 judged by the stray's dark,
+    # so 2 of 3 agree), not after it was emitted
+    msgs = _decode(np.concatenate([e, stray]))
+    assert _value(msgs, want) == [("ok", 3)]
+    assert [m.agree for m in msgs if m.symbols == want] == [2]
 
 
 def test_leading_dark_between_the_classes_rejects_the_first_copy():

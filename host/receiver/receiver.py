@@ -30,11 +30,13 @@ from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
 from .config import ReceiverConfig
+from .darkgate import DarkGate
 from .detect import DetectorError, DetectStage
 from .filters import FilterStage
 from .message import Message
 from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, PulseParams, PulseStage
 from .stream_decode import StreamDecoder
+from .sweeps import SweepMask
 from .track import Track, Tracker
 from .vote import VoteStage
 
@@ -99,10 +101,18 @@ class Receiver:
         except DetectorError as exc:
             raise ReceiverError(str(exc)) from None
         self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool)
+        L = res.link  # swept pixels (host/receiver/sweeps.py): their events make no edges
+        # repeats only where the bright level lasts t_on (sweeps.py: not the ASCII baseline's long levels)
+        self.sweeps = (SweepMask(W, H, res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2),
+                                 cfg.sweep_repeats and cfg.scheme != "ascii") if cfg.sweep_rule else None)
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
                                                  res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
+        self._within_tx = res.link.t_off + res.link.G + 2 * res.link.jitter_us  # _move_tracks
+        # host/receiver/darkgate.py: its evidence (a good pulse lasts t_on) holds where every pulse lasts
+        # t_on (dynamic, fixed); an ASCII frame's ON runs last 1..8 t_p, no t_on pulse opens the gate
+        self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate and cfg.scheme != "ascii" else None
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
         self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement)
@@ -110,7 +120,7 @@ class Receiver:
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
-                      "messages": 0}
+                      "messages": 0, "dark_edges_dropped": 0}
         self.auth = self.replay = None
         if codebook.link.auth is not None:  # tags checked per copy, replays per receiver run
             self.auth = _auth.Verifier(key, codebook.fingerprint)  # self.cb's link is the receiver's
@@ -361,9 +371,17 @@ class Receiver:
             t3 = time.perf_counter()
             prof["track"] += t3 - t2
         # pulses
-        locked = {tr.id: self.tracker.locked(tr, mid) for tr in tracks}
+        if self.gate is not None:
+            for tr in tracks:
+                dec = self.decoders.get(tr.id)
+                if self.gate.step(tr.id, self.tracker.locked(tr, mid)) and dec is not None and dec.take_back_rise():
+                    self.gate.dropped += 1  # half a pulse: its fall is behind the closed gate
+                    self.stats["dark_edges_dropped"] = self.gate.dropped
+        # the pulse stage's ranks: a track that has carried an ok message, then a locked one (_paint)
+        locked = {tr.id: 2 if self.tracker.proven(tr) else int(self.tracker.locked(tr, mid)) for tr in tracks}
         born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]
-        rows, times, levels = self.pulses.run(ev, keep_raw, tracks, born, locked, mid)
+        keep_edges = keep_raw if self.sweeps is None else keep_raw & ~self.sweeps.run(ev, keep_raw)
+        rows, times, levels = self.pulses.run(ev, keep_edges, tracks, born, locked, mid)
         if prof is not None:
             t4 = time.perf_counter()
             prof["pulses"] += t4 - t3
@@ -398,6 +416,8 @@ class Receiver:
         self.pulses.compact(keep)
         self.decoders = {tid: self.decoders[tid] for tid in keep}
         self.track_obj = {tid: t for tid, t in self.track_obj.items() if tid in self.decoders}
+        if self.gate is not None:
+            self.gate.forget(set(keep))
 
     def _move_tracks(self, tracks: list[Track], mid: int) -> None:
         """A locked track follows the centroid of its own burst events (its LED's pixels, else the
@@ -414,7 +434,10 @@ class Receiver:
             n = st[S_SN] + st[S_OSN]
             if n >= 3:
                 px, py = tr.predict(mid)
-                if locked and st[S_SN] >= 3:  # the LED's own pixels: a measure of the body's motion
+                # the LED's own pixels: a measure of the body's motion — from a track that is transmitting
+                # now (a good pulse within the longest dark inside a transmission, t_off + G + 2J), not
+                # one locked by a stray good pulse of clutter (issue 12: blade-following tracks dragged LEDs)
+                if locked and st[S_SN] >= 3 and mid - tr.last_good_us <= self._within_tx:
                     residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us))
                 self.tracker.follow(tr, (st[S_SX] + st[S_OSX]) / n, (st[S_SY] + st[S_OSY]) / n, mid)
                 st[S_SX] = st[S_SY] = st[S_SN] = st[S_OSX] = st[S_OSY] = st[S_OSN] = 0
@@ -433,7 +456,14 @@ class Receiver:
             r_sorted, t_sorted, l_sorted = rows[order], times[order], levels[order]
             bounds = np.flatnonzero(np.diff(r_sorted)) + 1
             for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [r_sorted.size]))):
-                self.decoders[row_to_tid[int(r_sorted[a])]].add(t_sorted[a:b], l_sorted[a:b])
+                tid = row_to_tid[int(r_sorted[a])]
+                t_e, l_e = t_sorted[a:b], l_sorted[a:b]
+                if self.gate is not None:
+                    t_e, l_e = self.gate.admit(tid, t_e, l_e)
+                    self.stats["dark_edges_dropped"] = self.gate.dropped
+                else:
+                    l_e = l_e & 1
+                self.decoders[tid].add(t_e, l_e)
         out: list[Message] = []
         for tid, dec in list(self.decoders.items()):
             if dec.n:
@@ -466,6 +496,8 @@ class Receiver:
                         m = replace(m, status=status, reason=why)
                 if status in (_auth.UNAUTHENTICATED, _auth.REPLAYED):
                     self.stats[status] += 1
+            if status == "ok" and track is not None:
+                track.proven_us = now  # its LED's track: not taken over (Tracker.proven)
             if status == "ok" and m.content.kind == "led_id" and track is not None:
                 track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,

@@ -30,6 +30,7 @@ class Track:
     last_edge_us: int | None = None  # last time its pixels produced an edge
     last_good_us: int | None = None  # last good pulse (host/receiver/pulses.py): the track is a LED's
     reacquired_us: int | None = None  # when a cluster re-found it after a long dark
+    proven_us: int | None = None  # when it last carried an ok message: its LED's track (``proven``)
     history: list[tuple[int, float, float]] = field(default_factory=list)
 
     HISTORY_MAX = 4096  # history entries kept (~40 s of observation at one per 10 ms): bounded memory
@@ -69,6 +70,12 @@ class Tracker:
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
         return tr.last_good_us is not None and t_us - tr.last_good_us <= self.lock_us
+
+    @staticmethod
+    def proven(tr: Track) -> bool:
+        """A track that has carried an ok message is its LED's: no newer track at the same place
+        takes it over (``_merge`` keeps it; the pulse stage gives it the pixels it shares)."""
+        return tr.proven_us is not None
 
     def alive(self, tr: Track, t_us: int) -> bool:
         """A track that has shown a good pulse lives ``timeout`` after it was last seen; a
@@ -121,8 +128,10 @@ class Tracker:
         return self.tracks
 
     def _merge(self, tracks: list[Track], t_us: int) -> list[Track]:
-        """Two tracks closer than ``merge_px`` are one LED: a locked one is kept over one that is
-        not, else the older one."""
+        """Two tracks closer than ``merge_px`` are one LED: one that has carried an ok message is
+        kept over one that has not (a clutter track locked by stray good pulses while the LED is dark
+        between transmissions does not take it over), then a locked one over one that is not, else
+        the older one."""
         if len(tracks) < 2:
             return tracks
         xy = np.array([(t.x, t.y) for t in tracks])
@@ -131,8 +140,8 @@ class Tracker:
         np.fill_diagonal(close, False)
         if not close.any():
             return tracks
-        order = sorted(range(len(tracks)), key=lambda i: (not self.locked(tracks[i], t_us), tracks[i].born_us,
-                                                          tracks[i].id))
+        order = sorted(range(len(tracks)), key=lambda i: (not self.proven(tracks[i]), not self.locked(tracks[i], t_us),
+                                                          tracks[i].born_us, tracks[i].id))
         kept: list[int] = []
         for i in order:
             if not any(close[i, j] for j in kept):
@@ -154,8 +163,9 @@ class Tracker:
         """Rigid body: the LEDs of one transmitter move together in the image, so the locked tracks
         dark in this step take ``gain`` x the alpha-beta update of the LEDs that pulsed (as one
         filter of the body's translation would): each of ``others`` moves by gain x a x the mean
-        residual (measurement - prediction, px) of the followed tracks within ``within_px`` of it,
-        and its velocity by gain x b x their mean residual over the time since their last update
+        residual (measurement - prediction, px; the median, so one outlier moves nothing) of the
+        followed tracks within ``within_px`` of it,
+        and its velocity by gain x b x their median residual over the time since their last update
         (gaps under ``follow_max_dt_us`` only). Each such track is first carried to ``t_us`` by its
         own prediction, so velocities taken up step by step add up as the body's motion does.
         ``residuals`` holds (x, y, rx, ry, dt_us) per followed track."""
@@ -164,15 +174,24 @@ class Tracker:
         res = np.array(residuals, dtype=np.float64)
         dt = res[:, 4]
         rate = np.where((dt > 0) & (dt < self.follow_max_dt), 1.0 / np.maximum(dt, 1.0), 0.0)
+        # per followed track: rx, ry and their rates; the median of each column over the near ones
+        cols = np.column_stack((res[:, 2], res[:, 3], res[:, 2] * rate, res[:, 3] * rate))
+        medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
             if near.any():
+                key = near.tobytes()
+                med = medians.get(key)
+                if med is None:
+                    med = medians[key] = np.median(cols[near], axis=0)
                 tr.x, tr.y = tr.predict(t_us)  # moved from here on with the body's velocity
                 tr.t_us = t_us
-                tr.x += gain * self.a * float(res[near, 2].mean())
-                tr.y += gain * self.a * float(res[near, 3].mean())
-                tr.vx += gain * self.b * float((res[near, 2] * rate[near]).mean())
-                tr.vy += gain * self.b * float((res[near, 3] * rate[near]).mean())
+                # the median, not the mean (issue 12): the body's motion is what most of its LEDs show;
+                # a locked clutter track following a blade's bursts must not drag the dark LEDs
+                tr.x += gain * self.a * float(med[0])
+                tr.y += gain * self.a * float(med[1])
+                tr.vx += gain * self.b * float(med[2])
+                tr.vy += gain * self.b * float(med[3])
 
     def settle(self, tr: Track, t_us: int) -> bool:
         """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its
