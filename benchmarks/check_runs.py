@@ -54,6 +54,9 @@ def configs():
         "uav-yaw360-mode1": (replace(SCENARIOS["uav-mode1"], name="uav-mode1-yaw360", yaw_rate_dps=360.0, drift_m=2.0),
                              cb, None, 9.0),
         "uav-60m-mode2": (replace(SCENARIOS["uav-mode2"], name="uav-mode2-60m", altitude_m=(60.0, 60.0)), cb, None, 9.0),
+        # two drones in view: the checked framing (q = 29) with the transmitter-ID header (paper-90-drones)
+        "two-drones": (SCENARIOS["uav-two-drones"], load_codebook(ROOT / "codebooks" / "paper-90-drones.yaml"), None,
+                       30.0),
     }
 
 
@@ -226,7 +229,9 @@ def run_one(job: tuple[str, int, float | None]) -> dict:
             "codebook": cb.name, "fingerprint": cb.fingerprint, "sensor_preset": preset,
             "messages_sent": sc.messages_sent, "messages_ok": sc.messages_ok, "mar": sc.mar,
             "ok_messages_out": ok_msgs, "wrong_ok": sc.wrong_ok, "phantom_ok": sc.phantom_ok,
-            "lies": sc.lies, "wall_s": round(time.perf_counter() - t0, 1), **pulse_stats(cb, res.truth, log)}
+            "lies": sc.lies, "per_drone": {str(k): v for k, v in sorted(sc.per_drone.items())},
+            "sim_s": round(res.sim_s, 1), "decode_s": round(res.decode_s, 1),
+            "wall_s": round(time.perf_counter() - t0, 1), **pulse_stats(cb, res.truth, log)}
 
 
 def main() -> None:
@@ -247,7 +252,8 @@ def main() -> None:
             out.flush()
             print(f"{r['config']} seed={r['seed']} sent={r['messages_sent']} ok={r['messages_ok']} "
                   f"wrong_ok={r['wrong_ok']} phantom_ok={r['phantom_ok']} seen={r['pulses_seen']} "
-                  f"lost={r['pulses_lost']} extra={r['pulses_extra']} wall={r['wall_s']} s", flush=True)
+                  f"lost={r['pulses_lost']} extra={r['pulses_extra']} wall={r['wall_s']} s"
+                  + (f" per_drone={r['per_drone']}" if r["per_drone"] else ""), flush=True)
 
 
 if __name__ == "__main__":

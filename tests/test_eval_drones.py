@@ -82,3 +82,31 @@ def test_eval_sums_per_drone_over_runs():
     assert out["0"] == {"messages_sent": 2, "messages_ok": 1, "decoded": 2, "attributed": 1, "attribution": 50.0}
     assert out["1"]["attribution"] == 100.0 and out["1"]["messages_ok"] == 2
     assert per_drone([]) == {}
+
+
+def test_a_track_that_hops_between_drones_does_not_mix_an_earlier_vote():
+    """Seed 1020 of uav-two-drones (30 s, paper-90-drones): the two kites' images passed each other and
+    tracks hopped from one drone's LED to the other's between transmissions; the scorer then mapped each
+    track to both bodies over the whole run and called 7 correct one-body votes 'mixed'. A vote's bodies
+    are those of its tracks' per-LED messages at the vote's time."""
+    later = 1_000_000  # a second transmission of each drone, 1 s later
+    tr = truth() + [replace(c, transmission=c.transmission + 2, start_us=c.start_us + later,
+                            end_us=c.end_us + later) for c in truth()]
+    modes = {0: 1, 1: 1, 2: 1, 3: 1}
+
+    def at(m, dt):
+        return replace(m, t_us=m.t_us + dt, start_us=m.start_us + dt, end_us=m.end_us + dt,
+                       copy_starts=tuple(s + dt for s in m.copy_starts), position_us=m.position_us + dt)
+
+    first = [msg(0, 0, A, 3), msg(1, 1, A, 3), msg(4, 4, B, 1)]  # tracks 0, 1 on drone 0; track 4 on drone 1
+    vote0 = msg(None, 0, A, 3, kind="voted", tracks=(0, 1))  # drone 0's LEDs only, at that time
+    hopped = [at(msg(0, 4, B, 1), later), at(msg(5, 5, B, 1), later),  # track 0 is now on drone 1's LED 4
+              at(msg(1, 1, A, 3), later), at(msg(2, 2, A, 3), later)]
+    vote1 = at(msg(None, 4, B, 1, kind="voted", tracks=(0, 5)), later)
+    s = score(tr, modes, first + [vote0] + hopped + [vote1], lambda t: POS)
+    assert (s.wrong_ok, s.phantom_ok) == (0, 0), s.lies
+    assert s.messages_ok == 4
+    # a vote whose tracks are on two bodies at its own time is still mixed
+    mixed = at(msg(None, 4, B, 1, kind="voted", tracks=(0, 2)), later)
+    s = score(tr, modes, first + hopped + [mixed], lambda t: POS)
+    assert s.wrong_ok == 1 and s.lies[0]["lie"] == "mixed" and s.lies[0]["bodies"] == [0, 1]

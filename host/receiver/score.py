@@ -25,9 +25,9 @@ cut by the end of the run — count as sent, but are not scored):
 Several drones (truth copies with ``body``; issue 13): an ok message matches a unit only when it also
 names that unit's drone (``Message.drone == TruthCopy.drone``; both None without transmitter IDs),
 so a message attributed to the wrong drone is a ``wrong_ok``. A mode-1 vote is compared with the
-units of the bodies its tracks belong to (a track belongs to the body of the LED its per-LED
-messages were attributed to); a vote whose tracks lie on two bodies mixed them and is a ``wrong_ok``
-too. ``per_drone`` scores every body on its own: its units sent and received (MAR), and
+units of the bodies its tracks belong to at its time (a track belongs to the body of the LED its
+per-LED messages overlapping the vote were attributed to: a track may hop between drones over a run);
+a vote whose tracks lie on two bodies then mixed them and is a ``wrong_ok`` too. ``per_drone`` scores every body on its own: its units sent and received (MAR), and
 ``attributed``: units for which an ok message with the unit's content named the right drone.
 """
 
@@ -136,19 +136,23 @@ def score(truth: Sequence[TruthCopy], modes: dict[int, int], messages, led_posit
         cut.setdefault(_unit_key(c, modes), []).append(c)
     sent += [(None, cs[0].symbols, _windows(cs), cs[0].drone, cs[0].body) for cs in cut.values()]
     body_of_led = {c.led: c.body for c in list(truth) + list(unscored) if c.body is not None}
-    track_body: dict[int, set] = {}  # track -> bodies of the LEDs its per-LED messages were attributed to
+    track_msgs: dict[int, list] = {}  # track -> its per-LED messages attributed to a LED of a known body
     for m in messages:
         if id(m) in led_of and m.track is not None and led_of[id(m)] in body_of_led:
-            track_body.setdefault(m.track, set()).add(body_of_led[led_of[id(m)]])
+            track_msgs.setdefault(m.track, []).append(m)
 
     def bodies_of(m) -> set | None:
-        """The bodies a message belongs to (None: unknown, any body)."""
+        """The bodies a message belongs to (None: unknown, any body). A vote's: the bodies of the
+        per-LED messages of its tracks *at the vote's time* (overlapping its span within
+        ``t_tol_us``: the messages that were voted), never of the whole run, since a track can hop
+        from one drone's LED to the other's when their images pass each other."""
         if not body_of_led:
             return None
         if id(m) in led_of:
             return {body_of_led.get(led_of[id(m)])}
         if m.kind == "voted":
-            found = set().union(*(track_body.get(t, set()) for t in m.tracks)) if m.tracks else set()
+            found = {body_of_led[led_of[id(o)]] for t in m.tracks for o in track_msgs.get(t, ())
+                     if o.start_us <= m.end_us + t_tol_us and o.end_us >= m.start_us - t_tol_us}
             return found or None
         return None
     # every ok message against what was sent at its time
