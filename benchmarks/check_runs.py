@@ -98,7 +98,8 @@ def truth_pulses(cb, truth: dict):
     per: dict[int, list] = {}
     for tr in truth["transmissions"]:
         for c in tr["copies"]:
-            e, _, _ = timeline.copy_edges(cb, c["symbols"], int(c["start_us"]), truth.get("scheme", "dynamic"))
+            e, _, _ = timeline.copy_edges(cb, c["symbols"], int(c["start_us"]), truth.get("scheme", "dynamic"),
+                                          drone=c.get("drone"))
             per.setdefault(int(c["led"]), []).append((int(c["start_us"]), int(c["end_us"]), e))
     return per
 
@@ -225,13 +226,17 @@ def run_one(job: tuple[str, int, float | None]) -> dict:
     res = evaluate.run_scenario(scn, seed, dur, codebook=cb, sensor_preset=preset)
     sc = res.score
     ok_msgs = sum(1 for m in res.messages if m.status == "ok")
+    try:
+        stats = pulse_stats(cb, res.truth, log)
+    except Exception as exc:  # keep the run's score: the pulse statistics are an add-on
+        stats = {"pulse_stats_error": f"{type(exc).__name__}: {exc}"}
     return {"config": name, "scenario": scn.name, "seed": seed, "duration_s": dur, "t_p_us": cb.link.t_p,
             "codebook": cb.name, "fingerprint": cb.fingerprint, "sensor_preset": preset,
             "messages_sent": sc.messages_sent, "messages_ok": sc.messages_ok, "mar": sc.mar,
             "ok_messages_out": ok_msgs, "wrong_ok": sc.wrong_ok, "phantom_ok": sc.phantom_ok,
             "lies": sc.lies, "per_drone": {str(k): v for k, v in sorted(sc.per_drone.items())},
             "sim_s": round(res.sim_s, 1), "decode_s": round(res.decode_s, 1),
-            "wall_s": round(time.perf_counter() - t0, 1), **pulse_stats(cb, res.truth, log)}
+            "wall_s": round(time.perf_counter() - t0, 1), **stats}
 
 
 def main() -> None:
@@ -251,8 +256,8 @@ def main() -> None:
             out.write(json.dumps(r) + "\n")
             out.flush()
             print(f"{r['config']} seed={r['seed']} sent={r['messages_sent']} ok={r['messages_ok']} "
-                  f"wrong_ok={r['wrong_ok']} phantom_ok={r['phantom_ok']} seen={r['pulses_seen']} "
-                  f"lost={r['pulses_lost']} extra={r['pulses_extra']} wall={r['wall_s']} s"
+                  f"wrong_ok={r['wrong_ok']} phantom_ok={r['phantom_ok']} seen={r.get('pulses_seen')} "
+                  f"lost={r.get('pulses_lost')} extra={r.get('pulses_extra')} wall={r['wall_s']} s"
                   + (f" per_drone={r['per_drone']}" if r["per_drone"] else ""), flush=True)
 
 
