@@ -64,8 +64,9 @@ def busy_host_stream(rnd: random.Random, n_bytes: int, seq0: int) -> bytes:
 def test_firmware_timing_rule_on_the_fast_codebooks():
     links = {f.name: load_codebook(f).link for f in sorted((ROOT / "codebooks" / "fast").glob("*.yaml"))}
     ok = {k: firmware_timing_problem(v.pulse_period_us, v.pulse_on_us) for k, v in links.items()}
-    assert [k for k, v in ok.items() if v is None] == ["paper-90-tp1000us.yaml", "paper-90-tp250us.yaml",
-                                                       "paper-90-tp300us.yaml", "paper-90-tp500us.yaml"], ok
+    assert [k for k, v in ok.items() if v is None] == ["paper-90-checked-tp500us.yaml", "paper-90-tp1000us.yaml",
+                                                       "paper-90-tp250us.yaml", "paper-90-tp300us.yaml",
+                                                       "paper-90-tp500us.yaml"], ok
     assert "grid" in ok["paper-90-tp100us.yaml"] and "grid" in ok["paper-90-checked-tp100us.yaml"]  # 50 µs
     assert firmware_timing_problem(2300, 1150) is None
     assert firmware_timing_problem(250, 125) is None  # 1 µs resolution (the wire's unit)
