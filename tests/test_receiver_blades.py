@@ -142,6 +142,23 @@ def test_copies_are_voted_only_within_one_transmission():
         assert m.end_us - m.start_us < 1_000_000
 
 
+def test_a_copy_that_lost_its_first_pulses_does_not_cut_copy_1_from_copy_3():
+    """uav-mode2 seed 1 at 6.2 s: copy 2 of a value lost its first 3 pulses, so the dark after copy 1
+    was 3 t_p too long (outside the message-gap band). Copies 1 and 3 still agree and are one
+    transmission: the value is ok (2 of 3). Before, the band rule cut copy 1 off and it was lost."""
+    want, e = _message((0.12, -9.81, 0.53), 100_000)
+    L = CB.link
+    starts = [0] + [i for i in range(2, e.size, 2) if e[i] - e[i - 1] > L.t_off + L.G / 2]
+    assert len(starts) == L.redundancy == 3
+    c2 = starts[1]
+    edges = np.concatenate([e[:c2], e[c2 + 6:]])  # copy 2 without its first 3 pulses (6 edges)
+    dec = StreamDecoder(CB, "dynamic")
+    dec.add(edges)
+    out = dec.poll(int(e[-1]) + 200_000, final=True)
+    ok = [m for m, _ in out if m.status == "ok"]
+    assert [m.symbols for m in ok] == [want] and ok[0].agree == 2
+
+
 def test_a_newer_locked_clutter_track_does_not_take_over_a_proven_one():
     """Between transmissions the LED's track is not locked (dark longer than ``lock_us``) while a
     clutter track born 3 px from it is (stray good pulses): the merge keeps the track that carried an
