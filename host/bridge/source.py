@@ -88,8 +88,7 @@ class MavlinkSource:
         self.pacer = ReplayPacer(speed, clock)
         self.last_time: float | None = None
         self.stats = {"messages": 0, "bad": 0, "mapped": 0, "readings": 0, "heartbeats": 0,
-                      "other_heartbeats": 0, "nonfinite": 0, "bad_time": 0, "filtered": 0,
-                      "locked": None}
+                      "other_heartbeats": 0, "nonfinite": 0, "bad_time": 0, "filtered": 0}
         self.want = (int(source[0]), int(source[1]) if source[0] else 0)
         self.lock: tuple[int, int] | None = self.want if all(self.want) else None
         self.stats["locked"] = list(self.lock) if self.lock else None
