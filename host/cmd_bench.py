@@ -39,7 +39,7 @@ from npulse.protocol.generated import Paper90Codec
 
 from .output import emit_json
 from .receiver import Receiver, ReceiverConfig
-from .receiver.readahead import read_ahead
+from .events.readahead import read_ahead
 
 
 def register(sub) -> None:

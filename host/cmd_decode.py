@@ -18,7 +18,7 @@ from npulse.protocol.codebook import load_codebook
 from .ghosts import GhostFilter
 from .output import emit_json, ms, warn
 from .receiver import Receiver, ReceiverConfig
-from .receiver.readahead import read_ahead
+from .events.readahead import read_ahead
 
 DETECTORS = ("grid", "dbscan", "pointnet")
 

@@ -217,7 +217,7 @@ def test_census_kernel_is_the_hot_pixel_rule(seed, w, h, ratio, min_count):
 def test_read_ahead_keeps_order_raises_where_the_source_failed_and_stops_early():
     import threading
 
-    from npulse.host.receiver.readahead import read_ahead
+    from npulse.host.events.readahead import read_ahead
 
     assert list(read_ahead(iter(range(50)), depth=3)) == list(range(50))
 

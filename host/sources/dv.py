@@ -20,14 +20,13 @@ numpy writes (``dvstore.StoreMaker``), on a prefetch thread ahead of the paced s
 from __future__ import annotations
 
 import os
-import queue
-import threading
 import time
 
 import numpy as np
 
 from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.events.meta import new_meta
+from npulse.host.events.readahead import read_ahead
 
 from .errors import SourceError, SourceUnavailableError
 
@@ -235,48 +234,6 @@ def _tcp_conns(port: int) -> dict[int, int] | None:
     return out if found else None
 
 
-_END = object()
-
-
-def _prefetch(items, depth: int):
-    """Iterate ``items`` on a daemon thread, up to ``depth`` ahead; errors re-raised in the caller.
-    Returns (iterator, stop): ``stop()`` ends the thread at its next hand-over."""
-    q: queue.Queue = queue.Queue(maxsize=depth)
-    stopping = threading.Event()
-
-    def put(x) -> bool:
-        while not stopping.is_set():
-            try:
-                q.put(x, timeout=0.1)
-                return True
-            except queue.Full:
-                continue
-        return False
-
-    def run():
-        try:
-            for x in items:
-                if not put((x, None)):
-                    return
-        except BaseException as exc:  # handed to the consumer
-            put((_END, exc))
-            return
-        put((_END, None))
-
-    threading.Thread(target=run, name="npulse-replay-prefetch", daemon=True).start()
-
-    def it():
-        while True:
-            x, exc = q.get()
-            if x is _END:
-                if exc is not None:
-                    raise exc
-                return
-            yield x
-
-    return it(), stopping.set
-
-
 def preload_stores(chunks, geometry: tuple[int, int], batch_us: int = 1000) -> tuple[list, int]:
     """Every dv store of ``chunks`` built ahead (``replay --preload``): ([(t_first, t_last, n, store)],
     segments). About 16 bytes of memory per event; the paced sends then cost only the writer's."""
@@ -307,7 +264,8 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
         items, stop = iter(preloaded[0]), (lambda: None)
     else:
         maker = StoreMaker(server.geometry)
-        built, stop = _prefetch(maker.stores(_packets(chunks, batch_us)), prefetch)
+        built = read_ahead(maker.stores(_packets(chunks, batch_us)), prefetch)
+        stop = built.close  # ends the builder thread (joined) before the maker is closed
         items = ((int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in built)
     wall0 = t0 = t_last = None
     behind, max_late = 0, 0.0
