@@ -109,9 +109,19 @@ def test_codegen_check_passes_on_the_tree():
     assert "up to date" in out
 
 
+def _free_udp_port() -> int:
+    """A UDP port on loopback that no one holds now (the OS picks it), so parallel test workers never
+    share a fixed port."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def test_demo_runs(tmp_path):
     proc = npulse("demo", "--seed", "3", "--log-seconds", "3", "--transmitter", "model", "-o", tmp_path,
-                  "--mavlink-out", "udpout:127.0.0.1:14661")
+                  "--mavlink-out", f"udpout:127.0.0.1:{_free_udp_port()}")
     out = proc.stdout
     assert "seed 3" in out and "timeline model" in out
     assert "MAR 100.00 %" in out and "1 heard back on loopback" in out
