@@ -9,7 +9,9 @@ records crc16``; records used here: 07 min-period (µs, u32), 05 sensor axis f32
 from __future__ import annotations
 
 import binascii
+import contextlib
 import csv
+import fcntl
 import shutil
 import struct
 import subprocess
@@ -31,6 +33,29 @@ F_CPU = 16_000_000
 
 class FirmwareEmulatorError(NpulseError):
     pass
+
+
+# the folders each make goal writes (firmware/firmware.mk); FW_BUILD=... moves the firmware's
+_GOAL_DIRS = {"firmware": None, "simavr-harness": "build/sim", "firmware-test-native": "build/firmware-native",
+              "float5-cli": "build/firmware-native", "firmware-mavlink-replay": "build/firmware-native",
+              "build/firmware-native/run_tests": "build/firmware-native"}
+
+
+@contextlib.contextmanager
+def build_lock(*targets: str):
+    """Hold an exclusive lock (``build/.lock-<folder>``, fcntl.flock) on each folder that ``make
+    *targets`` writes, so that test processes running at the same time (pytest-xdist workers, or a
+    second pytest) never build into the same folder at once; the second one then finds it up to date.
+    Locks are taken in sorted order (no deadlock); a goal not in _GOAL_DIRS locks its own name."""
+    fw_build = next((t.split("=", 1)[1] for t in targets if t.startswith("FW_BUILD=")), "build/firmware")
+    names = sorted({fw_build if g == "firmware" else _GOAL_DIRS.get(g, g) for g in targets if "=" not in g})
+    lock_dir = ROOT / "build"
+    lock_dir.mkdir(exist_ok=True)
+    with contextlib.ExitStack() as stack:
+        for name in names:
+            fh = stack.enter_context(open(lock_dir / f".lock-{name.replace('/', '_')}", "w"))
+            fcntl.flock(fh, fcntl.LOCK_EX)  # released when the file closes
+        yield
 
 
 def toolchain_missing() -> str | None:
@@ -56,7 +81,9 @@ def script_bytes(records: bytes, repeat: bool = False) -> bytes:
 
 
 def build() -> None:
-    r = subprocess.run(["make", "-s", "firmware", "simavr-harness"], cwd=ROOT, capture_output=True, text=True)
+    """make the firmware ELF and the simavr harness, holding build_lock as the tests do."""
+    with build_lock("firmware", "simavr-harness"):
+        r = subprocess.run(["make", "-s", "firmware", "simavr-harness"], cwd=ROOT, capture_output=True, text=True)
     if r.returncode != 0:
         raise FirmwareEmulatorError(f"make firmware simavr-harness failed:\n{r.stderr[-2000:]}")
 

@@ -5,8 +5,6 @@ The EEPROM script format is the firmware's own (firmware/arduino/npulse_tx/src/s
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import struct
 import subprocess
 from dataclasses import dataclass
@@ -14,35 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from npulse.host.fwemu import (ELF, F_CPU, HARNESS, REC_ALL, REC_MODE3, REC_ONLINE, REC_PER_LED,  # noqa: F401
+from npulse.host.fwemu import (ELF, F_CPU, HARNESS, build_lock, REC_ALL, REC_MODE3, REC_ONLINE, REC_PER_LED,  # noqa: F401
                                 REC_PERIOD, REC_REDUNDANCY, REC_SCHEME, REC_VALUE1, REC_VALUE2, harness_edges,
                                 script_bytes, toolchain_missing)
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-# the folders each make goal writes (firmware/firmware.mk); FW_BUILD=... moves the firmware's
-_GOAL_DIRS = {"firmware": None, "simavr-harness": "build/sim", "firmware-test-native": "build/firmware-native",
-              "float5-cli": "build/firmware-native", "firmware-mavlink-replay": "build/firmware-native",
-              "build/firmware-native/run_tests": "build/firmware-native"}
 NATIVE_RUNNER = "build/firmware-native/run_tests"  # what `make firmware-test-native` builds, then runs
-
-
-@contextlib.contextmanager
-def build_lock(*targets: str):
-    """Hold an exclusive lock (``build/.lock-<folder>``, fcntl.flock) on each folder that ``make
-    *targets`` writes, so that test processes running at the same time (pytest-xdist workers, or a
-    second pytest) never build into the same folder at once; the second one then finds it up to date.
-    Locks are taken in sorted order (no deadlock); a goal not in _GOAL_DIRS locks its own name."""
-    fw_build = next((t.split("=", 1)[1] for t in targets if t.startswith("FW_BUILD=")), "build/firmware")
-    names = sorted({fw_build if g == "firmware" else _GOAL_DIRS.get(g, g) for g in targets if "=" not in g})
-    lock_dir = ROOT / "build"
-    lock_dir.mkdir(exist_ok=True)
-    with contextlib.ExitStack() as stack:
-        for name in names:
-            fh = stack.enter_context(open(lock_dir / f".lock-{name.replace('/', '_')}", "w"))
-            fcntl.flock(fh, fcntl.LOCK_EX)  # released when the file closes
-        yield
 
 
 def make(*targets: str) -> subprocess.CompletedProcess:
