@@ -31,10 +31,14 @@ volatile uint8_t npulse_port_next = 0;
 
 // Compare match A (kEarlyTicks before the edge): the naked trampoline waits for the exact tick (low
 // byte of TCNT1 reaching npulse_spin_lo; 5-cycle loop, the timer ticks every 8), writes PORTA from the
-// precomputed value, then jumps to the C++ body, which arms the next compare (short, constant time)
-// and, with interrupts enabled again, refills the event queue (the edge generators). A compare that
-// interrupts a refill only does the short part. Reading TCNT1L alone uses Timer1's TEMP register:
-// nothing else may access Timer1's 16-bit registers outside this interrupt.
+// precomputed value, then jumps to the C++ body, which takes the next entry of the scheduler's ring
+// and arms its compare (short, constant time, no calls: it saves only the registers it uses). When
+// the ring has room it raises the refill: compare B armed 2 ticks ahead (a software interrupt, run
+// right after this one returns), whose interrupt re-enables interrupts and runs the edge generator
+// into the ring (issue 14: generation decoupled from output; the port writes cost the compare
+// interrupt only). A refill is never nested: a compare during one does not raise another. Reading
+// TCNT1L alone uses Timer1's TEMP register: nothing else may access Timer1's 16-bit registers
+// outside these interrupts (the refill interrupt touches none after its first instructions).
 extern "C" void __vector_npulse_timer1_body(void) __attribute__((signal, used, externally_visible));
 
 extern "C" {
@@ -62,22 +66,35 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
 }
 
 static volatile uint8_t g_refilling = 0;
+static uint32_t g_refill_now;  // the compare tick that raised the refill
 
 void __vector_npulse_timer1_body(void) {
-#if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the short part, PB6 (12) refill
+#if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the compare body, PB6 (12) refill
   PORTB |= (1 << PB7);
 #endif
   const uint16_t tcnt = TCNT1;  // the actual time, right after the port write: a late entry shows
-  uint32_t now;
-  uint16_t ocr = npulse::g_sched.on_compare_at(tcnt, &now);
-  OCR1A = ocr;
+  OCR1A = npulse::g_sched.on_compare_at(tcnt);
   npulse_port_next = npulse::g_sched.port_next();
   npulse_spin_lo = npulse::g_sched.spin_lo();
+  if (!g_refilling && !(TIMSK1 & (1 << OCIE1B)) && npulse::g_sched.wants_refill()) {
+    // its `now`: the next armed write (an abort's dark write, a wake-up or the next entry); a
+    // transmission started from an empty ring begins kStartLeadTicks after it (scheduler.cpp)
+    g_refill_now = npulse::g_sched.write_tick();
+    OCR1B = (uint16_t)(TCNT1 + 3);  // a match 3 ticks from now (the flag of an old one cleared first)
+    TIFR1 = (1 << OCF1B);
+    TIMSK1 |= (1 << OCIE1B);
+  }
 #if defined(NPULSE_ISR_PROBE)
   PORTB &= (uint8_t)~(1 << PB7);
 #endif
-  if (g_refilling || !npulse::g_sched.wants_refill()) return;
+}
+
+// The refill (raised by the compare body above): the edge generator fills the ring, preemptible by
+// every other interrupt (compares included).
+ISR(TIMER1_COMPB_vect) {
+  TIMSK1 &= (uint8_t)~(1 << OCIE1B);
   g_refilling = 1;
+  const uint32_t now = g_refill_now;
   sei();
 #if defined(NPULSE_ISR_PROBE)
   PORTB |= (1 << PB6);
@@ -108,7 +125,7 @@ void board_setup() {
   PORTA = 0;
   DDRA = 0xFF;  // PA0..PA3 LEDs; PA4..PA7 driven low (the ISR writes the whole port)
 #if defined(NPULSE_ISR_PROBE)
-  DDRB |= (1 << PB7) | (1 << PB6);
+  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5);
 #endif
   g_sched.init();
   g_i2c.begin(400000);
@@ -127,7 +144,7 @@ void board_setup() {
   OCR1A = g_sched.start(TCNT1);
   npulse_port_next = g_sched.port_next();
   npulse_spin_lo = g_sched.spin_lo();
-  TIMSK1 = (1 << OCIE1A);
+  TIMSK1 = (1 << OCIE1A);  // OCIE1B: raised by the compare A body when the ring has room
   TCCR1B = (1 << CS11);  // F_CPU / 8 = 2 MHz
   SREG = sreg;
 }

@@ -43,7 +43,7 @@ LinkParams default_link_params();
 // below 0xFFFF grids. paper-90: grid 1000 µs.
 bool link_params_valid(const LinkParams& p);
 constexpr uint32_t kTimeQuantumUs = 1;
-constexpr uint32_t kMinEdgeGapUs = 100;
+constexpr uint32_t kMinEdgeGapUs = 50;
 // gcd(t_on, t_off, B, G): the grid of every edge time of a transmission (TxEdgeGen counts in it).
 uint32_t link_grid_us(const LinkParams& p);
 
