@@ -45,6 +45,13 @@ extern "C" {
 volatile uint8_t npulse_spin_lo = 0;
 }
 
+// Ticks of work the early path does before its port write (the call of the body: ~170 cycles);
+// entered with less slack than this, the interrupt writes first.
+#define NPULSE_PRE_TICKS 24
+#define NPULSE_STR2(x) #x
+#define NPULSE_STR(x) NPULSE_STR2(x)
+static_assert(NPULSE_PRE_TICKS + 4 <= npulse::kEarlyTicks, "the early path must fit kEarlyTicks");
+
 ISR(TIMER1_COMPA_vect, ISR_NAKED) {
   __asm__ __volatile__(
       "push r24\n\t"
@@ -52,6 +59,11 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       "push r24\n\t"
       "push r25\n\t"
       "lds r25, npulse_spin_lo\n\t"
+      "lds r24, %[tcntl]\n\t"
+      "sub r24, r25\n\t"  // (int8_t)(TCNT1L - spin_lo): negative while early
+      "cpi r24, lo8(-" NPULSE_STR(NPULSE_PRE_TICKS) ")\n\t"
+      "brlt 2f\n\t"  // early enough: the body first, in the wait (issue 14)
+      // late path (another interrupt held this one off): write on the tick, then the body
       "1: lds r24, %[tcntl]\n\t"
       "sub r24, r25\n\t"
       "brmi 1b\n\t"  // until (int8_t)(TCNT1L - spin_lo) >= 0
@@ -61,40 +73,79 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       "pop r24\n\t"
       "out __SREG__, r24\n\t"
       "pop r24\n\t"
-      "jmp __vector_npulse_timer1_body\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)),
+      "jmp __vector_npulse_timer1_body\n\t"
+      // early path: keep this write's value (r23) and tick (r25; the body saves what it uses), run
+      // the body (it arms the next compare; its reti is followed by cli at once: no interrupt runs
+      // in between), then wait for the tick and write
+      "2: push r23\n\t"
+      "lds r23, npulse_port_next\n\t"
+      "call __vector_npulse_timer1_body\n\t"
+      "cli\n\t"
+      "3: lds r24, %[tcntl]\n\t"
+      "sub r24, r25\n\t"
+      "brmi 3b\n\t"
+      "out %[port], r23\n\t"
+      "pop r23\n\t"
+      "pop r25\n\t"
+      "pop r24\n\t"
+      "out __SREG__, r24\n\t"
+      "pop r24\n\t"
+      "reti\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)),
       [tcntl] "i"(_SFR_MEM_ADDR(TCNT1L)));
 }
 
 static volatile uint8_t g_refilling = 0;
-static uint32_t g_refill_now;  // the compare tick that raised the refill
+static volatile uint8_t g_slow = 0;  // the compare's slow part is due (compare B runs it)
+static uint16_t g_slow_tcnt;         // TCNT1 right after that compare's port write
+
+// Raise compare B: a match 3 ticks from now (the flag of an old one cleared first). Its interrupt
+// has the next priority after compare A, above the UARTs, so it runs right after this one returns.
+static inline __attribute__((always_inline)) void raise_compare_b() {
+  OCR1B = (uint16_t)(TCNT1 + 3);
+  TIFR1 = (1 << OCF1B);
+  TIMSK1 |= (1 << OCIE1B);
+}
 
 void __vector_npulse_timer1_body(void) {
 #if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the compare body, PB6 (12) refill
   PORTB |= (1 << PB7);
 #endif
   const uint16_t tcnt = TCNT1;  // the actual time, right after the port write: a late entry shows
-  OCR1A = npulse::g_sched.on_compare_at(tcnt);
-  npulse_port_next = npulse::g_sched.port_next();
-  npulse_spin_lo = npulse::g_sched.spin_lo();
-  if (!g_refilling && !(TIMSK1 & (1 << OCIE1B)) && npulse::g_sched.wants_refill()) {
-    // its `now`: the next armed write (an abort's dark write, a wake-up or the next entry); a
-    // transmission started from an empty ring begins kStartLeadTicks after it (scheduler.cpp)
-    g_refill_now = npulse::g_sched.write_tick();
-    OCR1B = (uint16_t)(TCNT1 + 3);  // a match 3 ticks from now (the flag of an old one cleared first)
-    TIFR1 = (1 << OCF1B);
-    TIMSK1 |= (1 << OCIE1B);
+  uint16_t ocr;
+  if (npulse::g_sched.compare_fast(tcnt, &ocr)) {
+    OCR1A = ocr;
+    npulse_port_next = npulse::g_sched.port_next();
+    npulse_spin_lo = npulse::g_sched.spin_lo();
+    if (!g_refilling && !(TIMSK1 & (1 << OCIE1B)) &&
+        npulse::g_sched.ring_fill() <= npulse::kRingLen - 1 - npulse::kRefillBatch)
+      raise_compare_b();
+  } else {
+    g_slow = 1;
+    g_slow_tcnt = tcnt;
+    raise_compare_b();
   }
 #if defined(NPULSE_ISR_PROBE)
   PORTB &= (uint8_t)~(1 << PB7);
 #endif
 }
 
-// The refill (raised by the compare body above): the edge generator fills the ring, preemptible by
-// every other interrupt (compares included).
+// Compare B: the compare's slow part (when due), then the refill: the edge generator fills the
+// ring, preemptible by every other interrupt (compares included, whose slow part then runs in a
+// nested compare B that does not refill).
 ISR(TIMER1_COMPB_vect) {
   TIMSK1 &= (uint8_t)~(1 << OCIE1B);
+  if (g_slow) {
+    g_slow = 0;
+    const uint16_t tnow = TCNT1;
+    OCR1A = npulse::g_sched.compare_slow(g_slow_tcnt, tnow);
+    npulse_port_next = npulse::g_sched.port_next();
+    npulse_spin_lo = npulse::g_sched.spin_lo();
+  }
+  if (g_refilling || !npulse::g_sched.wants_refill()) return;
   g_refilling = 1;
-  const uint32_t now = g_refill_now;
+  // its `now`: the armed write (an abort's dark write, a wake-up or the next entry); a
+  // transmission started from an empty ring begins kStartLeadTicks after it (scheduler.cpp)
+  const uint32_t now = npulse::g_sched.write_tick();
   sei();
 #if defined(NPULSE_ISR_PROBE)
   PORTB |= (1 << PB6);

@@ -1,27 +1,21 @@
 #include "scheduler.h"
 
-#if defined(NPULSE_ISR_PROBE) && defined(__AVR__)  // debug build: PB5 (pin 11) high around one entry
-#include <avr/io.h>
-#define PROBE_GEN_ON() (PORTB |= (1 << PB5))
-#define PROBE_GEN_OFF() (PORTB &= (uint8_t)~(1 << PB5))
-#else
-#define PROBE_GEN_ON()
-#define PROBE_GEN_OFF()
-#endif
 
 namespace npulse {
 
 static inline bool tick_before(uint32_t a, uint32_t b) { return (int32_t)(a - b) < 0; }
 
 void Scheduler::init() {
+  w16_ = 0;
+  armed_ring_ = 0;
   write_ = 0;
-  event_armed_ = false;
   port_ = port_next_ = 0;
-  events_ = late_ = 0;
+  late_ = 0;
   late_aborts_ = 0;
   abort_ = 0;
   abort_tick_ = 0;
   q_head_ = q_tail_ = 0;
+  pushed_ = 0;
   tail_tick_ = 0;
   tail_port_ = 0;
   active_ = 0;
@@ -35,9 +29,54 @@ void Scheduler::init() {
 
 uint16_t Scheduler::start(uint32_t tcnt) {
   write_ = tcnt + kMaxStepTicks;  // the first compare: an idle wake
+  w16_ = (uint16_t)write_;
+  armed_ring_ = 0;
   port_next_ = port_;
-  event_armed_ = false;
-  return (uint16_t)write_;
+  return w16_;
+}
+
+uint16_t Scheduler::compare_slow(uint16_t tcnt, uint16_t tnow) {
+  const uint32_t w = write_tick();  // the port write was due at this tick
+  port_ = port_next_;
+  const int16_t lag = (int16_t)(tcnt - (uint16_t)w);  // how late it actually came
+  const uint32_t now = w + (uint16_t)(tnow - (uint16_t)w);  // the actual time now (>= w)
+  if (armed_ring_) {  // ring entry head - 1 was just written to the port
+    const uint8_t filler = q_port_[(uint8_t)(q_head_ - 1) & (kRingLen - 1)] & kFillerFlag;
+    if (lag > kLateWriteTicks && !abort_ && !filler) {  // a late interrupt: the transmission is corrupted
+      ++late_aborts_;
+      abort_tick_ = now;
+      abort_ = 1;
+    }
+  }
+  const uint8_t head = q_head_;
+  if (!abort_ && head != q_tail_) {
+    const uint8_t i = head & (kRingLen - 1);
+    const uint16_t e = q_tick_[i];
+    if ((uint16_t)(e - tnow - kMinAheadTicks) <= (uint16_t)(kStartLeadTicks - kMinAheadTicks)) {
+      w16_ = e;
+      port_next_ = (uint8_t)(q_port_[i] & (uint8_t)~kFillerFlag);
+      q_head_ = (uint8_t)(head + 1);
+      armed_ring_ = 1;
+      return (uint16_t)(e - kEarlyTicks);
+    }
+    // underrun: the producer fell behind (this entry cannot be written on time): abort
+    ++late_;
+    ++late_aborts_;
+    abort_tick_ = now;
+    abort_ = 1;
+  }
+  if (abort_) {  // dark at once; refill() drops the queued entries and ends the transmission
+    port_ = 0;
+    write_ = now + kMinLeadTicks;
+  } else {
+    // nothing queued: a long idle wake, unless a refill is starting a transmission (issue 14: its
+    // first event may be due a few ms from now, G_T after the previous one; checked again soon)
+    write_ = (in_refill_ || running_ || pending_) ? now + kBusyWakeTicks : w + kIdleStepTicks;
+  }
+  armed_ring_ = 0;
+  w16_ = (uint16_t)write_;
+  port_next_ = port_;
+  return w16_;
 }
 
 Transmission* Scheduler::submit_buffer() {
@@ -61,7 +100,7 @@ bool Scheduler::try_start(uint32_t now) {
   uint32_t start = empty ? now + kStartLeadTicks : now;
   if (empty) {  // fillers (if the start is later still) from here: the first one 1 ms after the wake
     tail_tick_ = now + (kStartLeadTicks - kMaxStepTicks);
-    tail_port_ = port_;
+    tail_port_ = port_next_;
   }
   if (have_prev_) {
     // after a long idle time the previous transmission no longer constrains (its ticks would soon
@@ -93,53 +132,23 @@ bool Scheduler::try_start(uint32_t now) {
   return true;
 }
 
-void Scheduler::refill(uint32_t now) {
-  in_refill_ = true;
-  refill_events(now);
-  in_refill_ = false;
+// on_compare_at saw a late write or an underrun: drop the rest of the transmission
+void Scheduler::finish_abort() {
+  pushed_ -= ring_fill();
+  q_tail_ = q_head_;  // compare_slow consumes nothing while abort_ is set
+  running_ = false;
+  tail_tick_ = abort_tick_;
+  tail_port_ = 0;
+  const uint32_t next = abort_tick_ + kTicksPerUs * buf_[active_].link.g_t;
+  if (!have_prev_ || tick_before(earliest_next_, next)) earliest_next_ = next;
+  NPULSE_BARRIER();
+  abort_ = 0;
 }
 
-void Scheduler::push(uint32_t tick, uint8_t port) {
-  const uint8_t tail = q_tail_;
-  const uint8_t i = tail & (kRingLen - 1);
-  q_tick_[i] = (uint16_t)tick;
-  q_port_[i] = port;
-  tail_tick_ = tick;
-  NPULSE_BARRIER();  // the entry before the index
-  q_tail_ = (uint8_t)(tail + 1);
-}
-
-void Scheduler::refill_events(uint32_t now) {
-  for (;;) {
-    if (abort_) {  // on_compare_at saw a late write or an underrun: drop the rest of the transmission
-      q_tail_ = q_head_;  // on_compare_at consumes nothing while abort_ is set
-      running_ = false;
-      tail_tick_ = abort_tick_;
-      tail_port_ = 0;
-      const uint32_t next = abort_tick_ + kTicksPerUs * buf_[active_].link.g_t;
-      if (!have_prev_ || tick_before(earliest_next_, next)) earliest_next_ = next;
-      NPULSE_BARRIER();
-      abort_ = 0;
-    }
-    if ((uint8_t)(q_tail_ - q_head_) >= kRingLen) return;  // full
-    if (!running_ && !try_start(now)) return;
-    PROBE_GEN_ON();
-    const uint32_t tick = base_ + kTicksPerUs * gen_.next_time();
-    if (tick - tail_tick_ > kMaxStepTicks) {  // a long gap: a filler kStepTicks on
-      push(tail_tick_ + kStepTicks, (uint8_t)(tail_port_ | kFillerFlag));
-      PROBE_GEN_OFF();
-      continue;
-    }
-    const uint8_t port = gen_.next_port();
-    tail_port_ = port;
-    gen_.advance();
-    if (gen_.done()) {
-      earliest_next_ = base_ + kTicksPerUs * (gen_.end_time() + buf_[active_].link.g_t);
-      running_ = false;
-    }
-    push(tick, port);
-    PROBE_GEN_OFF();
-  }
+// the generator is done: the next transmission no earlier than G_T after this one's end
+void Scheduler::finish_tx() {
+  earliest_next_ = base_ + kTicksPerUs * (gen_.end_time() + buf_[active_].link.g_t);
+  running_ = false;
 }
 
 }  // namespace npulse

@@ -30,6 +30,15 @@
 #include <stdint.h>
 #include "timeline.h"
 
+#if defined(NPULSE_ISR_PROBE) && defined(__AVR__)  // debug build: PB5 (pin 11) high around one entry
+#include <avr/io.h>
+#define NPULSE_PROBE_GEN_ON() (PORTB |= (1 << PB5))
+#define NPULSE_PROBE_GEN_OFF() (PORTB &= (uint8_t)~(1 << PB5))
+#else
+#define NPULSE_PROBE_GEN_ON()
+#define NPULSE_PROBE_GEN_OFF()
+#endif
+
 #if defined(__AVR__)
 #define NPULSE_BARRIER() __asm__ __volatile__("" ::: "memory")
 #else
@@ -82,29 +91,45 @@ class Scheduler {
   void init();
   // Arm the first compare: `tcnt` is the timer's current count. Returns the OCR1A value.
   uint16_t start(uint32_t tcnt);
-  // Fast part of the compare ISR. Precondition: port_next() was just written to the port, due at
-  // tick write_tick(); `tcnt` is TCNT1 read right after that write (the actual time). Returns the
-  // next OCR1A value (low 16 bits of the new armed()); port_next() is then the value to write at the
-  // new write_tick() (whose low byte is spin_lo()). *now (optional) receives the tick the write was
-  // due at, for refill().
+  // The compare ISR (board.cpp), split in two. Precondition of both: port_next() was just written to
+  // the port, due at tick write_tick(); `tcnt` is TCNT1 read right after that write (the actual
+  // time).
+  // Fast part (issue 14: every port write pays it; 16-bit, no calls, a few registers): the write
+  // was a ring entry on time and the next ring entry can be armed: takes it, sets *ocr (the next
+  // OCR1A value), port_next() and spin_lo(), returns true. Otherwise changes nothing and returns
+  // false: the slow part must run.
+  bool compare_fast(uint16_t tcnt, uint16_t* ocr);
+  // Slow part (board.cpp runs it from the refill interrupt, a few µs after the write; `tnow` is
+  // TCNT1 when it runs, the arming is relative to it): wake-ups, long gaps, the start after an
+  // empty ring, and:
   // A late interrupt (issue 15.9): when an event's write came more than kLateWriteTicks after its
   // tick (interrupts held off longer than kEarlyTicks + kLateWriteTicks), the transmission is
   // corrupted: it is aborted (the rest of its events dropped, LEDs dark from the next compare, the
   // next transmission no earlier than G_T after the abort) and counted in late_aborts(). An underrun
-  // (issue 14: the ring's next entry is due sooner than kEarlyTicks + kMinLeadTicks from now, the
-  // producer fell behind) is aborted and counted the same way (and in late_events()). Every compare
-  // is armed from the actual time, so it is never in the past (a missed compare would freeze the
-  // LEDs for a whole timer period, 32.8 ms).
-  uint16_t on_compare_at(uint16_t tcnt, uint32_t* now = nullptr);
-  // The same for an interrupt on time (native tests): tcnt = the low 16 bits of write_tick().
-  uint16_t on_compare(uint32_t* now = nullptr) { return on_compare_at((uint16_t)write_, now); }
+  // (issue 14: the ring's next entry is due sooner than kEarlyTicks + kMinLeadTicks from now, or
+  // past: the producer fell behind) is aborted and counted the same way (and in late_events()).
+  // Every compare is armed from the actual time, so it is never in the past (a missed compare would
+  // freeze the LEDs for a whole timer period, 32.8 ms). Returns the next OCR1A value.
+  uint16_t compare_slow(uint16_t tcnt, uint16_t tnow);
+  // Both, as one interrupt (native tests). *now (optional) receives the tick the write was due at.
+  uint16_t on_compare_at(uint16_t tcnt, uint32_t* now = nullptr) {
+    if (now) *now = write_tick();
+    uint16_t ocr;
+    if (compare_fast(tcnt, &ocr)) return ocr;
+    return compare_slow(tcnt, tcnt);
+  }
+  // The same for an interrupt on time: tcnt = the low 16 bits of write_tick().
+  uint16_t on_compare(uint32_t* now = nullptr) { return on_compare_at(w16_, now); }
   // Slow part: generate entries into the ring until it is full (not reentrant: the caller guards
-  // it). `now` is the tick of the compare that triggered it.
+  // it). `now` is the tick of the compare that triggered it (or of the one armed after it).
   void refill(uint32_t now);
   uint8_t port_next() const { return port_next_; }
-  uint8_t spin_lo() const { return (uint8_t)write_; }
-  uint32_t armed() const { return write_ - (event_armed_ ? kEarlyTicks : 0); }  // tick of the armed compare
-  uint32_t write_tick() const { return write_; }  // tick of its port write (armed or armed + early)
+  uint8_t spin_lo() const { return (uint8_t)w16_; }
+  // tick of the armed write (a ring entry: its high half is kept in the ring)
+  uint32_t write_tick() const {
+    return armed_ring_ ? ((uint32_t)q_hi_[(uint8_t)(q_head_ - 1) & (kRingLen - 1)] << 16) | w16_ : write_;
+  }
+  uint32_t armed() const { return write_tick() - (armed_ring_ ? kEarlyTicks : 0); }  // tick of the armed compare
 
   // ---- main-loop side (single producer) ----
   // A free buffer to fill, or nullptr while the previous submission is still pending.
@@ -116,37 +141,44 @@ class Scheduler {
 
   // ---- status (read with interrupts off on AVR) ----
   bool running() const { return running_; }  // generator busy (events may still be queued too)
-  bool idle() const { return !running_ && q_head_ == q_tail_; }
-  // Whether the compare ISR should raise the refill now: no transmission generating (one may be due
-  // to start: pending or not, refill() returns at once without one), an abort to finish, or at
-  // least kRefillBatch free ring slots.
-  bool wants_refill() const {
-    return abort_ || !running_ || (uint8_t)(q_tail_ - q_head_) <= kRingLen - kRefillBatch;
-  }
-  uint8_t ring_fill() const { return (uint8_t)(q_tail_ - q_head_); }  // entries queued (probe/tests)
+  bool idle() const { return !running_ && q_head_ == q_tail_ && !armed_ring_; }
+  // Whether the refill should run now: no transmission generating (one may be due to start: pending
+  // or not, refill() returns at once without one), an abort to finish, or at least kRefillBatch free
+  // ring slots.
+  bool wants_refill() const { return abort_ || !running_ || ring_fill() <= kRingCap - kRefillBatch; }
+  uint8_t ring_fill() const { return (uint8_t)(q_tail_ - q_head_); }  // entries queued, not yet armed
   uint32_t tx_started() const { return tx_started_; }
-  uint32_t events() const { return events_; }
+  // port writes from the ring so far (events, and fillers of long gaps)
+  uint32_t events() const { return pushed_ - ring_fill() - (armed_ring_ ? 1 : 0); }
   uint32_t late_events() const { return late_; }          // underruns (each also aborted)
   uint16_t late_aborts() const { return late_aborts_; }  // transmissions aborted: late write or underrun
   uint32_t tx_start_tick() const { return base_; }  // of the latest started transmission
 
  private:
+  // the ring holds kRingCap entries: the slot before the head is the armed (or last written) entry,
+  // which the slow part still reads
+  static constexpr uint8_t kRingCap = kRingLen - 1;
   bool try_start(uint32_t now);
-  void refill_events(uint32_t now);
+  void finish_abort();
+  void finish_tx();
   void push(uint32_t tick, uint8_t port);
-  // ISR-side state (on_compare)
-  uint32_t write_;
-  bool event_armed_;  // the armed compare is the ring head entry (not a wake-up)
-  uint8_t port_, port_next_;
-  uint32_t events_, late_;
+  // ISR-side state
+  volatile uint16_t w16_;      // low 16 bits of the armed write's tick
+  volatile uint8_t armed_ring_;  // the armed write is ring entry head - 1 (else a wake-up / dark write)
+  volatile uint8_t port_next_;
+  uint8_t port_;               // on the LEDs (slow part)
+  uint32_t write_;             // the armed write's tick when not a ring entry
+  uint32_t late_;
   uint16_t late_aborts_;
-  volatile uint8_t abort_;  // set by on_compare_at, done (ring flushed) by refill
+  volatile uint8_t abort_;  // set by compare_slow, done (ring flushed) by refill
   uint32_t abort_tick_;
-  // the ring: refill() writes [tail], on_compare() reads [head]
+  // the ring: refill() writes [tail], the compare reads [head]
   uint16_t q_tick_[kRingLen];  // low 16 bits of the write's tick
+  uint16_t q_hi_[kRingLen];    // its high 16 bits (slow part only)
   uint8_t q_port_[kRingLen];   // port byte after it (| kFillerFlag: a filler)
   volatile uint8_t q_head_, q_tail_;
   // refill-side state
+  uint32_t pushed_;     // entries pushed, less those an abort flushed
   uint32_t tail_tick_;  // tick of the last entry pushed (fillers bridge from it)
   uint8_t tail_port_;   // port after it
   Transmission buf_[2];
@@ -159,57 +191,63 @@ class Scheduler {
   uint32_t base_, prev_start_, earliest_next_, tx_started_;
 };
 
-// Inline: the compare ISR body (board.cpp) then saves only the registers it uses (issue 14: its cost
-// is paid once per LED event; 16-bit arithmetic only, the 32-bit write_ by one 16-bit delta).
-inline uint16_t Scheduler::on_compare_at(uint16_t tcnt, uint32_t* now_out) {
-  if (now_out) *now_out = write_;  // the port write was due at this tick
-  const uint16_t w = (uint16_t)write_;
-  const int16_t lag = (int16_t)(tcnt - w);  // how late it actually came
-  uint8_t head = q_head_;
-  if (event_armed_) {  // the ring head was just written to the port
-    port_ = port_next_;
-    ++events_;
-    const uint8_t filler = q_port_[head & (kRingLen - 1)] & kFillerFlag;
-    q_head_ = ++head;
-    if (lag > kLateWriteTicks && !abort_ && !filler) {  // a late interrupt: the transmission is corrupted
-      ++late_aborts_;
-      abort_tick_ = write_ + (uint32_t)lag;
-      abort_ = 1;
+// the producer keeps every entry within kMaxStepTicks of the one before, or (after an empty ring)
+// within kStartLeadTicks of the refill's `now`, so from the actual time it lies kEarlyTicks +
+// kMinLeadTicks .. kStartLeadTicks ahead, or it is due too soon or past (up to 7 ms)
+constexpr uint16_t kMinAheadTicks = (uint16_t)(kEarlyTicks + kMinLeadTicks);
+static_assert(kStartLeadTicks < 0xFFFF - 0x3000, "kStartLeadTicks leaves a window to see a past entry");
+
+inline bool Scheduler::compare_fast(uint16_t tcnt, uint16_t* ocr) {
+  if (!armed_ring_) return false;                                    // a wake-up or a dark write
+  // late (or a late filler); negative: board.cpp runs this before the write, in the early wait
+  if ((int16_t)(tcnt - w16_) > kLateWriteTicks) return false;
+  const uint8_t head = q_head_;
+  if (head == q_tail_) return false;  // nothing queued
+  const uint8_t i = head & (kRingLen - 1);
+  const uint16_t e = q_tick_[i];
+  if ((uint16_t)(e - tcnt - kMinAheadTicks) > (uint16_t)(kStartLeadTicks - kMinAheadTicks)) return false;
+  w16_ = e;
+  port_next_ = (uint8_t)(q_port_[i] & (uint8_t)~kFillerFlag);
+  q_head_ = (uint8_t)(head + 1);
+  *ocr = (uint16_t)(e - kEarlyTicks);
+  return true;
+}
+
+inline __attribute__((always_inline)) void Scheduler::push(uint32_t tick, uint8_t port) {
+  const uint8_t tail = q_tail_;
+  const uint8_t i = tail & (kRingLen - 1);
+  q_tick_[i] = (uint16_t)tick;
+  q_port_[i] = port;
+  q_hi_[i] = (uint16_t)(tick >> 16);
+  tail_tick_ = tick;
+  ++pushed_;
+  NPULSE_BARRIER();  // the entry before the index
+  q_tail_ = (uint8_t)(tail + 1);
+}
+
+// Inline (issue 14): board.cpp's refill interrupt compiles it with the global scheduler, so every
+// member is a fixed address; its per-entry path is the edge generator's advance() and push().
+inline __attribute__((always_inline)) void Scheduler::refill(uint32_t now) {
+  in_refill_ = true;
+  for (;;) {
+    if (abort_) finish_abort();
+    if (ring_fill() >= kRingCap) break;  // full
+    if (!running_ && !try_start(now)) break;
+    NPULSE_PROBE_GEN_ON();
+    const uint32_t tick = base_ + kTicksPerUs * gen_.next_time();
+    if (tick - tail_tick_ > kMaxStepTicks) {  // a long gap: a filler kStepTicks on
+      push(tail_tick_ + kStepTicks, (uint8_t)(tail_port_ | kFillerFlag));
+      NPULSE_PROBE_GEN_OFF();
+      continue;
     }
+    const uint8_t port = gen_.next_port();
+    tail_port_ = port;
+    gen_.advance();
+    if (gen_.done()) finish_tx();
+    push(tick, port);
+    NPULSE_PROBE_GEN_OFF();
   }
-  const uint16_t actual = lag > 0 ? tcnt : w;
-  if (!abort_ && head != q_tail_) {
-    const uint8_t i = head & (kRingLen - 1);
-    const uint16_t e = q_tick_[i];
-    // the producer keeps every entry within kMaxStepTicks of the one before, or (after an empty
-    // ring) within kStartLeadTicks of the refill's `now`, so from `actual` it lies kEarlyTicks +
-    // kMinLeadTicks .. kStartLeadTicks ahead, or it is due too soon or past (up to 7 ms)
-    constexpr uint16_t kMinAhead = (uint16_t)(kEarlyTicks + kMinLeadTicks);
-    if ((uint16_t)(e - actual - kMinAhead) <= (uint16_t)(kStartLeadTicks - kMinAhead)) {  // the common case
-      write_ += (uint16_t)(e - w);
-      port_next_ = (uint8_t)(q_port_[i] & ~kFillerFlag);
-      event_armed_ = true;
-      return (uint16_t)(e - kEarlyTicks);
-    }
-    // underrun: the producer fell behind (this entry cannot be written on time): abort
-    ++late_;
-    ++late_aborts_;
-    abort_tick_ = write_ + (uint16_t)(actual - w);
-    abort_ = 1;
-  }
-  uint16_t d;
-  if (abort_) {  // dark at once; refill() drops the queued entries and ends the transmission
-    port_ = 0;
-    d = (uint16_t)(actual - w) + kMinLeadTicks;
-  } else {
-    // nothing queued: a long idle wake, unless a refill is starting a transmission (issue 14: its
-    // first event may be due a few ms from now, G_T after the previous one; checked again soon)
-    d = (in_refill_ || running_ || pending_) ? (uint16_t)kBusyWakeTicks : (uint16_t)kIdleStepTicks;
-  }
-  write_ += d;
-  port_next_ = port_;
-  event_armed_ = false;
-  return (uint16_t)(w + d);
+  in_refill_ = false;
 }
 
 }  // namespace npulse

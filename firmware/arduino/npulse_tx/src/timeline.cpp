@@ -237,7 +237,8 @@ void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
   fixed_ = p->scheme == SCHEME_FIXED;
   port_ = port_next_ = 0;
   high_ = 0;
-  port_prev_ = 0;
+  toggle_ = 0;
+  done_ = false;
   end_ = 0;
   now_g_ = 0;
   t_next_ = 0;
@@ -268,25 +269,6 @@ void TxEdgeGen::begin(const LinkParams* p, const Transmission* tx) {
   next_event();
 }
 
-// LED L's edge at now_g_ was just taken: its countdown to the next edge (kIdle: no edges left).
-// A template on the LED so that every member access has a constant offset (avr-gcc 5: half the
-// cycles of the indexed loop; the refill runs it once per LED edge).
-template <uint8_t L>
-inline void TxEdgeGen::step() {
-  constexpr uint8_t bit = (uint8_t)(1u << L);
-  if (!(high_ & bit)) {  // a rising edge: falling after t_on
-    high_ |= bit;
-    rem_[L] = on_g_;
-    return;
-  }
-  high_ &= (uint8_t)~bit;
-  if (--left_[L]) {  // next pulse of the symbol
-    rem_[L] = off_g_;
-    return;
-  }
-  symbol_end(L);
-}
-
 // After the last falling edge of LED l's symbol (at now_g_): the next symbol, copy or the end.
 void TxEdgeGen::symbol_end(uint8_t l) {
   // end of the symbol's pulse periods (dynamic) or of its frame (fixed), in grid units from now
@@ -307,42 +289,6 @@ void TxEdgeGen::symbol_end(uint8_t l) {
   left_[l] = pul_[l][idx_[l]];
   rem_[l] = (uint16_t)(to_end + gap);
   if (fixed_) s_[l] = now_g_ + rem_[l];
-}
-
-// The earliest countdown: the next event's time and the LEDs that toggle there.
-void TxEdgeGen::next_event() {
-  uint16_t m = rem_[0];
-  for (uint8_t l = 1; l < kLeds; ++l)
-    if (rem_[l] < m) m = rem_[l];
-  if (m == kIdle) {
-    done_ = true;
-    return;
-  }
-  done_ = false;
-  uint8_t toggle = 0;
-  for (uint8_t l = 0, bit = 1; l < kLeds; ++l, bit = (uint8_t)(bit << 1)) {
-    uint16_t r = rem_[l];
-    if (r == kIdle) continue;
-    r = (uint16_t)(r - m);
-    rem_[l] = r;
-    if (r == 0) toggle |= bit;
-  }
-  now_g_ += m;
-  t_next_ += m == 1 ? (uint32_t)grid_ : (uint32_t)m * grid_;
-  port_next_ = (uint8_t)(port_ ^ toggle);
-}
-
-void TxEdgeGen::advance() {
-  if (done_) return;
-  port_ = port_next_;
-  const uint8_t t = port_ ^ port_prev_;  // the LEDs that toggled at now_g_ (countdown 0)
-  port_prev_ = port_;
-  static_assert(kLeds <= 4, "TxEdgeGen::advance steps at most 4 LEDs");
-  if (t & 1) step<0>();
-  if (kLeds > 1 && (t & 2)) step<(kLeds > 1 ? 1 : 0)>();
-  if (kLeds > 2 && (t & 4)) step<(kLeds > 2 ? 2 : 0)>();
-  if (kLeds > 3 && (t & 8)) step<(kLeds > 3 ? 3 : 0)>();
-  next_event();
 }
 
 }  // namespace npulse

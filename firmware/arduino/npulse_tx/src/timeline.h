@@ -145,9 +145,87 @@ class TxEdgeGen {
   uint8_t r_;
   bool fixed_;
   uint8_t high_;  // LEDs that are on now (their next edge is a falling one)
-  uint8_t port_, port_next_, port_prev_;
+  uint8_t port_, port_next_, toggle_;  // toggle_: the LEDs that switch at the next event
   bool done_;
   uint32_t now_g_, t_next_, end_;
 };
+
+// ---- TxEdgeGen's per-event path, inline (issue 14): compiled into the refill interrupt with the
+// scheduler's global object, so every member is a fixed address (no pointer arithmetic).
+
+// LED L's edge at now_g_ was just taken: its countdown to the next edge (kIdle: no edges left).
+// A template on the LED so that every member access has a constant offset (avr-gcc 5: half the
+// cycles of the indexed loop; the refill runs it once per LED edge).
+template <uint8_t L>
+inline __attribute__((always_inline)) void TxEdgeGen::step() {
+  constexpr uint8_t bit = (uint8_t)(1u << L);
+  if (!(high_ & bit)) {  // a rising edge: falling after t_on
+    high_ |= bit;
+    rem_[L] = on_g_;
+    return;
+  }
+  high_ &= (uint8_t)~bit;
+  if (--left_[L]) {  // next pulse of the symbol
+    rem_[L] = off_g_;
+    return;
+  }
+  symbol_end(L);
+}
+
+// The earliest countdown: the next event's time and the LEDs that toggle there. Unrolled over the
+// LEDs (constant offsets, the countdowns in registers; issue 14: once per port write).
+inline __attribute__((always_inline)) void TxEdgeGen::next_event() {
+  static_assert(kLeds >= 1 && kLeds <= 4, "TxEdgeGen handles 1 to 4 LEDs");
+  uint16_t r0 = rem_[0];
+  uint16_t r1 = kLeds > 1 ? rem_[kLeds > 1 ? 1 : 0] : kIdle;
+  uint16_t r2 = kLeds > 2 ? rem_[kLeds > 2 ? 2 : 0] : kIdle;
+  uint16_t r3 = kLeds > 3 ? rem_[kLeds > 3 ? 3 : 0] : kIdle;
+  uint16_t m = r0;
+  if (r1 < m) m = r1;
+  if (r2 < m) m = r2;
+  if (r3 < m) m = r3;
+  if (m == kIdle) {
+    done_ = true;
+    return;
+  }
+  uint8_t toggle = 0;
+  // an idle LED (kIdle) keeps its countdown: it is never the minimum while another LED has edges
+  if (r0 != kIdle) {
+    r0 = (uint16_t)(r0 - m);
+    rem_[0] = r0;
+    if (!r0) toggle |= 1;
+  }
+  if (kLeds > 1 && r1 != kIdle) {
+    r1 = (uint16_t)(r1 - m);
+    rem_[kLeds > 1 ? 1 : 0] = r1;
+    if (!r1) toggle |= 2;
+  }
+  if (kLeds > 2 && r2 != kIdle) {
+    r2 = (uint16_t)(r2 - m);
+    rem_[kLeds > 2 ? 2 : 0] = r2;
+    if (!r2) toggle |= 4;
+  }
+  if (kLeds > 3 && r3 != kIdle) {
+    r3 = (uint16_t)(r3 - m);
+    rem_[kLeds > 3 ? 3 : 0] = r3;
+    if (!r3) toggle |= 8;
+  }
+  toggle_ = toggle;
+  now_g_ += m;
+  t_next_ += m == 1 ? (uint32_t)grid_ : (uint32_t)m * grid_;
+  port_next_ = (uint8_t)(port_ ^ toggle);
+}
+
+inline __attribute__((always_inline)) void TxEdgeGen::advance() {
+  if (done_) return;
+  port_ = port_next_;
+  const uint8_t t = toggle_;  // the LEDs that toggle at now_g_ (countdown 0)
+  static_assert(kLeds <= 4, "TxEdgeGen::advance steps at most 4 LEDs");
+  if (t & 1) step<0>();
+  if (kLeds > 1 && (t & 2)) step<(kLeds > 1 ? 1 : 0)>();
+  if (kLeds > 2 && (t & 4)) step<(kLeds > 2 ? 2 : 0)>();
+  if (kLeds > 3 && (t & 8)) step<(kLeds > 3 ? 3 : 0)>();
+  next_event();
+}
 
 }  // namespace npulse
