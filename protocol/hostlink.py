@@ -89,7 +89,7 @@ SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 # checked), 50 µs (t_p = 100 µs) does not. Its edge generator counts each LED's next edge in 16 bits
 # of the grid, so (t_off + G) / grid must stay below 65535.
 FIRMWARE_TIME_QUANTUM_US = 1
-FIRMWARE_MIN_EDGE_GAP_US = 100
+FIRMWARE_MIN_EDGE_GAP_US = 50
 FIRMWARE_MAX_GRID_COUNT = 0xFFFF
 
 

@@ -138,17 +138,19 @@ def cases() -> list[tuple]:
     # ON 1005 (grid 5 µs) are not accepted
     add("timing_period_not_10us", Cmd.SET_TIMING, 52, timing(pulse_period_us=2005), Result.BAD_VALUE)
     add("timing_on_not_10us", Cmd.SET_TIMING, 53, timing(pulse_on_us=1005), Result.BAD_VALUE)
-    # t_p 300 µs / ON 150, t_p 2300 / ON 1150, t_p 250 / ON 125 (not a multiple of 10 µs) and t_p 200 /
-    # ON 100 are accepted; t_p 100 / ON 50 (50 µs between edges), t_p 160 / ON 80, ON 1020 / OFF 980
-    # (grid 20 µs) and t_p 2050 / ON 1000 (grid 50 µs) are not
+    # t_p 300 µs / ON 150, t_p 2300 / ON 1150, t_p 250 / ON 125 (not a multiple of 10 µs), t_p 200 /
+    # ON 100, t_p 160 / ON 80 and t_p 100 / ON 50 (grid 50 µs, the limit; issue 14) are accepted;
+    # t_p 80 / ON 40 (grid 40 µs), ON 1020 / OFF 980 (grid 20 µs) and t_p 2025 / ON 1000 (grid 25 µs)
+    # are not
     add("timing_tp300us", Cmd.SET_TIMING, 70, timing(pulse_period_us=300, pulse_on_us=150), Result.OK)
     add("timing_period_2300us", Cmd.SET_TIMING, 71, timing(pulse_period_us=2300, pulse_on_us=1150), Result.OK)
-    add("timing_tp100us", Cmd.SET_TIMING, 72, timing(pulse_period_us=100, pulse_on_us=50), Result.BAD_VALUE)
+    add("timing_tp100us", Cmd.SET_TIMING, 72, timing(pulse_period_us=100, pulse_on_us=50), Result.OK)
     add("timing_edge_gap_20us", Cmd.SET_TIMING, 73, timing(pulse_on_us=1020), Result.BAD_VALUE)
-    add("timing_edge_gap_50us", Cmd.SET_TIMING, 74, timing(pulse_period_us=2050), Result.BAD_VALUE)
+    add("timing_edge_gap_25us", Cmd.SET_TIMING, 74, timing(pulse_period_us=2025), Result.BAD_VALUE)
     add("timing_tp250us", Cmd.SET_TIMING, 75, timing(pulse_period_us=250, pulse_on_us=125), Result.OK)
     add("timing_tp200us", Cmd.SET_TIMING, 76, timing(pulse_period_us=200, pulse_on_us=100), Result.OK)
-    add("timing_tp160us", Cmd.SET_TIMING, 77, timing(pulse_period_us=160, pulse_on_us=80), Result.BAD_VALUE)
+    add("timing_tp160us", Cmd.SET_TIMING, 77, timing(pulse_period_us=160, pulse_on_us=80), Result.OK)
+    add("timing_tp80us", Cmd.SET_TIMING, 78, timing(pulse_period_us=80, pulse_on_us=40), Result.BAD_VALUE)
     add("timing_on_eq_period", Cmd.SET_TIMING, 54, timing(pulse_on_us=2000), Result.BAD_VALUE)
     add("timing_on_0", Cmd.SET_TIMING, 55, timing(pulse_on_us=0), Result.BAD_VALUE)
     add("timing_period_0", Cmd.SET_TIMING, 56, timing(pulse_period_us=0, pulse_on_us=0), Result.BAD_VALUE)

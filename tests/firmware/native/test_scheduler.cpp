@@ -27,6 +27,7 @@ struct Sim {
     if (ocr != (uint16_t)s.armed()) bad_arm = true;
   }
   int refill_every = 1;  // > 1: the refill lags (it runs on every n-th compare only)
+  uint32_t refill_until = 0xFFFFFFFFu;  // the refill stops after this many compares (a starved producer)
   // one compare interrupt: port write, short part, refill
   void step() {
     const uint32_t cmp = s.armed(), now = s.write_tick();
@@ -40,7 +41,7 @@ struct Sim {
     uint16_t ocr = s.on_compare(&now2);
     uint32_t d = s.armed() - now;  // the next compare: far enough after this write, within 16 bits
     if (ocr != (uint16_t)s.armed() || d < kMinLeadTicks || d > 0xFFFF || now2 != now) bad_arm = true;
-    if (writes % refill_every == 0) s.refill(now);
+    if (writes % refill_every == 0 && writes <= refill_until) s.refill(now);
   }
   // run until the tick passes `until` (wrap-safe)
   void run_until(uint32_t until, App* app = nullptr) {
@@ -231,7 +232,8 @@ TEST(scheduler_idle_keeps_port_and_polls) {
   sim.s.submit();
   CHECK(sim.s.submit_buffer() == nullptr);
   sim.step();
-  CHECK(sim.s.running());
+  CHECK_EQ(sim.s.tx_started(), 1u);  // started (its few events may all be in the ring already)
+  CHECK(!sim.s.idle());
   CHECK_EQ(sim.s.tx_start_tick(), wake + kStartLeadTicks);
   CHECK(sim.s.submit_buffer() != nullptr);  // the slot is free again
 }
@@ -247,39 +249,78 @@ TEST(scheduler_long_gaps_are_bridged) {
   CHECK(sim.writes > 2000000 * kTicksPerUs / kStepTicks);
 }
 
-TEST(scheduler_refill_lag_is_late_not_lost) {
-  // a refill that cannot keep up (here: it runs on every 12th compare only, the queue holds 8) makes events late, never
-  // drops them or arms a compare in the past
+TEST(scheduler_refill_lag_within_the_ring_is_exact) {
+  // issue 14: a refill that runs on every 12th compare only still keeps up (the ring holds 63
+  // entries): every edge exact, nothing late
   std::mt19937 rng(10);
-  ref::TxSpec s = random_tx(rng, 2);
-  s.link.t_on = s.link.t_off = 100;
-  s.link.b = 200;
-  s.link.g = 300;
-  s.link.g_t = 400;
+  std::vector<ref::TxSpec> txs = {random_tx(rng, 2), random_tx(rng, 1)};
+  for (auto& s : txs) {
+    s.link.t_on = s.link.t_off = 50;  // t_p = 100 µs: the grid kMinEdgeGapUs
+    s.link.b = 500;
+    s.link.g = 1500;
+    s.link.g_t = 5000;
+    CHECK(link_params_valid(s.link));
+  }
   Sim sim;
   sim.refill_every = 12;
-  sim.s.init();
-  sim.start(0);
-  Transmission* b = sim.s.submit_buffer();
-  ref::fill(*b, s);
-  sim.s.submit();
-  for (int i = 0; i < 20000 && !(sim.s.tx_started() && sim.s.idle()); ++i) sim.step();
-  CHECK(!sim.bad_arm);
-  CHECK(sim.s.late_events() > 0);
-  std::vector<int64_t> starts;
-  auto want = ref::timeline({s}, &starts);
-  auto got = sim.per_led(sim.s.tx_start_tick());
-  for (int l = 0; l < kLeds; ++l) {
-    CHECK_EQ(got[l].size(), want[l].size());
-    for (size_t i = 0; i < want[l].size(); ++i) CHECK(got[l][i].t == -1 || got[l][i].t >= want[l][i].t);
-  }
-  CHECK_EQ(sim.port, 0);
+  CHECK(run_and_compare(txs, 0x1234, sim));
+  CHECK_EQ(sim.s.late_events(), 0u);
+  CHECK_EQ(sim.s.late_aborts(), 0);
 }
 
-TEST(scheduler_too_fast_edges_are_late_not_lost) {
+TEST(scheduler_starved_refill_aborts_never_shifts) {
+  // issue 14: a producer that stops (starved) mid-transmission: the ring runs dry, the scheduler
+  // aborts (dark, counted), it never holds an LED on or sends the rest shifted; when the producer
+  // runs again, the next transmission is exact, G_T or more after the abort
+  std::mt19937 rng(11);
+  ref::TxSpec a = random_tx(rng, 1), b = random_tx(rng, 2);
+  for (ref::TxSpec* s : {&a, &b}) {
+    s->link.t_on = s->link.t_off = 50;
+    s->link.b = 500;
+    s->link.g = 1500;
+    s->link.g_t = 5000;
+    s->link.r = 3;
+  }
+  Sim sim;
+  sim.s.init();
+  sim.start(0);
+  Transmission* buf = sim.s.submit_buffer();
+  ref::fill(*buf, a);
+  sim.s.submit();
+  for (int guard = 0; guard < 100000 && sim.s.events() < 20; ++guard) sim.step();
+  sim.refill_until = sim.writes;  // from here the producer is starved
+  buf = sim.s.submit_buffer();
+  ref::fill(*buf, b);
+  sim.s.submit();
+  for (int guard = 0; guard < 1000 && sim.s.late_aborts() == 0; ++guard) sim.step();
+  CHECK_EQ(sim.s.late_aborts(), 1);
+  CHECK_EQ(sim.s.late_events(), 1u);
+  sim.step();  // the dark write
+  CHECK_EQ(sim.port, 0);
+  const size_t n_before = sim.ev.size();
+  std::vector<int64_t> starts;
+  auto want_a = ref::timeline({a}, &starts);
+  size_t n_a = 0;
+  for (int l = 0; l < kLeds; ++l) n_a += want_a[l].size();
+  CHECK(n_before < n_a);  // a was cut short
+  sim.refill_until = 0xFFFFFFFFu;
+  const uint32_t abort_tick = sim.ev.back().tick;
+  for (int guard = 0; guard < 10000000 && (sim.s.tx_started() < 2 || !sim.s.idle()); ++guard) sim.step();
+  CHECK(!sim.bad_arm);
+  CHECK_EQ(sim.s.tx_started(), 2u);
+  CHECK_EQ(sim.s.late_aborts(), 1);  // b ran on time
+  CHECK((int32_t)(sim.ev[n_before].tick - abort_tick) >= (int32_t)(kTicksPerUs * a.link.g_t));
+  Sim tail;
+  tail.ev.assign(sim.ev.begin() + (long)n_before, sim.ev.end());
+  auto got = tail.per_led(sim.s.tx_start_tick());
+  auto want_b = ref::timeline({b}, nullptr);
+  for (int l = 0; l < kLeds; ++l) CHECK(same(got[l], want_b[l]));
+}
+
+TEST(scheduler_too_fast_edges_abort) {
   ref::TxSpec s;
   s.link = default_link_params();
-  s.link.t_on = 10;  // 20 ticks < kMinLeadTicks: invalid timing, the scheduler must still cope
+  s.link.t_on = 10;  // 20 ticks < kEarlyTicks + kMinLeadTicks: invalid timing, the scheduler must still cope
   s.link.t_off = 10;
   s.syms[0] = {cb::kDigitSymbol[3]};
   Sim sim;
@@ -291,7 +332,8 @@ TEST(scheduler_too_fast_edges_are_late_not_lost) {
   for (int i = 0; i < 1000; ++i) sim.step();
   CHECK(!sim.bad_arm);
   CHECK(sim.s.late_events() > 0);
-  CHECK_EQ(sim.ev.size(), 2u * symbol_pulses(cb::kDigitSymbol[3]) * s.link.r);
+  CHECK(sim.s.late_aborts() > 0);
+  CHECK(sim.ev.size() < 2u * symbol_pulses(cb::kDigitSymbol[3]) * s.link.r);  // aborted, not shifted
   CHECK_EQ(sim.port, 0);
 }
 

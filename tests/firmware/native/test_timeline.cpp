@@ -56,7 +56,7 @@ TEST(defaults_match_codebook) {
 }
 
 TEST(fast_link_1us_resolution_and_edge_grid) {
-  // issue 14: timing in whole µs, edge grid gcd(t_on, t_off, B, G) >= kMinEdgeGapUs (100 µs)
+  // issue 14: timing in whole µs, edge grid gcd(t_on, t_off, B, G) >= kMinEdgeGapUs (50 µs)
   // t_p = 300 µs, ON 150 µs, B = 5, G = 15, G_T = 50 t_p: grid 150 µs, valid
   LinkParams p = default_link_params();
   p.t_on = 150;
@@ -66,12 +66,18 @@ TEST(fast_link_1us_resolution_and_edge_grid) {
   p.g_t = 15000;
   CHECK(link_params_valid(p));
   CHECK_EQ(link_grid_us(p), 150u);
-  LinkParams q = p;  // t_p = 100 µs, ON 50 µs: edges 50 µs apart, faster than the firmware keeps up
+  LinkParams q = p;  // t_p = 100 µs, ON 50 µs: edges 50 µs apart, the limit (codebooks/fast/*tp100us)
   q.t_on = 50;
   q.t_off = 50;
   q.b = 500;
   q.g = 1500;
   q.g_t = 5000;
+  CHECK(link_params_valid(q));
+  CHECK_EQ(link_grid_us(q), 50u);
+  q.t_on = q.t_off = 40;  // t_p = 80 µs: a 40 µs grid, faster than the firmware keeps up
+  q.b = 400;
+  q.g = 1200;
+  q.g_t = 4000;
   CHECK(!link_params_valid(q));
   q = p;  // t_p = 310 µs: gcd(160, 150) = 10 µs
   q.t_on = 160;
@@ -79,7 +85,7 @@ TEST(fast_link_1us_resolution_and_edge_grid) {
   q.g = 4650;
   q.g_t = 15500;
   CHECK(!link_params_valid(q));
-  q = p;  // t_p = 200 µs, ON 100: grid 100 µs, the limit (keeps up with both UARTs busy)
+  q = p;  // t_p = 200 µs, ON 100: grid 100 µs
   q.t_on = 100;
   q.t_off = 100;
   q.b = 1000;
@@ -100,6 +106,9 @@ TEST(fast_link_1us_resolution_and_edge_grid) {
   q.b = 800;
   q.g = 2400;
   q.g_t = 8000;
+  CHECK(link_params_valid(q));
+  q.t_on = 90;  // ON 90 / OFF 70: grid 10 µs
+  q.t_off = 70;
   CHECK(!link_params_valid(q));
   q = p;  // t_p = 2000 with ON 1000 / OFF 990 is no pulse: the grid drops to 10 µs
   q.t_on = 1000;

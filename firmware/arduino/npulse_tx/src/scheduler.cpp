@@ -22,6 +22,7 @@ void Scheduler::init() {
   pending_ = 0;
   running_ = false;
   in_refill_ = false;
+  tx_pushed_ = 0;
   have_prev_ = false;
   base_ = prev_start_ = earliest_next_ = 0;
   tx_started_ = 0;
@@ -60,6 +61,13 @@ uint16_t Scheduler::compare_slow(uint16_t tcnt, uint16_t tnow) {
       return (uint16_t)(e - kEarlyTicks);
     }
     // underrun: the producer fell behind (this entry cannot be written on time): abort
+    ++late_;
+    ++late_aborts_;
+    abort_tick_ = now;
+    abort_ = 1;
+  } else if (!abort_ && running_ && tx_pushed_) {
+    // underrun: the ring ran dry in the middle of a transmission (its next event unknown, the LEDs
+    // would hold their state): abort
     ++late_;
     ++late_aborts_;
     abort_tick_ = now;
@@ -123,6 +131,7 @@ bool Scheduler::try_start(uint32_t now) {
   prev_start_ = start;
   have_prev_ = true;
   ++tx_started_;
+  tx_pushed_ = 0;
   gen_.begin(&buf_[a].link, &buf_[a]);
   if (gen_.done()) {  // nothing to show: it still occupies its slot (start .. start + G_T)
     earliest_next_ = start + kTicksPerUs * buf_[a].link.g_t;

@@ -187,6 +187,7 @@ class Scheduler {
   volatile uint8_t pending_;  // producer's buffer is filled and waiting
   volatile bool running_;
   volatile bool in_refill_;  // refill() is running (it may be starting a transmission)
+  volatile uint8_t tx_pushed_;  // the running transmission has pushed an entry (try_start clears it)
   bool have_prev_;
   uint32_t base_, prev_start_, earliest_next_, tx_started_;
 };
@@ -223,6 +224,7 @@ inline __attribute__((always_inline)) void Scheduler::push(uint32_t tick, uint8_
   ++pushed_;
   NPULSE_BARRIER();  // the entry before the index
   q_tail_ = (uint8_t)(tail + 1);
+  tx_pushed_ = 1;
 }
 
 // Inline (issue 14): board.cpp's refill interrupt compiles it with the global scheduler, so every
