@@ -24,34 +24,45 @@ WireBus g_i2c;
 Icm20948 g_imu;
 }  // namespace npulse
 
-// The value the next compare interrupt writes to PORTA (read by the naked trampoline below).
+// The value the next compare interrupt writes to PORTA and the low byte of its tick (read by the
+// naked interrupt below), and the state it shares with compare B.
 extern "C" {
 volatile uint8_t npulse_port_next = 0;
-}
-
-// Compare match A (kEarlyTicks before the edge): the naked trampoline waits for the exact tick (low
-// byte of TCNT1 reaching npulse_spin_lo; 5-cycle loop, the timer ticks every 8), writes PORTA from the
-// precomputed value, then jumps to the C++ body, which takes the next entry of the scheduler's ring
-// and arms its compare (short, constant time, no calls: it saves only the registers it uses). When
-// the ring has room it raises the refill: compare B armed 2 ticks ahead (a software interrupt, run
-// right after this one returns), whose interrupt re-enables interrupts and runs the edge generator
-// into the ring (issue 14: generation decoupled from output; the port writes cost the compare
-// interrupt only). A refill is never nested: a compare during one does not raise another. Reading
-// TCNT1L alone uses Timer1's TEMP register: nothing else may access Timer1's 16-bit registers
-// outside these interrupts (the refill interrupt touches none after its first instructions).
-extern "C" void __vector_npulse_timer1_body(void) __attribute__((signal, used, externally_visible));
-
-extern "C" {
 volatile uint8_t npulse_spin_lo = 0;
+volatile uint8_t npulse_refilling = 0;  // a refill runs (compare B's second part)
+volatile uint8_t npulse_slow = 0;       // the compare's slow part is due (compare B runs it)
+volatile uint16_t npulse_slow_tcnt = 0; // TCNT1 right after that compare's port write
 }
 
-// Ticks of work the early path does before its port write (the call of the body: ~170 cycles);
-// entered with less slack than this, the interrupt writes first.
-#define NPULSE_PRE_TICKS 24
+// Compare match A, kEarlyTicks (16 µs) before the edge. Assembly (issue 14: every port write pays
+// it; firmware/README.md "How the edges are made exact" has the cycle counts):
+//  - entered with at least NPULSE_PRE_TICKS to spare (the normal case), it runs its fast part
+//    first (Scheduler::compare_fast: the next ring entry, its compare, the refill raise), then
+//    waits for the exact tick (low byte of TCNT1 reaching the target; 5-cycle loop, the timer ticks
+//    every 8) and writes PORTA: the fast part costs nothing beyond the early wait;
+//  - entered later (another interrupt held it off), it waits, writes, then runs the fast part.
+// When the fast part cannot arm the next write (a wake-up, an empty ring, a late write or entry) it
+// leaves it to the slow part, and when the ring has room it raises the refill: both run in compare
+// B, armed 3 ticks ahead (a software interrupt: next priority after compare A, above the UARTs,
+// run right after this one returns). Its interrupt runs the slow part with interrupts off, then
+// re-enables them and runs the edge generator into the ring (generation decoupled from output).
+// A refill is never nested: a compare during one does not raise another. Reading TCNT1L alone uses
+// Timer1's TEMP register: nothing else may access Timer1's 16-bit registers outside these
+// interrupts (the refill touches none after its interrupts-off part). r24, r25, SREG saved on
+// entry; the fast part saves what else it uses; r1 is not assumed zero.
+#define NPULSE_PRE_TICKS 21  // the fast part before the write: up to ~155 cycles with its call (19.4 ticks)
 #define NPULSE_STR2(x) #x
 #define NPULSE_STR(x) NPULSE_STR2(x)
 static_assert(NPULSE_PRE_TICKS + 4 <= npulse::kEarlyTicks, "the early path must fit kEarlyTicks");
+#if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the fast part, PB6 (12) refill
+#define NPULSE_PROBE_FAST_ON "sbi %[portb], 7\n\t"
+#define NPULSE_PROBE_FAST_OFF "cbi %[portb], 7\n\t"
+#else
+#define NPULSE_PROBE_FAST_ON
+#define NPULSE_PROBE_FAST_OFF
+#endif
 
+using npulse::g_sched;
 ISR(TIMER1_COMPA_vect, ISR_NAKED) {
   __asm__ __volatile__(
       "push r24\n\t"
@@ -60,73 +71,146 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       "push r25\n\t"
       "lds r25, npulse_spin_lo\n\t"
       "lds r24, %[tcntl]\n\t"
-      "sub r24, r25\n\t"  // (int8_t)(TCNT1L - spin_lo): negative while early
+      "sub r24, r25\n\t"  // (int8_t)(TCNT1L - target): negative while early
       "cpi r24, lo8(-" NPULSE_STR(NPULSE_PRE_TICKS) ")\n\t"
-      "brlt 2f\n\t"  // early enough: the body first, in the wait (issue 14)
-      // late path (another interrupt held this one off): write on the tick, then the body
+      "brlt 2f\n\t"
+      // late path: wait, write, then the fast part
       "1: lds r24, %[tcntl]\n\t"
       "sub r24, r25\n\t"
-      "brmi 1b\n\t"  // until (int8_t)(TCNT1L - spin_lo) >= 0
+      "brmi 1b\n\t"
       "lds r24, npulse_port_next\n\t"
       "out %[port], r24\n\t"
-      "pop r25\n\t"
-      "pop r24\n\t"
-      "out __SREG__, r24\n\t"
-      "pop r24\n\t"
-      "jmp __vector_npulse_timer1_body\n\t"
-      // early path: keep this write's value (r23) and tick (r25; the body saves what it uses), run
-      // the body (it arms the next compare; its reti is followed by cli at once: no interrupt runs
-      // in between), then wait for the tick and write
-      "2: push r23\n\t"
-      "lds r23, npulse_port_next\n\t"
-      "call __vector_npulse_timer1_body\n\t"
-      "cli\n\t"
+      "rcall 10f\n\t"
+      "rjmp 9f\n\t"
+      // early path: the fast part, then wait and write (target r18, value r19)
+      "2: push r18\n\t"
+      "push r19\n\t"
+      "mov r18, r25\n\t"
+      "lds r19, npulse_port_next\n\t"
+      "rcall 10f\n\t"
       "3: lds r24, %[tcntl]\n\t"
-      "sub r24, r25\n\t"
+      "sub r24, r18\n\t"
       "brmi 3b\n\t"
-      "out %[port], r23\n\t"
-      "pop r23\n\t"
-      "pop r25\n\t"
+      "out %[port], r19\n\t"
+      "pop r19\n\t"
+      "pop r18\n\t"
+      "9: pop r25\n\t"
       "pop r24\n\t"
       "out __SREG__, r24\n\t"
       "pop r24\n\t"
-      "reti\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)),
-      [tcntl] "i"(_SFR_MEM_ADDR(TCNT1L)));
-}
-
-static volatile uint8_t g_refilling = 0;
-static volatile uint8_t g_slow = 0;  // the compare's slow part is due (compare B runs it)
-static uint16_t g_slow_tcnt;         // TCNT1 right after that compare's port write
-
-// Raise compare B: a match 3 ticks from now (the flag of an old one cleared first). Its interrupt
-// has the next priority after compare A, above the UARTs, so it runs right after this one returns.
-static inline __attribute__((always_inline)) void raise_compare_b() {
-  OCR1B = (uint16_t)(TCNT1 + 3);
-  TIFR1 = (1 << OCF1B);
-  TIMSK1 |= (1 << OCIE1B);
-}
-
-void __vector_npulse_timer1_body(void) {
-#if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the compare body, PB6 (12) refill
-  PORTB |= (1 << PB7);
-#endif
-  const uint16_t tcnt = TCNT1;  // the actual time, right after the port write: a late entry shows
-  uint16_t ocr;
-  if (npulse::g_sched.compare_fast(tcnt, &ocr)) {
-    OCR1A = ocr;
-    npulse_port_next = npulse::g_sched.port_next();
-    npulse_spin_lo = npulse::g_sched.spin_lo();
-    if (!g_refilling && !(TIMSK1 & (1 << OCIE1B)) &&
-        npulse::g_sched.ring_fill() <= npulse::kRingLen - 1 - npulse::kRefillBatch)
-      raise_compare_b();
-  } else {
-    g_slow = 1;
-    g_slow_tcnt = tcnt;
-    raise_compare_b();
-  }
-#if defined(NPULSE_ISR_PROBE)
-  PORTB &= (uint8_t)~(1 << PB7);
-#endif
+      "reti\n\t"
+      // ---- the fast part (Scheduler::compare_fast, then the refill raise); uses r24, r25 and
+      // saves r20..r23, r30, r31. tcnt: r23:r22, the entry's tick e: r21:r20
+      "10: push r20\n\t"
+      NPULSE_PROBE_FAST_ON
+      "push r21\n\t"
+      "push r22\n\t"
+      "push r23\n\t"
+      "push r30\n\t"
+      "push r31\n\t"
+      "lds r22, %[tcntl]\n\t"
+      "lds r23, %[tcnth]\n\t"
+      "lds r24, %[armed]\n\t"
+      "tst r24\n\t"
+      "brne 31f\n\t"
+      "rjmp 20f\n\t"
+      "31: lds r24, %[w16]\n\t"
+      "lds r25, %[w16]+1\n\t"
+      "movw r30, r22\n\t"
+      "sub r30, r24\n\t"
+      "sbc r31, r25\n\t"  // lag = tcnt - w16 (negative in the early path)
+      "cpi r30, lo8(%[late1])\n\t"
+      "ldi r25, hi8(%[late1])\n\t"
+      "cpc r31, r25\n\t"
+      "brlt 32f\n\t"
+      "rjmp 20f\n\t"
+      "32: lds r24, %[head]\n\t"
+      "lds r25, %[tail]\n\t"
+      "cp r24, r25\n\t"
+      "brne 33f\n\t"
+      "rjmp 20f\n\t"
+      "33: mov r30, r24\n\t"
+      "andi r30, %[mask]\n\t"
+      "ldi r31, 0\n\t"
+      "lsl r30\n\t"
+      "rol r31\n\t"
+      "subi r30, lo8(-(%[qtick]))\n\t"
+      "sbci r31, hi8(-(%[qtick]))\n\t"
+      "ld r20, Z\n\t"
+      "ldd r21, Z+1\n\t"  // e
+      "movw r30, r20\n\t"
+      "sub r30, r22\n\t"
+      "sbc r31, r23\n\t"
+      "sbiw r30, %[minahead]\n\t"  // e - tcnt - kMinAheadTicks
+      "cpi r30, lo8(%[range1])\n\t"
+      "ldi r25, hi8(%[range1])\n\t"
+      "cpc r31, r25\n\t"
+      "brlo 34f\n\t"
+      "rjmp 20f\n\t"
+      "34: sts %[w16]+1, r21\n\t"
+      "sts %[w16], r20\n\t"
+      "sts npulse_spin_lo, r20\n\t"
+      "mov r30, r24\n\t"
+      "andi r30, %[mask]\n\t"
+      "ldi r31, 0\n\t"
+      "subi r30, lo8(-(%[qport]))\n\t"
+      "sbci r31, hi8(-(%[qport]))\n\t"
+      "ld r25, Z\n\t"
+      "andi r25, %[portmask]\n\t"
+      "sts %[pnext], r25\n\t"
+      "sts npulse_port_next, r25\n\t"
+      "subi r20, lo8(%[early])\n\t"
+      "sbci r21, hi8(%[early])\n\t"
+      "sts %[ocr1ah], r21\n\t"  // 16-bit write: high byte first
+      "sts %[ocr1al], r20\n\t"
+      "inc r24\n\t"
+      "sts %[head], r24\n\t"
+      // the refill raise: ring fill <= kRingCap - kRefillBatch, no refill running, not raised yet
+      "lds r25, %[tail]\n\t"
+      "sub r25, r24\n\t"
+      "cpi r25, %[fill1]\n\t"
+      "brsh 29f\n\t"
+      "lds r25, npulse_refilling\n\t"
+      "tst r25\n\t"
+      "brne 29f\n\t"
+      "lds r25, %[timsk]\n\t"
+      "sbrc r25, %[ocie1b]\n\t"
+      "rjmp 29f\n\t"
+      "rjmp 25f\n\t"
+      "20: ldi r24, 1\n\t"  // slow: compare B runs it
+      "sts npulse_slow, r24\n\t"
+      "sts npulse_slow_tcnt+1, r23\n\t"
+      "sts npulse_slow_tcnt, r22\n\t"
+      "25: lds r30, %[tcntl]\n\t"  // raise compare B: a match 3 ticks from now, its old flag cleared
+      "lds r31, %[tcnth]\n\t"
+      "adiw r30, 3\n\t"
+      "sts %[ocr1bh], r31\n\t"
+      "sts %[ocr1bl], r30\n\t"
+      "ldi r25, %[ocf1b]\n\t"
+      "out %[tifr], r25\n\t"
+      "lds r25, %[timsk]\n\t"
+      "ori r25, %[ocie1bm]\n\t"
+      "sts %[timsk], r25\n\t"
+      "29: pop r31\n\t"
+      "pop r30\n\t"
+      "pop r23\n\t"
+      "pop r22\n\t"
+      "pop r21\n\t"
+      NPULSE_PROBE_FAST_OFF
+      "pop r20\n\t"
+      "ret\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)), [portb] "I"(_SFR_IO_ADDR(PORTB)),
+      [tcntl] "i"(_SFR_MEM_ADDR(TCNT1L)), [tcnth] "i"(_SFR_MEM_ADDR(TCNT1H)),
+      [ocr1al] "i"(_SFR_MEM_ADDR(OCR1AL)), [ocr1ah] "i"(_SFR_MEM_ADDR(OCR1AH)),
+      [ocr1bl] "i"(_SFR_MEM_ADDR(OCR1BL)), [ocr1bh] "i"(_SFR_MEM_ADDR(OCR1BH)),
+      [timsk] "i"(_SFR_MEM_ADDR(TIMSK1)), [tifr] "I"(_SFR_IO_ADDR(TIFR1)),
+      [ocie1b] "I"(OCIE1B), [ocie1bm] "M"(1 << OCIE1B), [ocf1b] "M"(1 << OCF1B),
+      [armed] "i"(&g_sched.armed_ring_), [w16] "i"(&g_sched.w16_), [pnext] "i"(&g_sched.port_next_),
+      [head] "i"(&g_sched.q_head_), [tail] "i"(&g_sched.q_tail_), [qtick] "i"(g_sched.q_tick_),
+      [qport] "i"(g_sched.q_port_), [mask] "M"(npulse::kRingLen - 1),
+      [portmask] "M"((uint8_t)~npulse::kFillerFlag), [early] "i"(npulse::kEarlyTicks),
+      [late1] "i"(npulse::kLateWriteTicks + 1), [minahead] "I"(npulse::kMinAheadTicks),
+      [range1] "i"(npulse::kStartLeadTicks - npulse::kMinAheadTicks + 1),
+      [fill1] "M"(npulse::kRingLen - 1 - npulse::kRefillBatch + 1));
 }
 
 // Compare B: the compare's slow part (when due), then the refill: the edge generator fills the
@@ -134,15 +218,15 @@ void __vector_npulse_timer1_body(void) {
 // nested compare B that does not refill).
 ISR(TIMER1_COMPB_vect) {
   TIMSK1 &= (uint8_t)~(1 << OCIE1B);
-  if (g_slow) {
-    g_slow = 0;
+  if (npulse_slow) {
+    npulse_slow = 0;
     const uint16_t tnow = TCNT1;
-    OCR1A = npulse::g_sched.compare_slow(g_slow_tcnt, tnow);
+    OCR1A = npulse::g_sched.compare_slow(npulse_slow_tcnt, tnow);
     npulse_port_next = npulse::g_sched.port_next();
     npulse_spin_lo = npulse::g_sched.spin_lo();
   }
-  if (g_refilling || !npulse::g_sched.wants_refill()) return;
-  g_refilling = 1;
+  if (npulse_refilling || !npulse::g_sched.wants_refill()) return;
+  npulse_refilling = 1;
   // its `now`: the armed write (an abort's dark write, a wake-up or the next entry); a
   // transmission started from an empty ring begins kStartLeadTicks after it (scheduler.cpp)
   const uint32_t now = npulse::g_sched.write_tick();
@@ -155,7 +239,7 @@ ISR(TIMER1_COMPB_vect) {
   PORTB &= (uint8_t)~(1 << PB6);
 #endif
   cli();
-  g_refilling = 0;
+  npulse_refilling = 0;
 }
 
 static uint8_t read_eeprom(uint16_t addr, const void*) {
@@ -176,7 +260,7 @@ void board_setup() {
   PORTA = 0;
   DDRA = 0xFF;  // PA0..PA3 LEDs; PA4..PA7 driven low (the ISR writes the whole port)
 #if defined(NPULSE_ISR_PROBE)
-  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5);
+  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5) | (1 << PB4);
 #endif
   g_sched.init();
   g_i2c.begin(400000);
@@ -208,6 +292,9 @@ void board_loop(uint32_t now_ms) {
     }
     sei();
   }
+#endif
+#if defined(NPULSE_ISR_PROBE)  // debug build: PB4 (pin 10) toggles once per main-loop iteration
+  PINB = (1 << PB4);
 #endif
   g_app.poll(now_ms);
 #if defined(NPULSE_I2C_STRESS)  // test build: keep the I2C bus busy all the time

@@ -45,6 +45,10 @@
 #define NPULSE_BARRIER() __atomic_signal_fence(__ATOMIC_SEQ_CST)
 #endif
 
+#if defined(__AVR__)
+extern "C" void __vector_17(void);  // TIMER1_COMPA_vect (board.cpp): its assembly reads the ring
+#endif
+
 namespace npulse {
 
 constexpr uint32_t kTicksPerUs = 2;
@@ -55,7 +59,7 @@ constexpr uint32_t kIdleStepTicks = 0x8000;  // idle wake-up period (16.4 ms)
 constexpr uint32_t kBusyWakeTicks = 200;
 // The compare fires this early and the interrupt waits for the exact tick (16 µs: longer than the
 // Arduino core's UART and Timer0 interrupts and Wire's TWI interrupt).
-constexpr uint32_t kEarlyTicks = 32;
+constexpr uint32_t kEarlyTicks = 26;
 // The next compare must be at least this far after the TCNT1 reading of the interrupt that arms it
 // (the interrupt writes OCR1A ~40 cycles = 5 ticks after that reading, with interrupts off): an entry
 // due sooner than kEarlyTicks + kMinLeadTicks after it is an underrun. 12 µs.
@@ -87,6 +91,10 @@ static_assert((kRingLen & (kRingLen - 1)) == 0 && kRingLen <= 128, "kRingLen: a 
 static_assert(kRefillBatch < kRingLen, "kRefillBatch < kRingLen");
 
 class Scheduler {
+#if defined(__AVR__)
+  friend void ::__vector_17(void);
+#endif
+
  public:
   void init();
   // Arm the first compare: `tcnt` is the timer's current count. Returns the OCR1A value.
