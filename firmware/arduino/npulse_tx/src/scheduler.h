@@ -80,8 +80,9 @@ constexpr uint32_t kMaxPeriodUs = 0x1FFFFFFFUL;  // cap of Transmission::min_per
 // UARTs at line rate; 64 entries = 3.2 ms of 50 µs events of runway).
 constexpr uint8_t kRingLen = 64;
 // The compare interrupt raises the refill once this many ring slots are free (its entry cost,
-// ~100 cycles, is then paid once per kRefillBatch or more events).
-constexpr uint8_t kRefillBatch = 8;
+// ~120 cycles, is then paid once per kRefillBatch or more events; the ring still holds 47 entries,
+// 2.3 ms of 50 µs events, when it is raised).
+constexpr uint8_t kRefillBatch = 16;
 // Ring entry port byte flag: a filler (bridges a long gap, rewrites the unchanged port; its lateness
 // is harmless and not an abort).
 constexpr uint8_t kFillerFlag = 0x80;
@@ -157,7 +158,7 @@ class Scheduler {
   uint8_t ring_fill() const { return (uint8_t)(q_tail_ - q_head_); }  // entries queued, not yet armed
   uint32_t tx_started() const { return tx_started_; }
   // port writes from the ring so far (events, and fillers of long gaps)
-  uint32_t events() const { return pushed_ - ring_fill() - (armed_ring_ ? 1 : 0); }
+  uint16_t events() const { return (uint16_t)(pushed_ - ring_fill() - (armed_ring_ ? 1 : 0)); }  // mod 2^16
   uint32_t late_events() const { return late_; }          // underruns (each also aborted)
   uint16_t late_aborts() const { return late_aborts_; }  // transmissions aborted: late write or underrun
   uint32_t tx_start_tick() const { return base_; }  // of the latest started transmission
@@ -186,7 +187,7 @@ class Scheduler {
   uint8_t q_port_[kRingLen];   // port byte after it (| kFillerFlag: a filler)
   volatile uint8_t q_head_, q_tail_;
   // refill-side state
-  uint32_t pushed_;     // entries pushed, less those an abort flushed
+  uint16_t pushed_;     // entries pushed, less those an abort flushed (mod 2^16)
   uint32_t tail_tick_;  // tick of the last entry pushed (fillers bridge from it)
   uint8_t tail_port_;   // port after it
   Transmission buf_[2];

@@ -278,7 +278,7 @@ void TxEdgeGen::symbol_end(uint8_t l) {
     gap = fixed_ ? 0 : b_g_;
   } else {  // copy end e (SPEC Sect. 4 rule 1); the next copy at e + G (rule 2)
     if (++copy_[l] >= r_) {
-      const uint32_t e = (now_g_ + to_end) * grid_;
+      const uint32_t e = t_next_ + (uint32_t)to_end * grid_;
       if (e > end_) end_ = e;
       rem_[l] = kIdle;
       return;

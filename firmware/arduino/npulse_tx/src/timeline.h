@@ -147,7 +147,7 @@ class TxEdgeGen {
   uint8_t high_;  // LEDs that are on now (their next edge is a falling one)
   uint8_t port_, port_next_, toggle_;  // toggle_: the LEDs that switch at the next event
   bool done_;
-  uint32_t now_g_, t_next_, end_;
+  uint32_t now_g_, t_next_, end_;  // now_g_: grid index of t_next_ (kept for the fixed scheme only)
 };
 
 // ---- TxEdgeGen's per-event path, inline (issue 14): compiled into the refill interrupt with the
@@ -211,7 +211,7 @@ inline __attribute__((always_inline)) void TxEdgeGen::next_event() {
     if (!r3) toggle |= 8;
   }
   toggle_ = toggle;
-  now_g_ += m;
+  if (fixed_) now_g_ += m;  // the grid index: the fixed scheme's frames only
   t_next_ += m == 1 ? (uint32_t)grid_ : (uint32_t)m * grid_;
   port_next_ = (uint8_t)(port_ ^ toggle);
 }
