@@ -81,13 +81,13 @@ SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 
 # The firmware's SET_TIMING rule (SPEC.md Sect. 6; firmware src/timeline.h link_params_valid, issue 14):
 # t_p and t_on in whole µs (the wire's unit; the firmware's timer ticks every 0.5 µs), and the edge
-# grid gcd(t_on, t_p - t_on) >= 100 µs. B, G, G_T are whole t_p, so every edge time of a transmission
+# grid gcd(t_on, t_p - t_on) >= 50 µs. B, G, G_T are whole t_p, so every edge time of a transmission
 # is a multiple of that grid and two distinct edges, on any LEDs, are at least one grid apart; the
-# firmware spends up to ~1,200 cycles per LED event (edge generator ~400-700 + refill ~300 + compare
-# interrupt ~180 + its early spin up to 256, measured in simavr) and the UART interrupts ~80 more at
-# full line rate: 1,600 cycles = 100 µs at 16 MHz keeps up with both UARTs busy (t_p 200 and 250 µs
-# checked), 50 µs (t_p = 100 µs) does not. Its edge generator counts each LED's next edge in 16 bits
-# of the grid, so (t_off + G) / grid must stay below 65535.
+# firmware precomputes its port writes into a ring and spends ~600-700 cycles per LED event (compare
+# interrupt ~230, edge generator ~280-400, UART interrupts ~80 at full line rate, measured in simavr):
+# 800 cycles = 50 µs at 16 MHz keeps every edge within 0.4 µs at t_p = 100 µs with both UARTs busy,
+# a 40 µs grid would leave the main loop next to nothing. Its edge generator counts each LED's next
+# edge in 16 bits of the grid, so (t_off + G) / grid must stay below 65535.
 FIRMWARE_TIME_QUANTUM_US = 1
 FIRMWARE_MIN_EDGE_GAP_US = 50
 FIRMWARE_MAX_GRID_COUNT = 0xFFFF

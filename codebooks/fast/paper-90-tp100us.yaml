@@ -1,6 +1,6 @@
 # The paper's 90-symbol codebook (codebooks/paper-90.yaml: same symbols, same pulse counts, same
-# order) on a fast link: t_p = 100 us, ON = t_p / 2 (simulation/host only: the firmware needs
-# a 100 us edge grid, SPEC.md Sect. 6; its fastest shipped one is paper-90-tp250us.yaml), and every gap in units of t_p as the paper
+# order) on a fast link: t_p = 100 us, ON = t_p / 2 (the firmware runs it: a 50 us edge grid, its
+# limit, SPEC.md Sect. 6; tests/firmware/test_firmware_fast_link.py), and every gap in units of t_p as the paper
 # (B = 5 t_p, G = 15 t_p, G_T = 50 t_p), so one symbol and one message take 0.05x the
 # paper's time. Generated: protocol/generated/ (`make generate`); firmware: send the link with
 # SET_TIMING (1 us resolution, protocol/SPEC.md Sect. 6). Keep in step with paper-90.yaml.

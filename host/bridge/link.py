@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from npulse.protocol.codebook import Codebook
-from npulse.protocol.hostlink import Cmd, FrameReader, Result, SCHEME_CODES, encode_frame
+from npulse.protocol.hostlink import Cmd, FrameReader, Result, SCHEME_CODES, encode_frame, firmware_timing_problem
 
 from .errors import LinkError
 
@@ -62,6 +62,17 @@ class Delivery:
     command: Command
     result: int | str
     time: float
+
+
+def _timing_reason(c: Command, result) -> str:
+    """For a SET_TIMING the firmware answered BAD_VALUE: why, by the firmware's rule
+    (``firmware_timing_problem``: its edge grid and 16-bit countdown), as ``": reason"``; else ``""``."""
+    if c.kind != Cmd.SET_TIMING or result != Result.BAD_VALUE:
+        return ""
+    f = c.fields
+    why = firmware_timing_problem(f["pulse_period_us"], f["pulse_on_us"], f.get("symbol_off_periods"),
+                                  f.get("message_gap_periods"))
+    return f": {why}" if why else ""
 
 
 def open_serial(url: str, baud: int = 115200):
@@ -314,7 +325,7 @@ class LinkSender:
             self.nak_results[result] += 1
             if self.on_warning:
                 name = Result(result).name if result in Result._value2member_map_ else str(result)
-                self.on_warning(f"transmitter rejected {c.kind.name} ({c.label}): {name}")
+                self.on_warning(f"transmitter rejected {c.kind.name} ({c.label}): {name}{_timing_reason(c, result)}")
             self._finish(c, result, now)
 
     def _send(self, c: Command, now: float, resend: bool = False) -> None:

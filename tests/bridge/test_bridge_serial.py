@@ -270,3 +270,32 @@ def test_settle_delays_the_first_frame_after_open():
     assert tx.stats["opens"] == 1 and port.written == b""
     _pump_for(tx, clock, 0.5)
     assert tx.idle and len(s.accepted) == 1
+
+
+def test_client_refused_set_timing_names_the_firmware_rule(tmp_path):
+    """Issue 14: the firmware answers a SET_TIMING outside its rule (an edge grid under 50 µs) only
+    with BAD_VALUE; the bridge's warning names the reason (firmware_timing_problem)."""
+    from npulse.host.bridge import standin
+    from npulse.protocol.codebook import load_codebook
+    from npulse.protocol.hostlink import firmware_timing_problem
+    from _bridgehelpers import ROOT
+
+    text = (ROOT / "codebooks" / "fast" / "paper-90-tp100us.yaml").read_text()
+    text = text.replace("pulse_period_us: 100", "pulse_period_us: 80").replace("pulse_on_us: 50", "pulse_on_us: 40")
+    (tmp_path / "tp80.yaml").write_text(text.replace("name: paper-90-tp100us", "name: test-tp80us"))
+    cb = load_codebook(tmp_path / "tp80.yaml")
+
+    class FirmwareRule(StandIn):  # the firmware's SET_TIMING rule (the stand-in accepts any valid link)
+        def _execute(self, cmd, seq, body, now):
+            if cmd == Cmd.SET_TIMING and firmware_timing_problem(body["pulse_period_us"], body["pulse_on_us"]):
+                raise standin._BadValue("edge grid")
+            return super()._execute(cmd, seq, body, now)
+
+    clock = FakeClock()
+    warnings = []
+    tx = LinkSender("loop", cb, open_port=lambda url, baud: LoopbackPort(FirmwareRule(cb, clock=clock)), clock=clock,
+                    ack_timeout_s=0.5, set_timing=True, on_warning=warnings.append)
+    _pump_for(tx, clock, 2)
+    assert tx.nak_results[Result.BAD_VALUE] == 1, tx.summary()
+    w = [w for w in warnings if "SET_TIMING" in w]
+    assert w and "BAD_VALUE: edge grid gcd(t_on, t_p - t_on) = 40 us < 50 us" in w[0], warnings

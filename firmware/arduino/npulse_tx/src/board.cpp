@@ -56,9 +56,11 @@ volatile uint16_t npulse_slow_tcnt = 0; // TCNT1 right after that compare's port
 static_assert(NPULSE_PRE_TICKS + 4 <= npulse::kEarlyTicks, "the early path must fit kEarlyTicks");
 #if defined(NPULSE_ISR_PROBE)  // debug build: PB7 (pin 13) high during the fast part, PB6 (12) refill
 #define NPULSE_PROBE_FAST_ON "sbi %[portb], 7\n\t"
+#define NPULSE_PROBE_FILL "out %[portc], r25\n\t"  // PORTC = the ring's fill after taking an entry
 #define NPULSE_PROBE_FAST_OFF "cbi %[portb], 7\n\t"
 #else
 #define NPULSE_PROBE_FAST_ON
+#define NPULSE_PROBE_FILL
 #define NPULSE_PROBE_FAST_OFF
 #endif
 
@@ -168,6 +170,7 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       // the refill raise: ring fill <= kRingCap - kRefillBatch, no refill running, not raised yet
       "lds r25, %[tail]\n\t"
       "sub r25, r24\n\t"
+      NPULSE_PROBE_FILL
       "cpi r25, %[fill1]\n\t"
       "brsh 29f\n\t"
       "lds r25, npulse_refilling\n\t"
@@ -198,7 +201,7 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       "pop r21\n\t"
       NPULSE_PROBE_FAST_OFF
       "pop r20\n\t"
-      "ret\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)), [portb] "I"(_SFR_IO_ADDR(PORTB)),
+      "ret\n\t" ::[port] "I"(_SFR_IO_ADDR(PORTA)), [portb] "I"(_SFR_IO_ADDR(PORTB)), [portc] "I"(_SFR_IO_ADDR(PORTC)),
       [tcntl] "i"(_SFR_MEM_ADDR(TCNT1L)), [tcnth] "i"(_SFR_MEM_ADDR(TCNT1H)),
       [ocr1al] "i"(_SFR_MEM_ADDR(OCR1AL)), [ocr1ah] "i"(_SFR_MEM_ADDR(OCR1AH)),
       [ocr1bl] "i"(_SFR_MEM_ADDR(OCR1BL)), [ocr1bh] "i"(_SFR_MEM_ADDR(OCR1BH)),
@@ -261,6 +264,7 @@ void board_setup() {
   DDRA = 0xFF;  // PA0..PA3 LEDs; PA4..PA7 driven low (the ISR writes the whole port)
 #if defined(NPULSE_ISR_PROBE)
   DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5) | (1 << PB4);
+  DDRC = 0xFF;
 #endif
   g_sched.init();
   g_i2c.begin(400000);

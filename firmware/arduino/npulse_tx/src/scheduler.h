@@ -57,8 +57,10 @@ constexpr uint32_t kStepTicks = 0x8000;
 constexpr uint32_t kIdleStepTicks = 0x8000;  // idle wake-up period (16.4 ms)
 // wake-up period while the ring is empty but a refill is starting a transmission (100 µs)
 constexpr uint32_t kBusyWakeTicks = 200;
-// The compare fires this early and the interrupt waits for the exact tick (16 µs: longer than the
-// Arduino core's UART and Timer0 interrupts and Wire's TWI interrupt).
+// The compare fires this early and the interrupt waits for the exact tick (13 µs: longer than the
+// Arduino core's UART and Timer0 interrupts and Wire's TWI interrupt, and than the compare's fast
+// part, which board.cpp runs inside this wait: NPULSE_PRE_TICKS). Was 16 µs (issue 14: the wait is
+// most of the compare's cost, ~230 cycles per port write).
 constexpr uint32_t kEarlyTicks = 26;
 // The next compare must be at least this far after the TCNT1 reading of the interrupt that arms it
 // (the interrupt writes OCR1A ~40 cycles = 5 ticks after that reading, with interrupts off): an entry
@@ -75,9 +77,11 @@ constexpr int16_t kLateWriteTicks = 40;
 // (after any compare already armed, plus 1 ms).
 constexpr uint32_t kStartLeadTicks = kMaxStepTicks + 2000;
 constexpr uint32_t kMaxPeriodUs = 0x1FFFFFFFUL;  // cap of Transmission::min_period_us (536 s)
-// Ring of precomputed port writes (power of two, <= 128). Depth: see firmware/README.md "How the
-// edges are made exact" (measured: the producer keeps the ring near full at t_p = 100 µs with both
-// UARTs at line rate; 64 entries = 3.2 ms of 50 µs events of runway).
+// Ring of precomputed port writes (power of two, <= 128; it holds kRingLen - 1). Measured in simavr
+// (NPULSE_ISR_PROBE build, PORTC = the fill): at t_p = 100 µs with both UARTs at line rate it never
+// fell below 44 entries (2.2 ms of 50 µs events); the refill interrupt preempts the main loop, so no
+// main-loop work (MAVLink frames, host frames, an IMU read) can starve it, only the interrupts'
+// total load. 64 entries: 320 bytes of RAM with their high halves.
 constexpr uint8_t kRingLen = 64;
 // The compare interrupt raises the refill once this many ring slots are free (its entry cost,
 // ~120 cycles, is then paid once per kRefillBatch or more events; the ring still holds 47 entries,

@@ -30,20 +30,23 @@ struct LinkParams {
 LinkParams default_link_params();
 // True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, every interval at
 // least kTimeQuantumUs (1 µs: SET_TIMING carries whole µs; Timer1 ticks every 0.5 µs), and the edge
-// grid gcd(t_on, t_off, B, G) (link_grid_us) at least kMinEdgeGapUs (100 µs): every edge time of a
+// grid gcd(t_on, t_off, B, G) (link_grid_us) at least kMinEdgeGapUs (50 µs): every edge time of a
 // transmission, on any LED, is a multiple of the grid (G_T > G separates transmissions), so two
 // distinct port events are at least one grid apart. That much the firmware needs per event (issue
-// 14, measured in simavr at 16 MHz with the NPULSE_ISR_PROBE build): TxEdgeGen::advance ~400-700
-// cycles (1-4 LEDs toggling), the rest of the refill ~300, the compare interrupt's short part ~180
-// plus its early spin (kEarlyTicks: up to 256), and the UART interrupts ~80 at full line rate:
-// ~1,200-1,500 of the 1,600 cycles of 100 µs. t_p = 200 and 250 µs (grids 100 and 125 µs) keep every
-// edge within 0.25 µs with both UARTs at line rate (tests/firmware/test_firmware_fast_link.py);
-// t_p = 100 µs (a 50 µs grid, 800 cycles) runs dry after a few events even with idle UARTs.
+// 14, measured in simavr at 16 MHz with the NPULSE_ISR_PROBE build, t_p = 100 µs, both UARTs at line
+// rate): the compare interrupt ~230 cycles (its early wait kEarlyTicks = 208, its fast part, up to
+// ~155, runs inside that wait), the edge generator and ring push ~280-400 in the refill interrupt,
+// the UART interrupts ~80: ~600-700 of the 800 cycles of 50 µs; the ring of precomputed writes
+// (src/scheduler.h) never fell below 44 of its 63 entries. Every edge within 0.375 µs of the Python
+// timeline at t_p 100, 200, 250, 500 and 1000 µs (tests/firmware/test_firmware_fast_link.py); the
+// main loop gets the rest (MAVLink's receive ring overran once or twice per 150 ms of back-to-back
+// t_p = 100 µs transmissions with both UARTs at full line rate, counted in STATUS mav_overrun).
+// A 40 µs grid (t_p = 80 µs, 640 cycles) leaves the main loop next to nothing: refused.
 // TxEdgeGen counts 16 bits of the grid: (t_off + B), (t_off + G) and the fixed frame + G must stay
 // below 0xFFFF grids. paper-90: grid 1000 µs.
 bool link_params_valid(const LinkParams& p);
 constexpr uint32_t kTimeQuantumUs = 1;
-constexpr uint32_t kMinEdgeGapUs = 50;
+constexpr uint32_t kMinEdgeGapUs = 50;  // was 100 before the ring of precomputed writes (issue 14)
 // gcd(t_on, t_off, B, G): the grid of every edge time of a transmission (TxEdgeGen counts in it).
 uint32_t link_grid_us(const LinkParams& p);
 
@@ -113,9 +116,9 @@ class LedEdgeGen {
 
 // All LEDs of one transmission merged into one stream of port writes: coincident edges of different
 // LEDs give one event (SPEC Sect. 4 rule 4: LEDs run independently from the common start).
-// Fast path (issue 14: advance() runs in the timer interrupt's refill, once per port event, up to
-// 20,000 events/s at t_p = 100 µs): every edge time of a transmission is a multiple of the grid
-// gcd(t_on, t_off, B, G) (B, G whole t_p), so each LED keeps a 16-bit countdown in grid units to its
+// Fast path (issue 14: advance() runs in the refill interrupt, once per port event, up to 20,000
+// events/s at t_p = 100 µs, ~19,000/s sustained over a transmission): every edge time of a
+// transmission is a multiple of the grid gcd(t_on, t_off, B, G) (B, G whole t_p), so each LED keeps a 16-bit countdown in grid units to its
 // next edge; begin() resolves every LED's copy into pulse counts once (header, data symbols with
 // pulses, check symbol); advance() takes the smallest countdown, subtracts it from all and toggles
 // the LEDs that reach 0 (the same edges as LedEdgeGen, tests/firmware/native/test_timeline.cpp).
