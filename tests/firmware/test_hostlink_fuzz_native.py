@@ -1,7 +1,7 @@
 """SET_TIMING through the firmware's own host-link parser, natively (build/firmware-native/hostlink_replay:
 src/hostlink.cpp + src/app.cpp + src/timeline.cpp under ASan/UBSan), against the rule in
 npulse.protocol.hostlink (firmware_timing_problem) and SPEC.md Sect. 6, with hypothesis (issue 14:
-1 µs resolution, edge grid gcd(t_on, t_off) >= 100 µs, 16-bit countdowns; bad values answered
+1 µs resolution, edge grid gcd(t_on, t_off) >= 50 µs, 16-bit countdowns; bad values answered
 ACK result=2, never a crash)."""
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ def replay(frames: bytes) -> list[tuple[int, int]]:
     return [(f.seq, f.body["result"]) for f in got if f.type == Cmd.ACK]
 
 
-GRIDS = [1, 5, 10, 49, 50, 80, 99, 100, 101, 125, 150, 1000, 30000]
+GRIDS = [1, 5, 10, 40, 49, 50, 51, 80, 99, 100, 101, 125, 150, 1000, 30000]
 u8, u16 = st.integers(0, 255), st.integers(0, 65535)
-# structured: t_on, t_off as multiples of a grid near the 100 µs limit; plus raw random fields
+# structured: t_on, t_off as multiples of a grid near the 50 µs limit; plus raw random fields
 structured = st.builds(lambda grid, a, c, b, g, gt, r, on_ms: (grid * (a + c), grid * a, b, g, gt, r, on_ms),
                        st.sampled_from(GRIDS), st.integers(1, 400), st.integers(1, 400),
                        st.integers(1, 20), st.integers(1, 255), st.integers(1, 255), st.integers(0, 5),
@@ -79,11 +79,12 @@ def test_set_timing_matches_the_documented_rule(cases):
 
 def test_fast_codebooks_and_the_limit():
     """The rule on the shipped fast codebooks: t_p 250 µs (125 µs halves: finer than 10 µs) is accepted,
-    t_p 100 µs (50 µs grid) is not, and the firmware says the same."""
+    t_p 100 µs (50 µs grid, the limit since issue 14's ring of port writes) too, t_p 80 µs (40 µs) is
+    not, and the firmware says the same."""
     probes = {"tp250": (250, 125), "tp200": (200, 100), "tp100": (100, 50), "tp160": (160, 80),
-              "on1020": (2000, 1020), "tp2300": (2300, 1150), "tp2005": (2005, 1000)}
-    want = {"tp250": Result.OK, "tp200": Result.OK, "tp100": Result.BAD_VALUE, "tp160": Result.BAD_VALUE,
-            "on1020": Result.BAD_VALUE, "tp2300": Result.OK, "tp2005": Result.BAD_VALUE}
+              "tp80": (80, 40), "on1020": (2000, 1020), "tp2300": (2300, 1150), "tp2005": (2005, 1000)}
+    want = {"tp250": Result.OK, "tp200": Result.OK, "tp100": Result.OK, "tp160": Result.OK,
+            "tp80": Result.BAD_VALUE, "on1020": Result.BAD_VALUE, "tp2300": Result.OK, "tp2005": Result.BAD_VALUE}
     stream = b"".join(encode_frame(Cmd.SET_TIMING, i, pulse_period_us=tp, pulse_on_us=on, symbol_off_periods=5,
                                    message_gap_periods=15, transmission_gap_periods=50, redundancy=3,
                                    online_period_ms=3000) for i, (tp, on) in enumerate(probes.values()))
@@ -97,5 +98,6 @@ def test_fast_codebooks_and_the_limit():
                                         redundancy=3, online_period_ms=3000) for i, (g, gt, _) in enumerate(far)))
     assert [Result(r) for _, r in acks] == [w for _, _, w in far], acks
     assert "16-bit" in firmware_timing_problem(39000, 100, 5, 254, FRAME_PERIODS)
-    assert "grid" in firmware_timing_problem(100, 50) and "50 us" in firmware_timing_problem(100, 50)
+    assert firmware_timing_problem(100, 50) is None  # a 50 µs grid: the limit (issue 14)
+    assert "grid" in firmware_timing_problem(80, 40) and "40 us" in firmware_timing_problem(80, 40)
     assert math.gcd(125, 125) >= 100 and firmware_timing_problem(250, 125) is None

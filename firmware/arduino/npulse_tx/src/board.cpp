@@ -143,7 +143,8 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       "movw r30, r20\n\t"
       "sub r30, r22\n\t"
       "sbc r31, r23\n\t"
-      "sbiw r30, %[minahead]\n\t"  // e - tcnt - kMinAheadTicks
+      "subi r30, lo8(%[minahead])\n\t"  // e - tcnt - kMinAheadTicks
+      "sbci r31, hi8(%[minahead])\n\t"
       "cpi r30, lo8(%[range1])\n\t"
       "ldi r25, hi8(%[range1])\n\t"
       "cpc r31, r25\n\t"
@@ -211,7 +212,7 @@ ISR(TIMER1_COMPA_vect, ISR_NAKED) {
       [head] "i"(&g_sched.q_head_), [tail] "i"(&g_sched.q_tail_), [qtick] "i"(g_sched.q_tick_),
       [qport] "i"(g_sched.q_port_), [mask] "M"(npulse::kRingLen - 1),
       [portmask] "M"((uint8_t)~npulse::kFillerFlag), [early] "i"(npulse::kEarlyTicks),
-      [late1] "i"(npulse::kLateWriteTicks + 1), [minahead] "I"(npulse::kMinAheadTicks),
+      [late1] "i"(npulse::kLateWriteTicks + 1), [minahead] "i"(npulse::kMinAheadTicks),
       [range1] "i"(npulse::kStartLeadTicks - npulse::kMinAheadTicks + 1),
       [fill1] "M"(npulse::kRingLen - 1 - npulse::kRefillBatch + 1));
 }

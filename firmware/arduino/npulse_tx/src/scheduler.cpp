@@ -141,7 +141,7 @@ bool Scheduler::try_start(uint32_t now) {
   return true;
 }
 
-// on_compare_at saw a late write or an underrun: drop the rest of the transmission
+// compare_slow saw a late write or an underrun: drop the rest of the transmission
 void Scheduler::finish_abort() {
   pushed_ -= ring_fill();
   q_tail_ = q_head_;  // compare_slow consumes nothing while abort_ is set

@@ -5,13 +5,15 @@
 // generator TxEdgeGen) runs ahead into a ring of kRingLen precomputed port writes (the 16-bit tick
 // of the write and the PORTA byte after it); the consumer (the Timer1 compare interrupt) only
 // writes the byte, takes the next ring entry and arms its compare. For an LED event at tick E the
-// OCR1A compare fires kEarlyTicks before E; its interrupt
-//   1. (naked trampoline) waits until TCNT1's low byte reaches spin_lo() = E's low byte, then writes
-//      port_next() to PORTA: no other code runs before that write, and an interrupt that was running
-//      when the compare fired (UART RX, TWI, Timer0) delays the edge only by what exceeds kEarlyTicks;
-//   2. calls on_compare_at() (short, constant-time, 16-bit): consumes that entry, arms the next
-//      compare from the ring head, sets the next port value and spin target, and when the ring has
-//      room (wants_refill) raises the refill interrupt (board.cpp: Timer1 compare B, fired at once);
+// OCR1A compare fires kEarlyTicks before E; its interrupt (assembly, board.cpp)
+//   1. runs compare_fast() (16-bit, no calls): takes the next ring entry, arms its compare, sets the
+//      next port value and spin target, and when the ring has room raises the refill interrupt
+//      (Timer1 compare B, fired at once); what it cannot do (a wake-up, an empty ring, a late write
+//      or entry) it leaves to compare_slow(), which that interrupt runs first, interrupts off;
+//   2. waits until TCNT1's low byte reaches spin_lo() = E's low byte, then writes port_next() to
+//      PORTA. Step 1 runs inside that wait when the interrupt came early enough (the normal case),
+//      after the write otherwise (another interrupt held it off): an interrupt that was running when
+//      the compare fired (UART RX, TWI, Timer0) delays the edge only by what exceeds kEarlyTicks;
 //   3. the refill interrupt re-enables interrupts and calls refill(), which runs the edge
 //      generator until the ring is full. UART/I2C interrupts and further compares preempt it, and
 //      it preempts the main loop, so a long main-loop iteration (MAVLink frame, host frame, IMU read)
@@ -22,8 +24,8 @@
 // may wrap. Gaps longer than the 16-bit timer are bridged by filler entries (the producer inserts
 // one every kStepTicks: they rewrite the unchanged port value), and an empty ring by wake-ups.
 //
-// Underrun (the ring's head entry is due too soon to arm, because the producer fell behind) and a
-// late interrupt (a write more than kLateWriteTicks after its tick) both abort the transmission:
+// Underrun (the ring's head entry is due too soon to arm, or the ring ran dry in the middle of a
+// transmission, because the producer fell behind) and a late interrupt (a write more than kLateWriteTicks after its tick) both abort the transmission:
 // LEDs dark at once, the rest of it dropped, counted in late_aborts() (STATUS late_aborts); the
 // firmware never sends a shifted pulse train.
 #pragma once
@@ -62,10 +64,13 @@ constexpr uint32_t kBusyWakeTicks = 200;
 // part, which board.cpp runs inside this wait: NPULSE_PRE_TICKS). Was 16 µs (issue 14: the wait is
 // most of the compare's cost, ~230 cycles per port write).
 constexpr uint32_t kEarlyTicks = 26;
-// The next compare must be at least this far after the TCNT1 reading of the interrupt that arms it
-// (the interrupt writes OCR1A ~40 cycles = 5 ticks after that reading, with interrupts off): an entry
-// due sooner than kEarlyTicks + kMinLeadTicks after it is an underrun. 12 µs.
-constexpr uint32_t kMinLeadTicks = 24;
+// The next compare must be at least this far after the TCNT1 reading of the code that arms it: the
+// assembly fast part writes OCR1A ~40 cycles (5 ticks) after its reading, the slow part (compare B,
+// interrupts off) up to ~250 cycles (31 ticks) after its own; an entry due sooner than kEarlyTicks +
+// kMinLeadTicks after that reading is an underrun, and an abort's dark write comes this long after
+// it. 24 µs (24 ticks armed a late abort's dark write in the past: the LEDs froze for 32.8 ms,
+// tests/firmware/test_firmware_late_irq.py).
+constexpr uint32_t kMinLeadTicks = 48;
 // The ISR reads TCNT1 this many ticks after its port write, at most (about 3): an event that is
 // kMinEdgeGapUs after the previous one must still not look "missed" from that reading.
 constexpr uint32_t kReadLagTicks = 8;
