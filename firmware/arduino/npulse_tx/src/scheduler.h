@@ -84,9 +84,9 @@ constexpr uint32_t kStartLeadTicks = kMaxStepTicks + 2000;
 constexpr uint32_t kMaxPeriodUs = 0x1FFFFFFFUL;  // cap of Transmission::min_period_us (536 s)
 // Ring of precomputed port writes (power of two, <= 128; it holds kRingLen - 1). Measured in simavr
 // (NPULSE_ISR_PROBE build, PORTC = the fill): at t_p = 100 µs with both UARTs at line rate it never
-// fell below 44 entries (2.2 ms of 50 µs events); the refill interrupt preempts the main loop, so no
-// main-loop work (MAVLink frames, host frames, an IMU read) can starve it, only the interrupts'
-// total load. 64 entries: 320 bytes of RAM with their high halves.
+// fell below 33 entries while a transmission was generated (1.65 ms of 50 µs events); the refill
+// interrupt preempts the main loop, so no main-loop work (MAVLink frames, host frames, an IMU read)
+// can starve it, only the interrupts' total load. 64 entries: 320 bytes of RAM with their high halves.
 constexpr uint8_t kRingLen = 64;
 // The compare interrupt raises the refill once this many ring slots are free (its entry cost,
 // ~120 cycles, is then paid once per kRefillBatch or more events; the ring still holds 47 entries,

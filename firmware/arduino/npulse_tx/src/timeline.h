@@ -37,7 +37,7 @@ LinkParams default_link_params();
 // rate): the compare interrupt ~230 cycles (its early wait kEarlyTicks = 208, its fast part, up to
 // ~155, runs inside that wait), the edge generator and ring push ~280-400 in the refill interrupt,
 // the UART interrupts ~80: ~600-700 of the 800 cycles of 50 µs; the ring of precomputed writes
-// (src/scheduler.h) never fell below 44 of its 63 entries. Every edge within 0.375 µs of the Python
+// (src/scheduler.h) never fell below 33 of its 63 entries. Every edge within 0.375 µs of the Python
 // timeline at t_p 100, 200, 250, 500 and 1000 µs (tests/firmware/test_firmware_fast_link.py); the
 // main loop gets the rest (MAVLink's receive ring overran once or twice per 150 ms of back-to-back
 // t_p = 100 µs transmissions with both UARTs at full line rate, counted in STATUS mav_overrun).
