@@ -83,8 +83,8 @@ SCHEME_CODES = {"dynamic": 0, "fixed": 1, "ascii": 2}
 # t_p and t_on in whole µs (the wire's unit; the firmware's timer ticks every 0.5 µs), and the edge
 # grid gcd(t_on, t_p - t_on) >= 50 µs. B, G, G_T are whole t_p, so every edge time of a transmission
 # is a multiple of that grid and two distinct edges, on any LEDs, are at least one grid apart; the
-# firmware precomputes its port writes into a ring and spends ~600-700 cycles per LED event (compare
-# interrupt ~230, edge generator ~280-400, UART interrupts ~80 at full line rate, measured in simavr):
+# firmware precomputes its port writes into a ring and spends ~570-770 cycles per LED event (compare
+# interrupt ~230, edge generator ~255-450, UART interrupts ~80 at full line rate, measured in simavr):
 # 800 cycles = 50 µs at 16 MHz keeps every edge within 0.4 µs at t_p = 100 µs with both UARTs busy,
 # a 40 µs grid would leave the main loop next to nothing. Its edge generator counts each LED's next
 # edge in 16 bits of the grid, so (t_off + G) / grid must stay below 65535.

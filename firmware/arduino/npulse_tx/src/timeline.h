@@ -35,8 +35,8 @@ LinkParams default_link_params();
 // distinct port events are at least one grid apart. That much the firmware needs per event (issue
 // 14, measured in simavr at 16 MHz with the NPULSE_ISR_PROBE build, t_p = 100 µs, both UARTs at line
 // rate): the compare interrupt ~230 cycles (its early wait kEarlyTicks = 208, its fast part, up to
-// ~155, runs inside that wait), the edge generator and ring push ~280-400 in the refill interrupt,
-// the UART interrupts ~80: ~600-700 of the 800 cycles of 50 µs; the ring of precomputed writes
+// ~155, runs inside that wait), the edge generator and ring push ~255-450 in the refill interrupt,
+// the UART interrupts ~80: ~570-770 of the 800 cycles of 50 µs; the ring of precomputed writes
 // (src/scheduler.h) never fell below 33 of its 63 entries. Every edge within 0.375 µs of the Python
 // timeline at t_p 100, 200, 250, 500 and 1000 µs (tests/firmware/test_firmware_fast_link.py); the
 // main loop gets the rest (MAVLink's receive ring overran once or twice per 150 ms of back-to-back
