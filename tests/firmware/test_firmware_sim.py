@@ -115,9 +115,9 @@ def test_random_messages_edges_match_timeline(tmp_path_factory, txs):
 
 
 def test_isr_budget(tmp_path):
-    """Debug build (NPULSE_ISR_PROBE): PB7 is high during the compare ISR's short part, PB6 during
-    the preemptible refill. The short part must fit well inside the scheduler's minimum lead
-    (kMinLeadTicks = 50 µs = 800 cycles) and the LED edges must still match."""
+    """Debug build (NPULSE_ISR_PROBE): PB7 is high during the compare ISR's fast part (issue 14: it
+    runs inside the compare's 13 µs early wait, 208 cycles), PB6 during the preemptible refill. The
+    fast part must fit well inside that wait and the LED edges must still match."""
     fwsim.make("firmware", "FW_BUILD=build/firmware-probe", "FW_DEFINES=-DNPULSE_ISR_PROBE")
     records = fwsim.rec_scheme("dynamic")
     txs = [Transmission(tuple(names([(7 * k + 3 * i) % 30 for i in range(3)]) for k in range(P)))
@@ -140,7 +140,7 @@ def test_isr_budget(tmp_path):
 
     short, refill = spans(7), spans(6)
     assert len(short) > 100 and len(refill) > 50
-    assert max(short) < 300, f"short part of the compare ISR: up to {max(short)} cycles"
+    assert max(short) < 200, f"fast part of the compare ISR: up to {max(short)} cycles"
 
 
 def test_edges_exact_while_both_uarts_receive_at_line_rate(tmp_path):
