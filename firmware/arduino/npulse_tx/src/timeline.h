@@ -30,20 +30,23 @@ struct LinkParams {
 LinkParams default_link_params();
 // True when the parameters are usable by the scheduler: R >= 1, G > B, G_T > G, every interval at
 // least kTimeQuantumUs (1 µs: SET_TIMING carries whole µs; Timer1 ticks every 0.5 µs), and the edge
-// grid gcd(t_on, t_off, B, G) (link_grid_us) at least kMinEdgeGapUs (100 µs): every edge time of a
+// grid gcd(t_on, t_off, B, G) (link_grid_us) at least kMinEdgeGapUs (50 µs): every edge time of a
 // transmission, on any LED, is a multiple of the grid (G_T > G separates transmissions), so two
 // distinct port events are at least one grid apart. That much the firmware needs per event (issue
-// 14, measured in simavr at 16 MHz with the NPULSE_ISR_PROBE build): TxEdgeGen::advance ~400-700
-// cycles (1-4 LEDs toggling), the rest of the refill ~300, the compare interrupt's short part ~180
-// plus its early spin (kEarlyTicks: up to 256), and the UART interrupts ~80 at full line rate:
-// ~1,200-1,500 of the 1,600 cycles of 100 µs. t_p = 200 and 250 µs (grids 100 and 125 µs) keep every
-// edge within 0.25 µs with both UARTs at line rate (tests/firmware/test_firmware_fast_link.py);
-// t_p = 100 µs (a 50 µs grid, 800 cycles) runs dry after a few events even with idle UARTs.
+// 14, measured in simavr at 16 MHz with the NPULSE_ISR_PROBE build, t_p = 100 µs, both UARTs at line
+// rate): the compare interrupt ~230 cycles (its early wait kEarlyTicks = 208, its fast part, up to
+// ~155, runs inside that wait), the edge generator and ring push ~255-450 in the refill interrupt,
+// the UART interrupts ~80: ~570-770 of the 800 cycles of 50 µs; the ring of precomputed writes
+// (src/scheduler.h) never fell below 33 of its 63 entries. Every edge within 0.375 µs of the Python
+// timeline at t_p 100, 200, 250, 500 and 1000 µs (tests/firmware/test_firmware_fast_link.py); the
+// main loop gets the rest (MAVLink's receive ring overran once or twice per 150 ms of back-to-back
+// t_p = 100 µs transmissions with both UARTs at full line rate, counted in STATUS mav_overrun).
+// A 40 µs grid (t_p = 80 µs, 640 cycles) leaves the main loop next to nothing: refused.
 // TxEdgeGen counts 16 bits of the grid: (t_off + B), (t_off + G) and the fixed frame + G must stay
 // below 0xFFFF grids. paper-90: grid 1000 µs.
 bool link_params_valid(const LinkParams& p);
 constexpr uint32_t kTimeQuantumUs = 1;
-constexpr uint32_t kMinEdgeGapUs = 100;
+constexpr uint32_t kMinEdgeGapUs = 50;  // was 100 before the ring of precomputed writes (issue 14)
 // gcd(t_on, t_off, B, G): the grid of every edge time of a transmission (TxEdgeGen counts in it).
 uint32_t link_grid_us(const LinkParams& p);
 
@@ -113,9 +116,9 @@ class LedEdgeGen {
 
 // All LEDs of one transmission merged into one stream of port writes: coincident edges of different
 // LEDs give one event (SPEC Sect. 4 rule 4: LEDs run independently from the common start).
-// Fast path (issue 14: advance() runs in the timer interrupt's refill, once per port event, up to
-// 20,000 events/s at t_p = 100 µs): every edge time of a transmission is a multiple of the grid
-// gcd(t_on, t_off, B, G) (B, G whole t_p), so each LED keeps a 16-bit countdown in grid units to its
+// Fast path (issue 14: advance() runs in the refill interrupt, once per port event, up to 20,000
+// events/s at t_p = 100 µs, ~19,000/s sustained over a transmission): every edge time of a
+// transmission is a multiple of the grid gcd(t_on, t_off, B, G) (B, G whole t_p), so each LED keeps a 16-bit countdown in grid units to its
 // next edge; begin() resolves every LED's copy into pulse counts once (header, data symbols with
 // pulses, check symbol); advance() takes the smallest countdown, subtracts it from all and toggles
 // the LEDs that reach 0 (the same edges as LedEdgeGen, tests/firmware/native/test_timeline.cpp).
@@ -145,9 +148,87 @@ class TxEdgeGen {
   uint8_t r_;
   bool fixed_;
   uint8_t high_;  // LEDs that are on now (their next edge is a falling one)
-  uint8_t port_, port_next_, port_prev_;
+  uint8_t port_, port_next_, toggle_;  // toggle_: the LEDs that switch at the next event
   bool done_;
-  uint32_t now_g_, t_next_, end_;
+  uint32_t now_g_, t_next_, end_;  // now_g_: grid index of t_next_ (kept for the fixed scheme only)
 };
+
+// ---- TxEdgeGen's per-event path, inline (issue 14): compiled into the refill interrupt with the
+// scheduler's global object, so every member is a fixed address (no pointer arithmetic).
+
+// LED L's edge at now_g_ was just taken: its countdown to the next edge (kIdle: no edges left).
+// A template on the LED so that every member access has a constant offset (avr-gcc 5: half the
+// cycles of the indexed loop; the refill runs it once per LED edge).
+template <uint8_t L>
+inline __attribute__((always_inline)) void TxEdgeGen::step() {
+  constexpr uint8_t bit = (uint8_t)(1u << L);
+  if (!(high_ & bit)) {  // a rising edge: falling after t_on
+    high_ |= bit;
+    rem_[L] = on_g_;
+    return;
+  }
+  high_ &= (uint8_t)~bit;
+  if (--left_[L]) {  // next pulse of the symbol
+    rem_[L] = off_g_;
+    return;
+  }
+  symbol_end(L);
+}
+
+// The earliest countdown: the next event's time and the LEDs that toggle there. Unrolled over the
+// LEDs (constant offsets, the countdowns in registers; issue 14: once per port write).
+inline __attribute__((always_inline)) void TxEdgeGen::next_event() {
+  static_assert(kLeds >= 1 && kLeds <= 4, "TxEdgeGen handles 1 to 4 LEDs");
+  uint16_t r0 = rem_[0];
+  uint16_t r1 = kLeds > 1 ? rem_[kLeds > 1 ? 1 : 0] : kIdle;
+  uint16_t r2 = kLeds > 2 ? rem_[kLeds > 2 ? 2 : 0] : kIdle;
+  uint16_t r3 = kLeds > 3 ? rem_[kLeds > 3 ? 3 : 0] : kIdle;
+  uint16_t m = r0;
+  if (r1 < m) m = r1;
+  if (r2 < m) m = r2;
+  if (r3 < m) m = r3;
+  if (m == kIdle) {
+    done_ = true;
+    return;
+  }
+  uint8_t toggle = 0;
+  // an idle LED (kIdle) keeps its countdown: it is never the minimum while another LED has edges
+  if (r0 != kIdle) {
+    r0 = (uint16_t)(r0 - m);
+    rem_[0] = r0;
+    if (!r0) toggle |= 1;
+  }
+  if (kLeds > 1 && r1 != kIdle) {
+    r1 = (uint16_t)(r1 - m);
+    rem_[kLeds > 1 ? 1 : 0] = r1;
+    if (!r1) toggle |= 2;
+  }
+  if (kLeds > 2 && r2 != kIdle) {
+    r2 = (uint16_t)(r2 - m);
+    rem_[kLeds > 2 ? 2 : 0] = r2;
+    if (!r2) toggle |= 4;
+  }
+  if (kLeds > 3 && r3 != kIdle) {
+    r3 = (uint16_t)(r3 - m);
+    rem_[kLeds > 3 ? 3 : 0] = r3;
+    if (!r3) toggle |= 8;
+  }
+  toggle_ = toggle;
+  if (fixed_) now_g_ += m;  // the grid index: the fixed scheme's frames only
+  t_next_ += m == 1 ? (uint32_t)grid_ : (uint32_t)m * grid_;
+  port_next_ = (uint8_t)(port_ ^ toggle);
+}
+
+inline __attribute__((always_inline)) void TxEdgeGen::advance() {
+  if (done_) return;
+  port_ = port_next_;
+  const uint8_t t = toggle_;  // the LEDs that toggle at now_g_ (countdown 0)
+  static_assert(kLeds <= 4, "TxEdgeGen::advance steps at most 4 LEDs");
+  if (t & 1) step<0>();
+  if (kLeds > 1 && (t & 2)) step<(kLeds > 1 ? 1 : 0)>();
+  if (kLeds > 2 && (t & 4)) step<(kLeds > 2 ? 2 : 0)>();
+  if (kLeds > 3 && (t & 8)) step<(kLeds > 3 ? 3 : 0)>();
+  next_event();
+}
 
 }  // namespace npulse
