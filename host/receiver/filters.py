@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from .prefetch import prefetch
+from .sweeps import aligned_rows, sweep_event, W_BASE, W_HOLD_MAX_US, W_REPEATS, W_SWEEP_US
 
 NEVER = np.int32(-(2**31) + 1)
 REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int32 never overflows
@@ -26,11 +27,13 @@ REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int3
 class PixelState:
     """Per pixel one row of 4 int32: last OFF, last ON, last event kept for decoding (µs, relative
     to ``base``), and the event count of the current hot-pixel period. 16 bytes per pixel keep a
-    pixel's state in one cache line and the whole sensor's in ~15 MB."""
+    pixel's state in one cache line and the whole sensor's in ~15 MB. ``ncol`` = 8: 4 more int32
+    per pixel for the sweep rule (``sweeps.SweepMask(..., rows=state.rows)``), in the same 32-byte row
+    (rows start on a 64-byte boundary: a row never straddles two cache lines)."""
 
-    def __init__(self, width: int, height: int):
+    def __init__(self, width: int, height: int, ncol: int = 4):
         self.width, self.height = width, height
-        self.rows = np.zeros((width * height, 4), dtype=np.int32)
+        self.rows = aligned_rows(width * height, ncol)
         self.rows[:, :3] = NEVER
         self.base: int | None = None
 
@@ -89,7 +92,8 @@ def _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour) 
 
 
 @njit(cache=True, nogil=True)
-def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_raw, keep_det):
+def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_raw, keep_det, wprm,
+                 keep_edge):
     """Filter the events of pixel rows ``y0 <= y < y1`` (one band of the sensor; the whole sensor
     when ``y0 == 0`` and ``y1 == height``) in stream order; returns the count of events outside
     the sensor that this band answers for (x off the sensor in its rows; y off the sensor when it
@@ -100,8 +104,18 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     by the same per-pixel rule as their own band does, so the neighbour test reads exactly what
     it would in one pass over the whole sensor: bands can run at once, on threads (nogil), and
     give the same result. ``flat``: ``rows`` as 1-D (for the prefetch); ``hot``: the hot-pixel
-    mask as bits (``HotPixelCensus.bits``: 115 kB for 1280 x 720, it stays in the cache)."""
+    mask as bits (``HotPixelCensus.bits``: 115 kB for 1280 x 720, it stays in the cache).
+
+    ``wprm`` (``sweeps.SweepMask.prepare``; empty: no sweep rule): each event kept for decoding
+    also goes through the sweep rule on its pixel's row (``sweeps.sweep_event``: ``rows`` then has
+    ``sweeps.NCOL`` columns), and ``keep_edge`` is ``keep_raw`` less the events on swept pixels."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
+    ncol = rows.shape[1]
+    sweep = wprm.size > 0
+    sbase = wprm[W_BASE] if sweep else 0
+    sweep_us = wprm[W_SWEEP_US] if sweep else 0
+    hold_max_us = wprm[W_HOLD_MAX_US] if sweep else 0
+    repeats = sweep and wprm[W_REPEATS] != 0
     refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
     highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
     lo, hi = y0 - 1, y1  # the halo rows (may lie outside the sensor: then no event has them)
@@ -113,13 +127,15 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
             xj = np.int64(x[j])
             yj = np.int64(y[j])
             if xj < width and lo <= yj <= hi and yj < height:
-                prefetch(flat, (yj * width + xj) * 4)
+                prefetch(flat, (yj * width + xj) * ncol)
         xi = np.int64(x[i])
         yi = np.int64(y[i])
         if xi >= width or yi >= height:
             if (y0 <= yi < y1) or (yi >= height and y1 == height):
                 keep_raw[i] = False
                 keep_det[i] = False
+                if sweep:
+                    keep_edge[i] = False
                 outside += 1
             continue
         if yi < lo or yi > hi:
@@ -140,8 +156,13 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
             rows[k, pi] = ti
             keep_raw[i] = False
             keep_det[i] = False
+            if sweep:
+                keep_edge[i] = False
             continue
         keep_raw[i] = True
+        if sweep:  # before the pixel's last kept event becomes this one
+            keep_edge[i] = not sweep_event(rows, k, np.int64(t[i] - sbase), pi, np.int64(ti) - rows[k, 2], sweep_us,
+                                           hold_max_us, repeats)
         since = ti - rows[k, 1 - pi]
         fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
         rows[k, pi] = ti
@@ -154,6 +175,7 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
 
 
 _NO_HALO = np.zeros((1, 4), dtype=np.int32)
+_NO_SWEEP = np.zeros(0, dtype=np.int64)
 
 
 def band_edges(y: np.ndarray, height: int, bands: int) -> list[int]:
@@ -179,30 +201,44 @@ def filter_events(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus",
 
     ``bands`` > 1 with ``pool`` (a ``concurrent.futures`` executor): the sensor is cut into that
     many bands of pixel rows, filtered at once (``_filter_band``); the result is the same."""
+    keep_raw, keep_det, _, outside = filter_and_sweep(ev, state, cfg, hot, pool, bands, prm)
+    return keep_raw, keep_det, outside
+
+
+def filter_and_sweep(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus", pool=None, bands: int = 1,
+                     prm: np.ndarray | None = None, sweep=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """``filter_events`` and, with ``sweep`` (a ``sweeps.SweepMask`` on ``state.rows``), the sweep
+    rule in the same pass: (keep for decoding, keep for detection, keep for edges: those kept for
+    decoding less the events on swept pixels (without ``sweep``: keep for decoding), outside)."""
     n = ev.size
     keep_raw = np.empty(n, dtype=np.bool_)
     keep_det = np.empty(n, dtype=np.bool_)
+    keep_edge = np.empty(n, dtype=np.bool_) if sweep is not None else keep_raw
     outside = 0
     if n:
         if prm is None:
             prm = filter_params(cfg, state.width, state.height)
         state.rebase(int(ev["t"][0]))
+        wprm = sweep.prepare(int(ev["t"][0]), int(ev["t"][-1])) if sweep is not None else _NO_SWEEP
         x, y, t, p = ev["x"], ev["y"], ev["t"], ev["p"]
         rows, W, H = state.rows, state.width, state.height
         flat = rows.reshape(-1)
         if bands <= 1 or pool is None:
             outside = _filter_band(x, y, t, p, state.base, prm, hot.bits, rows, flat, 0, H, _NO_HALO, _NO_HALO,
-                                   keep_raw, keep_det)
+                                   keep_raw, keep_det, wprm, keep_edge)
         else:
             edges = band_edges(y, H, bands)
             jobs = []
             for y0, y1 in zip(edges[:-1], edges[1:]):
                 lo = rows[(y0 - 1) * W:y0 * W].copy() if y0 > 0 else _NO_HALO
                 hi = rows[y1 * W:(y1 + 1) * W].copy() if y1 < H else _NO_HALO
-                jobs.append((x, y, t, p, state.base, prm, hot.bits, rows, flat, y0, y1, lo, hi, keep_raw, keep_det))
+                jobs.append((x, y, t, p, state.base, prm, hot.bits, rows, flat, y0, y1, lo, hi, keep_raw, keep_det,
+                             wprm, keep_edge))
             futures = [pool.submit(_filter_band, *job) for job in jobs[1:]]
             outside = _filter_band(*jobs[0]) + sum(f.result() for f in futures)
-    return keep_raw, keep_det, int(outside)
+        if sweep is not None:
+            sweep.swept_events += int(np.count_nonzero(keep_raw)) - int(np.count_nonzero(keep_edge))
+    return keep_raw, keep_det, keep_edge, int(outside)
 
 
 class HotPixelCensus:
@@ -263,14 +299,20 @@ class FilterStage:
     """Stage 1 of the pipeline: per step, the hot-pixel census, the filters, and the optional
     random downsampling (by ``beta``, seeded by (seed, step index)) of what detection sees.
 
-    ``run(ev, k, t_start) -> (keep_raw, det, outside)``: the mask of events kept for decoding,
-    the events for detection, and the count of events outside the sensor."""
+    ``run(ev, k, t_start) -> (keep_raw, det, outside, keep_edges)``: the mask of events kept for
+    decoding, the events for detection, the count of events outside the sensor, and the mask of
+    events for the edges: those kept for decoding less the events on swept pixels when ``sweep``
+    (``(sweep_us, hold_max_us, repeats)``, ``sweeps.SweepMask``) is given (its rule runs in the
+    filter's pass, on the filter's pixel rows: ``self.sweep``), else the mask kept for decoding."""
 
     BAND_MIN_EVENTS = 4096  # a step with fewer events is filtered in one band (threads cost more than they save)
 
-    def __init__(self, cfg, width: int, height: int, workers: int = 1, pool=None):
+    def __init__(self, cfg, width: int, height: int, workers: int = 1, pool=None, sweep: tuple | None = None):
+        from .sweeps import NCOL, SweepMask
+
         self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
-        self.pixels = PixelState(width, height)
+        self.pixels = PixelState(width, height, NCOL if sweep is not None else 4)
+        self.sweep = SweepMask(width, height, *sweep, rows=self.pixels.rows) if sweep is not None else None
         self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
         self.prm = filter_params(cfg, width, height)
         self.workers, self.pool = workers, pool  # bands of the sensor filtered at once (same result)
@@ -278,10 +320,11 @@ class FilterStage:
     def run(self, ev: np.ndarray, k: int, t_start: int):
         self.hot.tick(t_start)
         bands = self.workers if ev.size >= self.BAND_MIN_EVENTS else 1
-        keep_raw, keep_det, outside = filter_events(ev, self.pixels, self.cfg, self.hot, self.pool, bands, self.prm)
+        keep_raw, keep_det, keep_edge, outside = filter_and_sweep(ev, self.pixels, self.cfg, self.hot, self.pool, bands,
+                                                                  self.prm, self.sweep)
         det = ev[keep_det]
         cfg = self.cfg
         if cfg.beta > 1.0 and det.size:
             rng = np.random.default_rng([cfg.seed, k])
             det = det[rng.random(det.size) < 1.0 / cfg.beta]
-        return keep_raw, det, outside
+        return keep_raw, det, outside, keep_edge

@@ -36,7 +36,6 @@ from .filters import FilterStage
 from .message import Message
 from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, PulseParams, PulseStage
 from .stream_decode import StreamDecoder
-from .sweeps import SweepMask
 from .track import Track, Tracker
 from .vote import VoteStage
 
@@ -100,11 +99,13 @@ class Receiver:
             self.detect = DetectStage(cfg.detect, W, H, res.n_hist)
         except DetectorError as exc:
             raise ReceiverError(str(exc)) from None
-        self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool)
         L = res.link  # swept pixels (host/receiver/sweeps.py): their events make no edges
-        # repeats only where the bright level lasts t_on (sweeps.py: not the ASCII baseline's long levels)
-        self.sweeps = (SweepMask(W, H, res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2),
-                                 cfg.sweep_repeats and cfg.scheme != "ascii") if cfg.sweep_rule else None)
+        # repeats only where the bright level lasts t_on (sweeps.py: not the ASCII baseline's long levels);
+        # the rule runs in the filter's pass, on the filter's pixel rows (one cache miss per event)
+        sweep = ((res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2), cfg.sweep_repeats and cfg.scheme != "ascii")
+                 if cfg.sweep_rule else None)
+        self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool, sweep)
+        self.sweeps = self.filter.sweep  # a sweeps.SweepMask (None: no sweep rule)
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
@@ -302,9 +303,10 @@ class Receiver:
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def _filter(self, ev: np.ndarray, k: int):
-        """The filter stage of step ``k``: (keep_raw, det, outside, hot pixels masked so far)."""
-        keep_raw, det, outside = self.filter.run(ev, k, k * self.cfg.step_us)
-        return keep_raw, det, outside, self.filter.hot.masked_total
+        """The filter stage of step ``k`` (and the sweep rule): (keep_raw, det, outside, hot pixels
+        masked so far, keep_edges)."""
+        keep_raw, det, outside, keep_edges = self.filter.run(ev, k, k * self.cfg.step_us)
+        return keep_raw, det, outside, self.filter.hot.masked_total, keep_edges
 
     def _filter_ahead(self) -> None:
         """Start the filter of the next step with events on the filter thread (``workers`` > 1),
@@ -332,14 +334,15 @@ class Receiver:
             t0 = time.perf_counter()
         # filter (gone ahead on the filter thread when workers > 1)
         if self._ahead is None:
-            keep_raw, det, outside, hot = self._filter(ev, k)
+            keep_raw, det, outside, hot, keep_edges = self._filter(ev, k)
         elif self._ahead[0] == k:
-            keep_raw, det, outside, hot = self._ahead[1].result()
+            keep_raw, det, outside, hot, keep_edges = self._ahead[1].result()
             self._ahead = None
         else:  # an empty step before the one filtered ahead
             if ev.size:
                 raise ReceiverError(f"step {k} has events but the filter went ahead to step {self._ahead[0]}")
             keep_raw, det, outside, hot = np.zeros(0, dtype=bool), ev, 0, self.stats["hot_pixels"]
+            keep_edges = keep_raw
         self._filter_ahead()
         self.stats["hot_pixels"] = hot
         if outside:
@@ -380,7 +383,6 @@ class Receiver:
         # the pulse stage's ranks: a track that has carried an ok message, then a locked one (_paint)
         locked = {tr.id: 2 if self.tracker.proven(tr) else int(self.tracker.locked(tr, mid)) for tr in tracks}
         born = [tr for tr in tracks if tr.born_us == mid or tr.reacquired_us == mid]
-        keep_edges = keep_raw if self.sweeps is None else keep_raw & ~self.sweeps.run(ev, keep_raw)
         rows, times, levels = self.pulses.run(ev, keep_edges, tracks, born, locked, mid)
         if prof is not None:
             t4 = time.perf_counter()

@@ -30,6 +30,15 @@ comes back at the blade-pass rate. So, per pixel:
 The mask is per pixel, not per blob: a LED one pixel from a blade keeps its own pixels, while the
 blade's pixels — also those inside the LED's disc — stop making edges. State is carried across
 calls (chunking does not change it).
+
+Where the state lives: in the receiver, the rule runs inside the filter kernel
+(``filters.filter_events(..., sweep=mask)``) on the same per-pixel row as the filter's state
+(``filters.PixelState`` with ``NCOL`` columns: the filter's 4, then this rule's 4), so each event
+reads one 32-byte row, one cache miss, where two tables cost two (bench-dense: the rule's own pass
+over a 29 MB table was half the receiver's time). The time of the pixel's last kept event is the
+filter's (column 2, in the filter's time base: the rule needs only its distance to the event).
+``SweepMask.run`` applies the same rule (``sweep_event``) on a table of its own, for tests and
+comparisons.
 """
 
 from __future__ import annotations
@@ -44,19 +53,55 @@ NEVER = -(2**30)  # int32 state: "no such event yet"
 # beyond every interval the rule compares (sweep_us, hold_max_us), so no comparison changes
 FLOOR = -(2**28)
 REBASE_AFTER = 2**28  # µs (~4.5 min): the base moves up when a call's events reach this far past it
-# state columns per pixel (int32, 8 = 32 bytes, aligned: one cache line per event): polarity of the
-# last run (-1 none), time of the last polarity change, time of the last sweep, interval between the
-# last two sweeps (0: one sweep so far), time of the pixel's last event, the last repeat (2 x its
-# time + its polarity); two spare
-C_POL, C_CHANGE, C_SWEEP, C_PERIOD, C_LAST, C_REPEAT = range(6)
+# the rule's columns of a pixel's int32 row, after filters.PixelState's 4 (8 = 32 bytes, aligned: one
+# cache line per event): the last polarity change (2 x its time + the polarity of the run it began;
+# NEVER: no run yet), the time of the last sweep, the interval between the last two sweeps (0: one
+# sweep so far), the last repeat (2 x its time + its polarity). Column ``C_LAST`` (the filter's "last
+# event kept for decoding") is the time of the pixel's last kept event.
+C_LAST = 2
+C_CHANGE, C_SWEEP, C_PERIOD, C_REPEAT = range(4, 8)
 NCOL = 8
 PREFETCH_AHEAD = 32  # events: the state of event i + this is prefetched while event i is read (prefetch.py)
+# the rule's parameter record (``SweepMask.params``): int64, by these indices
+W_BASE, W_SWEEP_US, W_HOLD_MAX_US, W_REPEATS = range(4)
+NWPARAM = 4
 
 
-@njit(cache=True)
-def _sweep_kernel(x, y, t, p, keep, width, height, base, sweep_us, hold_max_us, repeats, flat, clutter):
-    """``flat``: the state, ``NCOL`` int32 per pixel, prefetched ahead (events land on random pixels
-    of a 29 MB table, as in ``filters._filter_kernel``)."""
+@njit(cache=True, nogil=True)
+def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats) -> bool:
+    """The rule for one kept event on pixel row ``k`` of ``rows`` (columns ``C_CHANGE`` ..
+    ``C_REPEAT``) at ``ti`` (µs after the rule's base) of polarity ``pol`` (0/1), ``since_last`` µs
+    after the pixel's previous kept event; updates the row and returns whether the event is on a
+    swept pixel (clutter). The caller then sets the pixel's last kept event to this one."""
+    c2 = np.int64(rows[k, C_CHANGE])
+    if c2 == NEVER or (c2 & 1) != pol:  # a polarity change: the first event of a new run
+        if c2 != NEVER and ti - (c2 >> 1) < sweep_us:  # two changes closer than a LED makes: a sweep
+            last = np.int64(rows[k, C_SWEEP])
+            if last > NEVER:
+                rows[k, C_PERIOD] = ti - last
+            rows[k, C_SWEEP] = ti
+        rows[k, C_CHANGE] = 2 * ti + pol
+    elif repeats and since_last >= sweep_us:  # a new run of the same polarity: a repeat
+        prev = np.int64(rows[k, C_REPEAT])
+        if prev > NEVER and (prev & 1) == pol:  # the same polarity repeats again: a sweep
+            last = np.int64(rows[k, C_SWEEP])
+            rows[k, C_PERIOD] = ti - (last if last > prev >> 1 else prev >> 1)
+            rows[k, C_SWEEP] = ti
+        rows[k, C_REPEAT] = 2 * ti + pol
+        rows[k, C_CHANGE] = 2 * ti + pol
+    last = np.int64(rows[k, C_SWEEP])
+    if last > NEVER:
+        period = np.int64(rows[k, C_PERIOD])
+        return 0 < period <= hold_max_us and ti - last <= 2 * period
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _sweep_kernel(x, y, t, p, keep, width, height, wprm, rows, flat, clutter):
+    """``SweepMask.run`` on its own table (``rows``; ``flat``: it as 1-D, prefetched ahead: events
+    land on random pixels of a 29 MB table, as in ``filters._filter_band``); ``C_LAST`` holds the
+    last kept event's time in the rule's base."""
+    base, sweep_us, hold_max_us, repeats = wprm[W_BASE], wprm[W_SWEEP_US], wprm[W_HOLD_MAX_US], wprm[W_REPEATS] != 0
     n = t.size
     for i in range(n):
         j = i + PREFETCH_AHEAD
@@ -70,54 +115,71 @@ def _sweep_kernel(x, y, t, p, keep, width, height, base, sweep_us, hold_max_us, 
         xi, yi = np.int64(x[i]), np.int64(y[i])
         if xi >= width or yi >= height:
             continue
-        k = (yi * width + xi) * NCOL
+        k = yi * width + xi
         ti = np.int64(t[i] - base)
-        pol = 1 if p[i] > 0 else 0
-        if flat[k + C_POL] != pol:  # a polarity change: the first event of a new run
-            if ti - np.int64(flat[k + C_CHANGE]) < sweep_us:  # two changes closer than a LED makes: a sweep
-                last = np.int64(flat[k + C_SWEEP])
-                if last > NEVER:
-                    flat[k + C_PERIOD] = ti - last
-                flat[k + C_SWEEP] = ti
-            flat[k + C_POL] = pol
-            flat[k + C_CHANGE] = ti
-        elif repeats and ti - np.int64(flat[k + C_LAST]) >= sweep_us:  # a new run of the same polarity: a repeat
-            prev = np.int64(flat[k + C_REPEAT])
-            if prev > NEVER and (prev & 1) == pol:  # the same polarity repeats again: a sweep
-                last = np.int64(flat[k + C_SWEEP])
-                flat[k + C_PERIOD] = ti - (last if last > prev >> 1 else prev >> 1)
-                flat[k + C_SWEEP] = ti
-            flat[k + C_REPEAT] = 2 * ti + pol
-            flat[k + C_CHANGE] = ti
-        flat[k + C_LAST] = ti
-        last = np.int64(flat[k + C_SWEEP])
-        if last > NEVER:
-            period = np.int64(flat[k + C_PERIOD])
-            clutter[i] = 0 < period <= hold_max_us and ti - last <= 2 * period
+        clutter[i] = sweep_event(rows, k, ti, 1 if p[i] > 0 else 0, ti - np.int64(rows[k, C_LAST]), sweep_us,
+                                 hold_max_us, repeats)
+        rows[k, C_LAST] = ti
+
+
+def aligned_rows(n: int, ncol: int, align: int = 64) -> np.ndarray:
+    """A zeroed (n, ncol) int32 table whose first row starts on an ``align``-byte boundary (so no
+    row of 16 or 32 bytes straddles two cache lines)."""
+    raw = np.zeros(n * ncol * 4 + align, dtype=np.uint8)
+    off = (-raw.ctypes.data) % align
+    return raw[off:off + n * ncol * 4].view(np.int32).reshape(n, ncol)
+
+
+def init_columns(rows: np.ndarray, own_last: bool) -> None:
+    """The rule's columns of a fresh table: no run, sweep or repeat yet (and ``C_LAST``, for a
+    table of the rule's own)."""
+    for c in (C_CHANGE, C_SWEEP, C_REPEAT) + ((C_LAST,) if own_last else ()):
+        rows[:, c] = NEVER
+    rows[:, C_PERIOD] = 0
 
 
 class SweepMask:
-    """Stage 1b: ``run(ev, keep) -> clutter``, the events (among ``keep``) on swept pixels.
+    """Stage 1b: which kept events are on swept pixels.
 
     ``sweep_us``: half the shortest ON/OFF interval (``Resolved.highpass_min_us``); ``hold_max_us``:
     the transmission-gap threshold t_off + (G + G_T) / 2 (the longest blade-pass interval taken as
-    periodic)."""
+    periodic).
 
-    def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int, repeats: bool = True):
+    ``rows`` None: the mask keeps a table of its own and ``run(ev, keep) -> clutter`` applies the
+    rule. ``rows``: the filter's pixel state (``filters.PixelState(..., ncol=NCOL)``), whose
+    columns ``C_CHANGE`` .. ``C_REPEAT`` the mask initialises; the filter kernel then applies the rule
+    (``filters.filter_events(..., sweep=mask)``, ``prepare`` before each call)."""
+
+    def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int, repeats: bool = True,
+                 rows: np.ndarray | None = None):
         self.width, self.height = width, height
         self.sweep_us, self.hold_max_us = int(sweep_us), int(hold_max_us)
-        self.state = np.zeros((width * height, NCOL), dtype=np.int32)
         self.repeats = bool(repeats)
+        self.own = rows is None
+        self.state = aligned_rows(width * height, NCOL) if self.own else rows
+        if self.state.shape != (width * height, NCOL):
+            raise ValueError(f"the sweep rule needs {NCOL} int32 columns per pixel, not {self.state.shape}")
+        init_columns(self.state, self.own)
         self.base: int | None = None  # µs: state times are relative to it
-        self.state[:, C_POL] = -1
-        for c in (C_CHANGE, C_SWEEP, C_LAST, C_REPEAT):
-            self.state[:, c] = NEVER
         self.swept_events = 0
+
+    def prepare(self, t_first: int, t_last: int) -> np.ndarray:
+        """Before a call's events (``t_first`` .. ``t_last``): the base set or moved up; returns the
+        kernel's parameter record."""
+        if self.base is None:
+            self.base = int(t_first)
+        if int(t_last) - self.base > REBASE_AFTER:
+            self._rebase(int(t_first))
+        prm = np.empty(NWPARAM, dtype=np.int64)
+        prm[W_BASE], prm[W_SWEEP_US], prm[W_HOLD_MAX_US] = self.base, self.sweep_us, self.hold_max_us
+        prm[W_REPEATS] = int(self.repeats)
+        return prm
 
     def _rebase(self, t_first: int) -> None:
         """Move the base to ``t_first`` (times stay exact but for those older than FLOOR)."""
         shift = int(t_first) - self.base
-        for c, unit in ((C_CHANGE, 1), (C_SWEEP, 1), (C_LAST, 1), (C_REPEAT, 2)):
+        cols = ((C_CHANGE, 2), (C_SWEEP, 1), (C_REPEAT, 2)) + (((C_LAST, 1),) if self.own else ())
+        for c, unit in cols:
             col = self.state[:, c].astype(np.int64)
             valid = col > NEVER
             moved = col - unit * shift
@@ -129,14 +191,14 @@ class SweepMask:
         self.base = int(t_first)
 
     def run(self, ev: np.ndarray, keep: np.ndarray) -> np.ndarray:
+        """The events (among ``keep``) on swept pixels (a mask of its own table only)."""
+        if not self.own:
+            raise ValueError("this mask's rule runs in the filter kernel (filters.filter_events(..., sweep=))")
         clutter = np.zeros(ev.size, dtype=np.bool_)
         if ev.size:
             t = ev["t"]
-            if self.base is None:
-                self.base = int(t[0])
-            if int(t[-1]) - self.base > REBASE_AFTER:
-                self._rebase(int(t[0]))
-            _sweep_kernel(ev["x"], ev["y"], t, ev["p"], keep, self.width, self.height, self.base, self.sweep_us,
-                          self.hold_max_us, self.repeats, self.state.reshape(-1), clutter)
+            prm = self.prepare(int(t[0]), int(t[-1]))
+            _sweep_kernel(ev["x"], ev["y"], t, ev["p"], keep, self.width, self.height, prm, self.state,
+                          self.state.reshape(-1), clutter)
             self.swept_events += int(clutter.sum())
         return clutter
