@@ -70,7 +70,7 @@ def detect_grid(H: np.ndarray, bin_px: int, tau: int, min_events: int, cells: np
     return _clusters_from_cells(ys, xs, flat[cells].astype(float), labels, n, bin_px, min_events)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(parent, i):
     while parent[i] != i:
         parent[i] = parent[parent[i]]
@@ -78,7 +78,7 @@ def _find(parent, i):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _components(cells, w):
     """8-connected component labels (1..n) of sorted linear cell indices, by union-find."""
     m = cells.size
@@ -212,6 +212,48 @@ register_detector("grid", lambda cfg, w, h: GridDetector(cfg))
 register_detector("dbscan", lambda cfg, w, h: DbscanDetector(cfg))
 
 
+@njit(cache=True, nogil=True)
+def _step_cells(x, y, bin_px, w, scratch):
+    """(cells, counts) of one step's detection events: each histogram cell they touch once (in the
+    order first touched) and its count of them; ``scratch`` (int64, one per cell) is zero before
+    and after. What ``np.unique(cell, return_counts=True)`` gives, but for the order, without a sort."""
+    n = x.size
+    cells = np.empty(n, dtype=np.int64)
+    m = 0
+    for i in range(n):
+        c = (np.int64(y[i]) // bin_px) * w + np.int64(x[i]) // bin_px
+        if scratch[c] == 0:
+            cells[m] = c
+            m += 1
+        scratch[c] += 1
+    counts = np.empty(m, dtype=np.int64)
+    for j in range(m):
+        counts[j] = scratch[cells[j]]
+        scratch[cells[j]] = 0
+    return cells[:m], counts
+
+
+@njit(cache=True, nogil=True)
+def _union_sorted(parts, scratch):
+    """The sorted cells that occur in any array of ``parts`` (``np.unique`` of their concatenation);
+    ``scratch`` (int64, one per cell) is zero before and after."""
+    total = 0
+    for a in parts:
+        total += a.size
+    out = np.empty(total, dtype=np.int64)
+    m = 0
+    for a in parts:
+        for c in a:
+            if scratch[c] == 0:
+                scratch[c] = 1
+                out[m] = c
+                m += 1
+    out = np.sort(out[:m])
+    for c in out:
+        scratch[c] = 0
+    return out
+
+
 class DetectStage:
     """Stage 2: a sparse sliding histogram over the detection window (per step only the touched
     cells are added, and subtracted when the step leaves the window), then the registered detector,
@@ -224,6 +266,7 @@ class DetectStage:
         self.detector, self.needs_events = make_detector(cfg, width, height)
         w, h = -(-width // cfg.bin_px), -(-height // cfg.bin_px)
         self.hist = np.zeros((h, w), dtype=np.int32)
+        self.scratch = np.zeros(h * w, dtype=np.int64)  # zero between calls (_step_cells, _union_sorted)
         self.steps: deque = deque()  # (cells, counts) of each step in the window
         self.window: deque = deque()  # the window's events (detectors that read them)
 
@@ -231,14 +274,13 @@ class DetectStage:
         cfg = self.cfg
         flat = self.hist.reshape(-1)
         w = self.hist.shape[1]
-        k = (det["y"].astype(np.int64) // cfg.bin_px) * w + det["x"].astype(np.int64) // cfg.bin_px
-        cells, counts = np.unique(k, return_counts=True)
+        cells, counts = _step_cells(det["x"], det["y"], cfg.bin_px, w, self.scratch)
         flat[cells] += counts.astype(np.int32)
         self.steps.append((cells, counts))
         if len(self.steps) > self.n_hist:
             old_cells, old_counts = self.steps.popleft()
             flat[old_cells] -= old_counts.astype(np.int32)
-        live = np.unique(np.concatenate([c for c, _ in self.steps]))
+        live = _union_sorted(tuple(c for c, _ in self.steps), self.scratch)
         if live.size == 0:
             return [], False
         win = None
