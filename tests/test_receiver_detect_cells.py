@@ -1,5 +1,5 @@
 """The detection stage's histogram bookkeeping without sorts (host/receiver/detect.py): a step's
-touched cells and counts (``_step_cells``) and the window's live cells (``_union_sorted``) are
+touched cells and counts (``_step_cells``) and the window's live cells (``_union``) are
 what ``np.unique`` gives; the sliding histogram equals one built from the window's events."""
 
 from __future__ import annotations
@@ -9,7 +9,8 @@ from hypothesis import given, settings, strategies as st
 
 from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.receiver import ReceiverConfig
-from npulse.host.receiver.detect import DetectStage, _step_cells, _union_sorted, histogram
+from npulse.host.receiver.detect import (DetectStage, _components, _components_dense, _step_cells, _union,
+                                         detect_grid, histogram)
 
 
 def _det(rng, n, w, h):
@@ -24,7 +25,7 @@ def test_step_cells_and_live_cells_are_what_unique_gives(seed, n, bin_px):
     rng = np.random.default_rng(seed)
     W, H = 23, 17
     w, h = -(-W // bin_px), -(-H // bin_px)
-    scratch = np.zeros(w * h, dtype=np.int64)
+    scratch = np.zeros(w * h, dtype=np.int32)
     parts = []
     for _ in range(3):
         ev = _det(rng, int(rng.integers(0, n + 1)), W, H)
@@ -35,8 +36,8 @@ def test_step_cells_and_live_cells_are_what_unique_gives(seed, n, bin_px):
         assert np.array_equal(cells[order], want_cells) and np.array_equal(counts[order], want_counts)
         assert not scratch.any()
         parts.append(cells)
-    live = _union_sorted(tuple(parts), scratch)
-    assert np.array_equal(live, np.unique(np.concatenate(parts))) and not scratch.any()
+    live = _union(tuple(parts), scratch)
+    assert np.array_equal(np.sort(live), np.unique(np.concatenate(parts))) and not scratch.any()
 
 
 def test_the_sliding_histogram_is_the_windows():
@@ -48,3 +49,34 @@ def test_the_sliding_histogram_is_the_windows():
         stage.run(ev)
         window = np.concatenate(steps[max(0, i - 3):i + 1])
         assert np.array_equal(stage.hist, histogram(window["x"], window["y"], 64, 48, cfg.bin_px))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.floats(0.05, 0.7), st.integers(1, 3))
+def test_components_found_by_index_are_those_found_by_search(seed, density, tau):
+    """``_components_dense`` (neighbours looked up in a zeroed index image) labels every cell as
+    ``_components`` (binary search) does; detect_grid gives the same clusters either way."""
+    rng = np.random.default_rng(seed)
+    h, w = 13, 19
+    H = (rng.random((h, w)) < density) * rng.integers(1, 6, (h, w))
+    cells = np.flatnonzero(H.ravel() >= tau)
+    index = np.zeros(h * w, dtype=np.int32)
+    assert np.array_equal(_components_dense(cells, w, index), _components(cells, w)) and not index.any()
+    live = np.flatnonzero(H.ravel())
+    assert detect_grid(H, 2, tau, 2, cells=live, index=index) == detect_grid(H, 2, tau, 2, cells=live)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(0, 60), st.integers(1, 3), st.integers(1, 8))
+def test_cluster_moments_are_numpys_floats(seed, m, bin_px, min_events):
+    """The numba moments give exactly (bit for bit) the clusters numpy's bincounts give."""
+    from npulse.host.receiver.detect import _clusters_from_cells, _clusters_from_cells_numpy
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    ys, xs = rng.integers(0, 500, m), rng.integers(0, 900, m)
+    counts = rng.integers(1, 40, m).astype(float)
+    labels = rng.integers(1, n + 1, m)
+    got = _clusters_from_cells(ys, xs, counts, labels, n, bin_px, min_events)
+    want = _clusters_from_cells_numpy(ys, xs, counts, labels, n, bin_px, min_events)
+    assert [(c.x, c.y, c.weight, c.radius) for c in got] == [(c.x, c.y, c.weight, c.radius) for c in want]

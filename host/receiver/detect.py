@@ -4,7 +4,7 @@ then clustering — a grid / connected-components path, or DBSCAN as in the pape
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -33,8 +33,46 @@ def histogram(x: np.ndarray, y: np.ndarray, width: int, height: int, bin_px: int
     return np.bincount(k, minlength=w * h)[: w * h].reshape(h, w)
 
 
+@njit(cache=True, nogil=True)
+def _cluster_moments(ys, xs, counts, labels, n, bin_px, min_events):
+    """Per label 1..n with at least ``min_events``: (label, weighted centre x, y, weight, RMS
+    radius), in label order; the sums are accumulated in cell order, as ``np.bincount`` does, and
+    each term is rounded as ``_clusters_from_cells`` rounds it (the same floats)."""
+    w = np.zeros(n + 1)
+    sx, sy, sxx, syy = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
+    for i in range(labels.size):
+        lab, c = labels[i], counts[i]
+        cx = (xs[i] + 0.5) * bin_px - 0.5
+        cy = (ys[i] + 0.5) * bin_px - 0.5
+        wx, wy = c * cx, c * cy
+        w[lab] += c
+        sx[lab] += wx
+        sy[lab] += wy
+        sxx[lab] += wx * cx
+        syy[lab] += wy * cy
+    out_lab = np.empty(n, dtype=np.int64)
+    out = np.empty((n, 4))
+    m = 0
+    for lab in range(1, n + 1):
+        if w[lab] >= min_events:
+            mx, my = sx[lab] / w[lab], sy[lab] / w[lab]
+            var = max(sxx[lab] / w[lab] - mx * mx + syy[lab] / w[lab] - my * my, 0.0)
+            out_lab[m] = lab
+            out[m, 0], out[m, 1], out[m, 2], out[m, 3] = mx, my, w[lab], np.sqrt(var)
+            m += 1
+    return out_lab[:m], out[:m]
+
+
 def _clusters_from_cells(ys, xs, counts, labels, n, bin_px, min_events) -> list[Cluster]:
     """Weighted centre and spread per label (cell coordinates -> pixel centres)."""
+    _, mom = _cluster_moments(np.ascontiguousarray(ys, dtype=np.int64), np.ascontiguousarray(xs, dtype=np.int64),
+                              np.ascontiguousarray(counts, dtype=np.float64), np.ascontiguousarray(labels, dtype=np.int64),
+                              int(n), float(bin_px), float(min_events))
+    return [Cluster(float(r[0]), float(r[1]), int(r[2]), float(r[3])) for r in mom.tolist()]
+
+
+def _clusters_from_cells_numpy(ys, xs, counts, labels, n, bin_px, min_events) -> list[Cluster]:
+    """``_clusters_from_cells`` with numpy's ``bincount`` (the reference for the kernel's floats)."""
     cx = (xs + 0.5) * bin_px - 0.5
     cy = (ys + 0.5) * bin_px - 0.5
     out = []
@@ -50,11 +88,14 @@ def _clusters_from_cells(ys, xs, counts, labels, n, bin_px, min_events) -> list[
     return out
 
 
-def detect_grid(H: np.ndarray, bin_px: int, tau: int, min_events: int, cells: np.ndarray | None = None) -> list[Cluster]:
+def detect_grid(H: np.ndarray, bin_px: int, tau: int, min_events: int, cells: np.ndarray | None = None,
+                index: np.ndarray | None = None) -> list[Cluster]:
     """Cells with H >= tau, 8-connected components, weighted centres.
 
     ``cells`` (optional): linear indices of the only cells that can be non-zero, so a sparse
-    histogram is scanned in O(len(cells)) instead of O(size of H)."""
+    histogram is scanned in O(len(cells)) instead of O(size of H). ``index`` (optional): an int32
+    array of H's size, zero (and left zero): the components find a cell's neighbours in it in O(1)
+    (``_components_dense``) instead of by a binary search; the labels are the same."""
     h, w = H.shape
     flat = H.ravel()
     if cells is None:
@@ -64,7 +105,7 @@ def detect_grid(H: np.ndarray, bin_px: int, tau: int, min_events: int, cells: np
     if cells.size == 0:
         return []
     cells = np.sort(cells)
-    labels = _components(cells, w)
+    labels = _components(cells, w) if index is None else _components_dense(cells, w, index)
     n = int(labels.max())
     ys, xs = np.divmod(cells, w)
     return _clusters_from_cells(ys, xs, flat[cells].astype(float), labels, n, bin_px, min_events)
@@ -96,6 +137,42 @@ def _components(cells, w):
                 a, b = _find(parent, i), _find(parent, j)
                 if a != b:
                     parent[max(a, b)] = min(a, b)
+    labels = np.zeros(m, dtype=np.int64)
+    n = 0
+    for i in range(m):
+        r = _find(parent, i)
+        if r == i:
+            n += 1
+            labels[i] = n
+        else:
+            labels[i] = labels[r]
+    return labels
+
+
+@njit(cache=True, nogil=True)
+def _components_dense(cells, w, index):
+    """``_components`` with each cell's position found in ``index`` (int32, one per histogram cell,
+    zero before and after: position + 1 while running): the same unions in the same order, so the
+    same labels."""
+    m = cells.size
+    for i in range(m):
+        index[cells[i]] = i + 1
+    parent = np.arange(m)
+    for i in range(m):
+        c = cells[i]
+        x = c % w
+        for d in (-w - 1, -w, -w + 1, -1):
+            nb = c + d
+            dx = (nb % w) - x
+            if nb < 0 or dx > 1 or dx < -1:
+                continue
+            j = np.int64(index[nb]) - 1
+            if j >= 0:
+                a, b = _find(parent, i), _find(parent, j)
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+    for i in range(m):
+        index[cells[i]] = 0
     labels = np.zeros(m, dtype=np.int64)
     n = 0
     for i in range(m):
@@ -152,8 +229,8 @@ def detect_dbscan(H: np.ndarray, bin_px: int, tau: int, min_events: int, eps_px:
 
 # -- the detector registry ---------------------------------------------------------------------
 # A detector factory takes (DetectConfig, width, height) and returns a Detector: ``detect(hist, cells,
-# window_events) -> list[Cluster]`` on the sliding histogram (``hist``, its possibly non-zero cells)
-# or on the window's events. Modules outside the receiver register theirs on import; PLUGINS names
+# window_events) -> list[Cluster]`` on the sliding histogram (``hist``, its possibly non-zero cells:
+# each once, in no order) or on the window's events. Modules outside the receiver register theirs on import; PLUGINS names
 # the module that registers a detector the receiver does not import itself (no import loop: the
 # receiver never imports them by name in code).
 DETECTORS: dict = {}
@@ -192,10 +269,12 @@ def make_detector(cfg, width: int, height: int):
 @dataclass(frozen=True)
 class GridDetector:
     cfg: object
+    index: np.ndarray | None = field(default=None, compare=False, repr=False)  # detect_grid's (zero between calls)
 
     def detect(self, hist, cells, window_events=None):
         c = self.cfg
-        return detect_grid(hist, c.bin_px, c.tau, c.min_cluster_events, cells=cells)
+        index = self.index if self.index is not None and self.index.size == hist.size else None
+        return detect_grid(hist, c.bin_px, c.tau, c.min_cluster_events, cells=cells, index=index)
 
 
 @dataclass(frozen=True)
@@ -208,14 +287,15 @@ class DbscanDetector:
                              cells=cells)
 
 
-register_detector("grid", lambda cfg, w, h: GridDetector(cfg))
+register_detector("grid", lambda cfg, w, h: GridDetector(cfg, np.zeros(-(-w // cfg.bin_px) * -(-h // cfg.bin_px),
+                                                                          dtype=np.int32)))
 register_detector("dbscan", lambda cfg, w, h: DbscanDetector(cfg))
 
 
 @njit(cache=True, nogil=True)
 def _step_cells(x, y, bin_px, w, scratch):
     """(cells, counts) of one step's detection events: each histogram cell they touch once (in the
-    order first touched) and its count of them; ``scratch`` (int64, one per cell) is zero before
+    order first touched) and its count of them; ``scratch`` (int32, one per cell) is zero before
     and after. What ``np.unique(cell, return_counts=True)`` gives, but for the order, without a sort."""
     n = x.size
     cells = np.empty(n, dtype=np.int64)
@@ -234,9 +314,10 @@ def _step_cells(x, y, bin_px, w, scratch):
 
 
 @njit(cache=True, nogil=True)
-def _union_sorted(parts, scratch):
-    """The sorted cells that occur in any array of ``parts`` (``np.unique`` of their concatenation);
-    ``scratch`` (int64, one per cell) is zero before and after."""
+def _union(parts, scratch):
+    """The cells that occur in any array of ``parts``, each once, in the order first met (the set
+    ``np.unique`` of their concatenation gives, unsorted: the detectors sort the cells they keep);
+    ``scratch`` (int32, one per cell) is zero before and after."""
     total = 0
     for a in parts:
         total += a.size
@@ -248,7 +329,7 @@ def _union_sorted(parts, scratch):
                 scratch[c] = 1
                 out[m] = c
                 m += 1
-    out = np.sort(out[:m])
+    out = out[:m]
     for c in out:
         scratch[c] = 0
     return out
@@ -266,7 +347,7 @@ class DetectStage:
         self.detector, self.needs_events = make_detector(cfg, width, height)
         w, h = -(-width // cfg.bin_px), -(-height // cfg.bin_px)
         self.hist = np.zeros((h, w), dtype=np.int32)
-        self.scratch = np.zeros(h * w, dtype=np.int64)  # zero between calls (_step_cells, _union_sorted)
+        self.scratch = np.zeros(h * w, dtype=np.int32)  # zero between calls (_step_cells, _union)
         self.steps: deque = deque()  # (cells, counts) of each step in the window
         self.window: deque = deque()  # the window's events (detectors that read them)
 
@@ -280,7 +361,7 @@ class DetectStage:
         if len(self.steps) > self.n_hist:
             old_cells, old_counts = self.steps.popleft()
             flat[old_cells] -= old_counts.astype(np.int32)
-        live = _union_sorted(tuple(c for c, _ in self.steps), self.scratch)
+        live = _union(tuple(c for c, _ in self.steps), self.scratch)
         if live.size == 0:
             return [], False
         win = None

@@ -274,7 +274,8 @@ class HotPixelCensus:
 def _census_kernel(rows, width, height, ratio, min_count, mask):
     """Mask each pixel whose count (``rows[:, 3]``) is at least ``min_count`` and more than
     ``ratio`` x the largest count of its 8 neighbours (none beyond the sensor's edge); then zero
-    the counts. One pass, in place of a dozen whole-sensor array operations."""
+    the counts (each row once no later row reads it). One pass, in place of a dozen whole-sensor
+    array operations."""
     for yi in range(height):
         for xi in range(width):
             c = rows[yi * width + xi, 3]
@@ -292,7 +293,36 @@ def _census_kernel(rows, width, height, ratio, min_count, mask):
                     neigh = max(neigh, rows[yy * width + xx, 3])
             if c > ratio * neigh:
                 mask[yi * width + xi] = True
-    rows[:, 3] = 0
+        if yi >= 1:  # row yi - 1 is read by no later row: its counts are zeroed while still in the cache
+            for xi in range(width):
+                rows[(yi - 1) * width + xi, 3] = 0
+    for xi in range(width):
+        rows[(height - 1) * width + xi, 3] = 0
+
+
+@njit(cache=True, nogil=True)
+def _gather_rows(src, keep, out):
+    """Copy the rows ``i`` of ``src`` (uint8, one row per record) with ``keep[i]`` to the first rows
+    of ``out``, in order; returns how many."""
+    m = 0
+    for i in range(keep.size):
+        if keep[i]:
+            for b in range(src.shape[1]):
+                out[m, b] = src[i, b]
+            m += 1
+    return m
+
+
+def compress(ev: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """``ev[keep]`` (a new array): for a contiguous 1-D structured array, by a numba loop over
+    its records' bytes (numpy's boolean index copies an unaligned record with a generic per-item
+    function: uav-mode2's detection events cost ~7 ns per event of the step that way)."""
+    if ev.ndim != 1 or not ev.flags.c_contiguous or ev.size == 0:
+        return ev[keep]
+    out = np.empty(int(np.count_nonzero(keep)), dtype=ev.dtype)
+    size = ev.dtype.itemsize
+    _gather_rows(ev.view(np.uint8).reshape(ev.size, size), keep, out.view(np.uint8).reshape(out.size, size))
+    return out
 
 
 class FilterStage:
@@ -322,7 +352,7 @@ class FilterStage:
         bands = self.workers if ev.size >= self.BAND_MIN_EVENTS else 1
         keep_raw, keep_det, keep_edge, outside = filter_and_sweep(ev, self.pixels, self.cfg, self.hot, self.pool, bands,
                                                                   self.prm, self.sweep)
-        det = ev[keep_det]
+        det = compress(ev, keep_det)
         cfg = self.cfg
         if cfg.beta > 1.0 and det.size:
             rng = np.random.default_rng([cfg.seed, k])
