@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from .prefetch import prefetch
-from .sweeps import aligned_rows, sweep_event, W_BASE, W_HOLD_MAX_US, W_REPEATS, W_SWEEP_US
+from .sweeps import NCOL, SweepMask, aligned_rows, sweep_event, W_BASE, W_HOLD_MAX_US, W_REPEATS, W_SWEEP_US
 
 NEVER = np.int32(-(2**31) + 1)
 REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int32 never overflows
@@ -338,8 +338,6 @@ class FilterStage:
     BAND_MIN_EVENTS = 4096  # a step with fewer events is filtered in one band (threads cost more than they save)
 
     def __init__(self, cfg, width: int, height: int, workers: int = 1, pool=None, sweep: tuple | None = None):
-        from .sweeps import NCOL, SweepMask
-
         self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
         self.pixels = PixelState(width, height, NCOL if sweep is not None else 4)
         self.sweep = SweepMask(width, height, *sweep, rows=self.pixels.rows) if sweep is not None else None
