@@ -187,8 +187,8 @@ def test_a_clutter_track_racing_along_a_blade_does_not_drag_the_dark_leds():
     tk = Tracker(gate_px=10.0, position_gain=0.5, velocity_gain=0.25)
     tk.update([Cluster(100.0, 100.0, 50, 1.0)], 0)
     dark = tk.tracks[0]
-    residuals = [(140.0, 100.0, 1.0, 0.0, 5_000), (100.0, 140.0, 1.0, 0.0, 5_000), (140.0, 140.0, 1.0, 0.0, 5_000),
-                 (120.0, 120.0, 0.0, -12.0, 5_000)]
+    residuals = [(140.0, 100.0, 1.0, 0.0, 5_000, 0.0, 0.0), (100.0, 140.0, 1.0, 0.0, 5_000, 0.0, 0.0),
+                 (140.0, 140.0, 1.0, 0.0, 5_000, 0.0, 0.0), (120.0, 120.0, 0.0, -12.0, 5_000, 0.0, 0.0)]
     tk.share(residuals, [dark], gain=1.0, within_px=150.0, t_us=5_000)
     assert np.allclose((dark.x, dark.y), (100.5, 100.0))
 

@@ -62,6 +62,7 @@ class TrackConfig:
     reacquire_after_us: int = 200_000
     follow_max_dt_us: int = 50_000
     correct_max_dt_us: int = 200_000
+    hold_dark: bool = False
 
 
 @dataclass(frozen=True)
@@ -186,6 +187,10 @@ class ReceiverConfig:
     kite_px: float = 150.0
     history_every_us: int | None = None  # a track's position history: at most one entry per this (None: B)
     merge_px: float = 4.0  # two tracks closer than this are one LED
+    # a track that has shown a good pulse is its LED's: while not locked (its LED dark) clusters do not
+    # move it; it keeps its place, moved only by its LED's own bursts (host/receiver/track.py; False: the
+    # clusters move it as a tentative one, for comparison)
+    hold_dark: bool = False
     reacquire_after_us: int | None = None  # a track re-found by a cluster after this long unseen jumps to it
     # (None: 2 G_T, 200 ms)
     follow_max_dt_us: int | None = None  # a LED's own bursts update its velocity only across gaps shorter than

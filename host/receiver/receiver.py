@@ -438,7 +438,8 @@ class Receiver:
                 # now (a good pulse within the longest dark inside a transmission, t_off + G + 2J), not
                 # one locked by a stray good pulse of clutter (issue 12: blade-following tracks dragged LEDs)
                 if locked and st[S_SN] >= 3 and mid - tr.last_good_us <= self._within_tx:
-                    residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us))
+                    residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us,
+                                      tr.vx, tr.vy))
                 self.tracker.follow(tr, (st[S_SX] + st[S_OSX]) / n, (st[S_SY] + st[S_OSY]) / n, mid)
                 st[S_SX] = st[S_SY] = st[S_SN] = st[S_OSX] = st[S_OSY] = st[S_OSN] = 0
             elif locked:

@@ -66,10 +66,16 @@ class Tracker:
         self.tracks: list[Track] = []
         self.next_id = 0
         self.history_every = cfg.history_every_us
+        self.hold_dark = cfg.hold_dark  # a LED's track that went dark keeps its place (``update``)
 
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
         return tr.last_good_us is not None and t_us - tr.last_good_us <= self.lock_us
+
+    @staticmethod
+    def tentative(tr: Track) -> bool:
+        """A track that has never shown a good pulse: clutter so far (clusters move it)."""
+        return tr.last_good_us is None
 
     @staticmethod
     def proven(tr: Track) -> bool:
@@ -102,7 +108,7 @@ class Tracker:
                 free.pop(i)
                 tr.last_seen_us = t_us
         clusters = free
-        live = [tr for tr in self.tracks if not self.locked(tr, t_us)]
+        live = [tr for tr in self.tracks if self.tentative(tr) or (self.hold_dark is False and not self.locked(tr, t_us))]
         tracks = live
         if tracks and clusters:
             pred = np.array([tr.predict(t_us) for tr in tracks])
@@ -158,24 +164,39 @@ class Tracker:
             tr.last_seen_us = t_us
         tr.record(t_us, self.history_every)
 
-    def share(self, residuals: list[tuple[float, float, float, float, int]], others: list[Track], gain: float,
-              within_px: float, t_us: int) -> None:
-        """Rigid body: the LEDs of one transmitter move together in the image, so the locked tracks
-        dark in this step take ``gain`` x the alpha-beta update of the LEDs that pulsed (as one
-        filter of the body's translation would): each of ``others`` moves by gain x a x the mean
-        residual (measurement - prediction, px; the median, so one outlier moves nothing) of the
-        followed tracks within ``within_px`` of it,
-        and its velocity by gain x b x their median residual over the time since their last update
-        (gaps under ``follow_max_dt_us`` only). Each such track is first carried to ``t_us`` by its
-        own prediction, so velocities taken up step by step add up as the body's motion does.
-        ``residuals`` holds (x, y, rx, ry, dt_us) per followed track."""
+    def share(self, residuals: list[tuple], others: list[Track], gain: float, within_px: float, t_us: int) -> None:
+        """Rigid body: the LEDs of one transmitter move together in the image, so a locked track dark
+        in this step moves as the LEDs near it that pulsed (within ``within_px``) moved: by the median
+        of their motion rates, not by their filters' corrections. ``residuals`` holds, per followed
+        track, (x, y, rx, ry, dt_us, vx, vy): its predicted position, its measurement minus that
+        prediction, the time since its previous update and its velocity before this update (px, µs,
+        px/µs); its motion over those dt_us was v dt + a r (the alpha-beta step), a rate of
+        v + a r / dt. Each of ``others`` moves by ``gain`` x the median rate over the time since its
+        own last update, and takes ``gain`` x the median velocity of the same tracks after their update
+        (b r / dt added; what its position is predicted with until the next share). Only tracks
+        followed across gaps under ``follow_max_dt_us`` say how the body moves (a longer dark resets a
+        filter's velocity). The median, not the mean: the body's motion is what most of its LEDs show;
+        a locked clutter track following a blade's bursts must not drag the dark LEDs (issue 12).
+
+        Why rates and not the residuals themselves (uav-mode2 seed 1, 6.36-6.49 s): a LED's centroid
+        jitters by ~1 px from pulse to pulse, so its residuals do too; added to a dark track's own
+        velocity (b r / dt) step after step, from whichever one or two LEDs pulsed in that step, they
+        summed to 80-200 px/s while the body moved at ~15 px/s: LED 2's track, dark for the 30 ms gap
+        after its first copy, was carried 10 px off its LED, a new track took copies 2 and 3, and the
+        value was lost. A pulsing track's own filter corrects its noise at its next measurement; a dark
+        one that sums those corrections has nothing to correct it. Moved by the pulsing tracks' motion,
+        its error is theirs (bounded: their positions, not a sum of their updates)."""
         if not residuals or gain <= 0.0:
             return
-        res = np.array(residuals, dtype=np.float64)
+        res = np.array(residuals, dtype=np.float64).reshape(-1, 7)
         dt = res[:, 4]
-        rate = np.where((dt > 0) & (dt < self.follow_max_dt), 1.0 / np.maximum(dt, 1.0), 0.0)
-        # per followed track: rx, ry and their rates; the median of each column over the near ones
-        cols = np.column_stack((res[:, 2], res[:, 3], res[:, 2] * rate, res[:, 3] * rate))
+        moving = (dt > 0) & (dt < self.follow_max_dt)
+        if not moving.any():
+            return
+        res, dt = res[moving], dt[moving]
+        # per followed track: its motion rate over its last dt, and its velocity after its update
+        cols = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt,
+                                res[:, 5] + self.b * res[:, 2] / dt, res[:, 6] + self.b * res[:, 3] / dt))
         medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
@@ -184,14 +205,11 @@ class Tracker:
                 med = medians.get(key)
                 if med is None:
                     med = medians[key] = np.median(cols[near], axis=0)
-                tr.x, tr.y = tr.predict(t_us)  # moved from here on with the body's velocity
+                gap = t_us - tr.t_us
+                tr.x += gain * float(med[0]) * gap
+                tr.y += gain * float(med[1]) * gap
+                tr.vx, tr.vy = gain * float(med[2]), gain * float(med[3])
                 tr.t_us = t_us
-                # the median, not the mean (issue 12): the body's motion is what most of its LEDs show;
-                # a locked clutter track following a blade's bursts must not drag the dark LEDs
-                tr.x += gain * self.a * float(med[0])
-                tr.y += gain * self.a * float(med[1])
-                tr.vx += gain * self.b * float(med[2])
-                tr.vy += gain * self.b * float(med[3])
 
     def settle(self, tr: Track, t_us: int) -> bool:
         """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its

@@ -1,0 +1,81 @@
+"""A LED's track keeps its place while its LED is dark (issues 12 and 14): it is moved by its body's
+motion (``Tracker.share``: the motion of the LEDs that pulse, not a sum of their filters'
+corrections) and by its own LED's bursts, never by clusters (``TrackConfig.hold_dark``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from npulse.host.receiver.detect import Cluster
+from npulse.host.receiver.track import Tracker
+
+STEP = 5_000
+
+
+def _pulse(tk: Tracker, tr, true_xy, noise, t):
+    """What the receiver's ``_move_tracks`` does for a track whose LED pulsed in the step at ``t``:
+    its residual for the body share, then the alpha-beta step towards its burst centroid."""
+    px, py = tr.predict(t)
+    mx, my = true_xy[0] + noise[0], true_xy[1] + noise[1]
+    res = (px, py, mx - px, my - py, t - tr.t_us, tr.vx, tr.vy)
+    tk.follow(tr, mx, my, t)
+    return res
+
+
+def test_a_dark_leds_track_is_not_carried_off_by_its_neighbours_centroid_jitter():
+    """uav-mode2 seed 1 at 6.36 s: the body hovers (~15 px/s), two LEDs 40 and 85 px away pulse,
+    one or the other in a step, their burst centroids jittering by ~1 px; LED 2 is dark for its 30 ms
+    copy gap. Its track must stay on the LED (within its disc's centred radius): before, it summed the
+    neighbours' velocity corrections (b r / dt, 60 px/s per px of jitter) and was carried 10 px off."""
+    rng = np.random.default_rng(1)
+    tk = Tracker(position_gain=0.6, velocity_gain=0.3, follow_max_dt_us=50_000)
+    tk.update([Cluster(754.0, 338.0, 50, 1.0), Cluster(707.0, 300.0, 50, 1.0), Cluster(790.0, 324.0, 50, 1.0)], 0)
+    a, b, dark = sorted(tk.tracks, key=lambda tr: tr.x)[1], sorted(tk.tracks, key=lambda tr: tr.x)[0], \
+        max(tk.tracks, key=lambda tr: tr.x)
+    worst = 0.0
+    for k in range(1, 40):  # 200 ms: longer than a copy gap, as a lock lasts
+        t = k * STEP
+        who = [a, b] if k % 3 == 0 else ([a] if k % 2 else [b])
+        res = [_pulse(tk, tr, (754.0, 338.0) if tr is a else (707.0, 300.0), rng.normal(0.0, 1.0, 2), t)
+               for tr in who]
+        tk.share(res, [dark], gain=1.0, within_px=150.0, t_us=t)
+        worst = max(worst, float(np.hypot(*(np.array(dark.predict(t)) - (790.0, 324.0)))))
+    assert worst < 3.0  # the disc's centred pixels: max(2, 0.6 x 5 px)
+
+
+def test_a_dark_led_track_moves_with_its_body():
+    """The body moves at 300 px/s: the LEDs that pulse show it, and the dark one goes with them."""
+    tk = Tracker(position_gain=0.6, velocity_gain=0.3, follow_max_dt_us=50_000)
+    tk.update([Cluster(100.0, 100.0, 50, 1.0), Cluster(140.0, 100.0, 50, 1.0), Cluster(100.0, 140.0, 50, 1.0)], 0)
+    dark = next(tr for tr in tk.tracks if tr.x == 140.0)
+    pulsing = [tr for tr in tk.tracks if tr is not dark]
+    v = 300e-6  # px/µs
+    for k in range(1, 41):
+        t = k * STEP
+        res = [_pulse(tk, tr, (tr.history[0][1] + v * t, tr.history[0][2]), (0.0, 0.0), t) for tr in pulsing]
+        tk.share(res, [dark], gain=1.0, within_px=150.0, t_us=t)
+    assert abs(dark.x - (140.0 + v * 40 * STEP)) < 1.5 and abs(dark.y - 100.0) < 0.5
+
+
+def test_a_dark_leds_track_is_not_dragged_by_clutter_clusters():
+    """Fast link, UAV at 20 m (t_p 100 µs): a LED is dark ~45 ms between transmissions, longer than
+    its lock; propeller clusters pass 6-9 px from it. Its track (it has shown good pulses) stays where
+    its LED is; the clutter gets tracks of its own. Before, the clusters moved it off (10 px gate) and
+    the LED's next transmission was split over new tracks."""
+    tk = Tracker(gate_px=10.0, lock_us=12_500, merge_px=4.0, tentative_timeout_us=5_000,
+                 reacquire_after_us=10_000)
+    tk.update([Cluster(500.0, 400.0, 50, 1.0)], 0)
+    led = tk.tracks[0]
+    led.last_good_us = 0  # its LED pulsed; dark from here on
+    for k in range(1, 60):
+        t = k * 250
+        tk.update([Cluster(507.0 + 2.0 * np.sin(k / 5.0), 400.0 + (k % 7) - 3.0, 40, 1.5)], t)
+    assert led in tk.tracks and (led.x, led.y) == (500.0, 400.0)
+    assert any(tr is not led for tr in tk.tracks)  # the clutter is tracked apart
+    off = Tracker(gate_px=10.0, lock_us=12_500, merge_px=4.0, tentative_timeout_us=5_000,
+                  reacquire_after_us=10_000, hold_dark=False)
+    off.update([Cluster(500.0, 400.0, 50, 1.0)], 0)
+    off.tracks[0].last_good_us = 0
+    for k in range(1, 60):
+        off.update([Cluster(507.0 + 2.0 * np.sin(k / 5.0), 400.0 + (k % 7) - 3.0, 40, 1.5)], k * 250)
+    assert abs(off.tracks[0].x - 500.0) > 3.0  # without the rule the clusters drag it
