@@ -155,15 +155,18 @@ def test_dark_locked_tracks_move_with_the_ones_that_pulse():
     tr.update([Cluster(100.0, 100.0, 50, 1.0), Cluster(140.0, 100.0, 50, 1.0), Cluster(900.0, 100.0, 50, 1.0)], 0)
     near, far = (next(t for t in tr.tracks if abs(t.x - x) < 1) for x in (140.0, 900.0))
     near.vx = 1e-4  # px/µs: 0.5 px over the 5 ms to the next step
-    residuals = [(100.0, 100.0, 2.0, -1.0, 5_000, 0.0, 0.0), (100.0, 140.0, 1.0, -1.0, 5_000, 0.0, 0.0)]
+    residuals = [(100.0, 100.0, 2.0, -1.0, 5_000, 0.0, 0.0), (100.0, 140.0, 1.0, -1.0, 5_000, 0.0, 0.0),
+                 (60.0, 100.0, 1.5, -0.5, 5_000, 0.0, 0.0)]
     tr.share(residuals, [near, far], gain=1.0, within_px=150.0, t_us=5_000)
     # the pulsing tracks moved by a x their residuals over 5 ms (median (0.75, -0.5) px): so does the dark
-    # one, whose own velocity gives way to theirs after the update (b x the median residual / 5 ms)
+    # one, and its own velocity no longer carries it (its body's motion moves it)
     assert np.allclose((near.x, near.y, near.t_us), (140.0 + 0.75, 99.5, 5_000))
-    assert np.allclose((near.vx, near.vy), (0.25 * 1.5 / 5_000, -0.25 / 5_000))
+    assert (near.vx, near.vy) == (0.0, 0.0)
     assert (far.x, far.y) == (900.0, 100.0)  # not within 150 px of any LED that pulsed: another body
     before = (near.x, near.y, near.vx)
     tr.share(residuals, [near], gain=0.0, within_px=150.0, t_us=10_000)
+    assert (near.x, near.y, near.vx) == before
+    tr.share(residuals[:2], [near], gain=1.0, within_px=150.0, t_us=15_000)  # two: one could be clutter
     assert (near.x, near.y, near.vx) == before
 
 

@@ -44,9 +44,10 @@ def test_a_dark_leds_track_is_not_carried_off_by_its_neighbours_centroid_jitter(
 
 
 def test_a_dark_led_track_moves_with_its_body():
-    """The body moves at 300 px/s: the LEDs that pulse show it, and the dark one goes with them."""
+    """The body moves at 300 px/s: the three LEDs that pulse show it, and the dark one goes with them."""
     tk = Tracker(position_gain=0.6, velocity_gain=0.3, follow_max_dt_us=50_000)
-    tk.update([Cluster(100.0, 100.0, 50, 1.0), Cluster(140.0, 100.0, 50, 1.0), Cluster(100.0, 140.0, 50, 1.0)], 0)
+    tk.update([Cluster(100.0, 100.0, 50, 1.0), Cluster(140.0, 100.0, 50, 1.0), Cluster(100.0, 140.0, 50, 1.0),
+               Cluster(60.0, 100.0, 50, 1.0)], 0)
     dark = next(tr for tr in tk.tracks if tr.x == 140.0)
     pulsing = [tr for tr in tk.tracks if tr is not dark]
     v = 300e-6  # px/µs
@@ -63,7 +64,7 @@ def test_a_dark_leds_track_is_not_dragged_by_clutter_clusters():
     its LED is; the clutter gets tracks of its own. Before, the clusters moved it off (10 px gate) and
     the LED's next transmission was split over new tracks."""
     tk = Tracker(gate_px=10.0, lock_us=12_500, merge_px=4.0, tentative_timeout_us=5_000,
-                 reacquire_after_us=10_000)
+                 reacquire_after_us=10_000, hold_dark=True)
     tk.update([Cluster(500.0, 400.0, 50, 1.0)], 0)
     led = tk.tracks[0]
     led.last_good_us = 0  # its LED pulsed; dark from here on
@@ -79,3 +80,22 @@ def test_a_dark_leds_track_is_not_dragged_by_clutter_clusters():
     for k in range(1, 60):
         off.update([Cluster(507.0 + 2.0 * np.sin(k / 5.0), 400.0 + (k % 7) - 3.0, 40, 1.5)], k * 250)
     assert abs(off.tracks[0].x - 500.0) > 3.0  # without the rule the clusters drag it
+
+
+def test_one_clutter_track_racing_beside_one_led_does_not_move_the_dark_leds():
+    """Fast link, UAV at 20 m (t_p 100 µs, 250 µs steps; tuning seed 5000 at 13.6 ms): in a step only
+    one LED and one locked clutter track following a blade (2-3 px a step) pulsed; the median of two
+    is their mean, and it moved three dark LEDs' tracks 4 px in one step, in their first copy. A median
+    of fewer than three tracks decides nothing: the dark tracks keep their place."""
+    tk = Tracker(position_gain=0.6, velocity_gain=0.3, follow_max_dt_us=2_500)
+    tk.update([Cluster(512.0, 465.0, 50, 1.0), Cluster(548.0, 523.0, 50, 1.0), Cluster(535.0, 406.0, 50, 1.0),
+               Cluster(561.0, 463.0, 50, 1.0)], 0)
+    led, blade = tk.tracks[0], tk.tracks[1]
+    dark = tk.tracks[2:]
+    for k in range(1, 9):
+        t = k * 250
+        res = [_pulse(tk, led, (512.0, 465.0), (0.1, -0.1), t),
+               _pulse(tk, blade, (548.0 - 2.5 * k, 523.0 - 2.5 * k), (0.0, 0.0), t)]
+        tk.share(res, dark, gain=1.0, within_px=150.0, t_us=t)
+    for tr, xy in zip(dark, [(535.0, 406.0), (561.0, 463.0)]):
+        assert np.hypot(tr.x - xy[0], tr.y - xy[1]) < 0.5

@@ -172,43 +172,41 @@ class Tracker:
         prediction, the time since its previous update and its velocity before this update (px, µs,
         px/µs); its motion over those dt_us was v dt + a r (the alpha-beta step), a rate of
         v + a r / dt. Each of ``others`` moves by ``gain`` x the median rate over the time since its
-        own last update, and takes ``gain`` x the median velocity of the same tracks after their update
-        (b r / dt added; what its position is predicted with until the next share). Only tracks
-        followed across gaps under ``follow_max_dt_us`` say how the body moves (a longer dark resets a
-        filter's velocity). The median, not the mean: the body's motion is what most of its LEDs show;
-        a locked clutter track following a blade's bursts must not drag the dark LEDs (issue 12).
+        own last update and is not extrapolated further (velocity 0: its body's motion, not its own,
+        moves it from here on). Only tracks followed across gaps under ``follow_max_dt_us`` say how
+        the body moves (a longer dark resets a filter's velocity), and only three or more of them:
+        the median is the body's motion when most of the tracks that pulsed are its LEDs; of one or
+        two, one track decides, and that may be a locked clutter track following a blade's bursts
+        (issue 12). With fewer the dark track keeps its place.
 
-        Why rates and not the residuals themselves (uav-mode2 seed 1, 6.36-6.49 s): a LED's centroid
-        jitters by ~1 px from pulse to pulse, so its residuals do too; added to a dark track's own
-        velocity (b r / dt) step after step, from whichever one or two LEDs pulsed in that step, they
-        summed to 80-200 px/s while the body moved at ~15 px/s: LED 2's track, dark for the 30 ms gap
-        after its first copy, was carried 10 px off its LED, a new track took copies 2 and 3, and the
-        value was lost. A pulsing track's own filter corrects its noise at its next measurement; a dark
-        one that sums those corrections has nothing to correct it. Moved by the pulsing tracks' motion,
-        its error is theirs (bounded: their positions, not a sum of their updates)."""
+        Why (uav-mode2 seed 1, 6.36-6.49 s, and the fast link, UAV at 20 m, t_p 100 µs): a LED's
+        centroid jitters by ~1 px from pulse to pulse, so its residuals do too; summed into a dark
+        track's velocity (b r / dt, 60 px/s per px at 5 ms steps, 1200 px/s at the fast link's 250 µs)
+        step after step, from whichever one or two tracks pulsed, they carried LED 2's track 10 px off
+        its LED in a 30 ms copy gap (a new track took copies 2 and 3: the value was lost), and at
+        the fast link one clutter track racing 2-3 px a step moved three dark LEDs' tracks 4-10 px in
+        2 ms, in the middle of their first copy."""
         if not residuals or gain <= 0.0:
             return
         res = np.array(residuals, dtype=np.float64).reshape(-1, 7)
         dt = res[:, 4]
         moving = (dt > 0) & (dt < self.follow_max_dt)
-        if not moving.any():
+        if np.count_nonzero(moving) < 3:
             return
         res, dt = res[moving], dt[moving]
-        # per followed track: its motion rate over its last dt, and its velocity after its update
-        cols = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt,
-                                res[:, 5] + self.b * res[:, 2] / dt, res[:, 6] + self.b * res[:, 3] / dt))
+        rate = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt))
         medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
-            if near.any():
+            if np.count_nonzero(near) >= 3:
                 key = near.tobytes()
                 med = medians.get(key)
                 if med is None:
-                    med = medians[key] = np.median(cols[near], axis=0)
+                    med = medians[key] = np.median(rate[near], axis=0)
                 gap = t_us - tr.t_us
                 tr.x += gain * float(med[0]) * gap
                 tr.y += gain * float(med[1]) * gap
-                tr.vx, tr.vy = gain * float(med[2]), gain * float(med[3])
+                tr.vx = tr.vy = 0.0
                 tr.t_us = t_us
 
     def settle(self, tr: Track, t_us: int) -> bool:
