@@ -181,15 +181,15 @@ class ReceiverConfig:
     good_pulse_tolerance: float = 0.25  # a good pulse: rise and fall from bursts, t_on ± this x t_on apart
     velocity_gain: float = 0.3
     position_gain: float = 0.6
-    # rigid body: a locked track dark in a step takes kite_gain x the alpha-beta update of the locked
-    # tracks within kite_px of it that pulsed (host/receiver/track.py; 0: off)
+    # rigid body: a locked track dark in a step moves by kite_gain x the median motion of the three or more
+    # locked tracks within kite_px of it that pulsed (host/receiver/track.py ``Tracker.share``; 0: off)
     kite_gain: float = 1.0
     kite_px: float = 150.0
     history_every_us: int | None = None  # a track's position history: at most one entry per this (None: B)
     merge_px: float = 4.0  # two tracks closer than this are one LED
-    # a track that has shown a good pulse is its LED's: while not locked (its LED dark) clusters do not
-    # move it; it keeps its place, moved only by its LED's own bursts (host/receiver/track.py; False: the
-    # clusters move it as a tentative one, for comparison)
+    # True: a track that has shown a good pulse is its LED's: while not locked (its LED dark) clusters do
+    # not move it; it keeps its place, moved only by its LED's own bursts (host/receiver/track.py). Off by
+    # default: on the fast link's tuning seeds it changed no message count (Tracker.update's docstring)
     hold_dark: bool = False
     reacquire_after_us: int | None = None  # a track re-found by a cluster after this long unseen jumps to it
     # (None: 2 G_T, 200 ms)

@@ -96,7 +96,14 @@ class Tracker:
         its LED is dark between pulses, the clusters near it are other things (propellers) — but
         absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by the
         centroid of its own burst events instead (``follow``). A track re-found by a cluster after
-        ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set)."""
+        ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set). With ``hold_dark``
+        (``TrackConfig``; off by default) a track that has shown a good pulse is not moved by clusters
+        when it is not locked either: its LED is dark, so the clusters near it are other things; it
+        keeps its place until its own LED's bursts move it (``follow``), and a cluster farther than
+        ``merge_px`` from it gets a track of its own. Measured on the fast link's tuning seeds (UAV at
+        20 m, t_p 100 µs, seeds 5000, 5001) it changed no message count (12 and 11 of 16 ok, on and
+        off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
+        not by clusters between them."""
         free = list(clusters)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
             if not self.locked(tr, t_us) or not free:
