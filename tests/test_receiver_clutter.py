@@ -159,9 +159,9 @@ def test_dark_locked_tracks_move_with_the_ones_that_pulse():
                  (60.0, 100.0, 1.5, -0.5, 5_000, 0.0, 0.0)]
     tr.share(residuals, [near, far], gain=1.0, within_px=150.0, t_us=5_000)
     # the pulsing tracks moved by a x their residuals over 5 ms (median (0.75, -0.5) px): so does the dark
-    # one, and its own velocity no longer carries it (its body's motion moves it)
+    # one, and it takes their velocity after the update (b x the median residual / 5 ms), not its own
     assert np.allclose((near.x, near.y, near.t_us), (140.0 + 0.75, 99.5, 5_000))
-    assert (near.vx, near.vy) == (0.0, 0.0)
+    assert np.allclose((near.vx, near.vy), (0.25 * 1.5 / 5_000, -0.25 / 5_000))
     assert (far.x, far.y) == (900.0, 100.0)  # not within 150 px of any LED that pulsed: another body
     before = (near.x, near.y, near.vx)
     tr.share(residuals, [near], gain=0.0, within_px=150.0, t_us=10_000)

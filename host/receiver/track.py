@@ -179,8 +179,10 @@ class Tracker:
         prediction, the time since its previous update and its velocity before this update (px, µs,
         px/µs); its motion over those dt_us was v dt + a r (the alpha-beta step), a rate of
         v + a r / dt. Each of ``others`` moves by ``gain`` x the median rate over the time since its
-        own last update and is not extrapolated further (velocity 0: its body's motion, not its own,
-        moves it from here on). Only tracks followed across gaps under ``follow_max_dt_us`` say how
+        own last update and takes ``gain`` x the median of the same tracks' velocities after their
+        update (v + b r / dt): its body's motion, not its own, carries it from here on (all LEDs of a
+        mode-2 body are dark together in a copy gap: with velocity 0 a dark track stood still while
+        its body moved, and uav-mode2 seed 4 lost LOW_BATTERY at 1.7 s). Only tracks followed across gaps under ``follow_max_dt_us`` say how
         the body moves (a longer dark resets a filter's velocity), and only three or more of them:
         the median is the body's motion when most of the tracks that pulsed are its LEDs; of one or
         two, one track decides, and that may be a locked clutter track following a blade's bursts
@@ -201,7 +203,9 @@ class Tracker:
         if np.count_nonzero(moving) < 3:
             return
         res, dt = res[moving], dt[moving]
-        rate = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt))
+        # per followed track: its motion rate over its last dt, and its velocity after its update
+        rate = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt,
+                                res[:, 5] + self.b * res[:, 2] / dt, res[:, 6] + self.b * res[:, 3] / dt))
         medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
@@ -213,7 +217,7 @@ class Tracker:
                 gap = t_us - tr.t_us
                 tr.x += gain * float(med[0]) * gap
                 tr.y += gain * float(med[1]) * gap
-                tr.vx = tr.vy = 0.0
+                tr.vx, tr.vy = gain * float(med[2]), gain * float(med[3])
                 tr.t_us = t_us
 
     def settle(self, tr: Track, t_us: int) -> bool:
