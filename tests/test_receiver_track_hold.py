@@ -99,3 +99,38 @@ def test_one_clutter_track_racing_beside_one_led_does_not_move_the_dark_leds():
         tk.share(res, dark, gain=1.0, within_px=150.0, t_us=t)
     for tr, xy in zip(dark, [(535.0, 406.0), (561.0, 463.0)]):
         assert np.hypot(tr.x - xy[0], tr.y - xy[1]) < 0.5
+
+
+def test_a_leds_copies_stay_on_its_track_while_two_neighbours_pulse_with_jitter():
+    """The uav-mode2 seed 1 class (z at 6.2 s) from small event arrays: one LED sends a value (three
+    copies, 30 ms copy gaps); two LEDs of its body 40-80 px away pulse all along, each pulse's blob
+    jittering by ~1 px. Before, the dark LED's track summed the two's velocity corrections in its copy
+    gaps, drifted off and its copies split over two tracks (1 of 3 agree each: lost); now all three
+    copies land on one track and agree."""
+    from npulse.host.receiver import Receiver, ReceiverConfig
+    from npulse.protocol import messages
+    from npulse.protocol.generated import Paper90Codec
+    from npulse.protocol.timeline import build_timeline
+
+    from receiver_synth import render
+
+    cb = Paper90Codec.codebook()
+    link = cb.link
+    tr = messages.mode2_values(cb, "accelerometer", (0.12, -9.81, 0.53))
+    e = build_timeline(cb, [tr]).edges[0] + 100_000
+    end = int(e[-1]) + 100_000
+    train = np.arange(50_000, end, 3 * link.t_p, dtype=np.int64)
+    train = np.stack([train, train + link.t_on], axis=1).reshape(-1)
+    rng = np.random.default_rng(0)
+    parts = [render([e], [(400.0, 300.0)], seed=0, noise_hz=0.0)]
+    for k, base in enumerate([(440.0, 310.0), (380.0, 360.0)]):
+        for i in range(0, train.size, 2):
+            pos = (base[0] + rng.normal(0, 1.0), base[1] + rng.normal(0, 1.0))
+            parts.append(render([train[i:i + 2]], [pos], seed=i + 100_000 * k, noise_hz=0.0))
+    parts.append(render([np.zeros(0, dtype=np.int64)], [(0, 0)], seed=0, t_end=end))
+    ev = np.concatenate(parts)
+    ev = ev[np.argsort(ev["t"], kind="stable")]
+    rx = Receiver(cb, ReceiverConfig())
+    msgs = [m for m in rx.feed(ev) + rx.flush() if m.kind == "led" and len(m.symbols) >= 3]
+    ok = [m for m in msgs if m.status == "ok"]
+    assert [(m.symbols, m.agree) for m in ok] == [(tr.per_led[0], 3)]
