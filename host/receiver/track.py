@@ -101,8 +101,8 @@ class Tracker:
         when it is not locked either: its LED is dark, so the clusters near it are other things; it
         keeps its place until its own LED's bursts move it (``follow``), and a cluster farther than
         ``merge_px`` from it gets a track of its own. Measured on the fast link's tuning seeds (UAV at
-        20 m, t_p 100 µs, seeds 5000, 5001) it changed no message count (12 and 11 of 16 ok, on and
-        off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
+        20 m, t_p 100 µs, seeds 5000, 5001; with the share's median rule) it changed no message count
+        (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
         not by clusters between them."""
         free = list(clusters)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
