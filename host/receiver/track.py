@@ -66,10 +66,16 @@ class Tracker:
         self.tracks: list[Track] = []
         self.next_id = 0
         self.history_every = cfg.history_every_us
+        self.hold_dark = cfg.hold_dark  # a LED's track that went dark keeps its place (``update``)
 
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
         return tr.last_good_us is not None and t_us - tr.last_good_us <= self.lock_us
+
+    @staticmethod
+    def tentative(tr: Track) -> bool:
+        """A track that has never shown a good pulse: clutter so far (clusters move it)."""
+        return tr.last_good_us is None
 
     @staticmethod
     def proven(tr: Track) -> bool:
@@ -90,7 +96,14 @@ class Tracker:
         its LED is dark between pulses, the clusters near it are other things (propellers) — but
         absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by the
         centroid of its own burst events instead (``follow``). A track re-found by a cluster after
-        ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set)."""
+        ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set). With ``hold_dark``
+        (``TrackConfig``; off by default) a track that has shown a good pulse is not moved by clusters
+        when it is not locked either: its LED is dark, so the clusters near it are other things; it
+        keeps its place until its own LED's bursts move it (``follow``), and a cluster farther than
+        ``merge_px`` from it gets a track of its own. Measured on the fast link's tuning seeds (UAV at
+        20 m, t_p 100 µs, seeds 5000, 5001; with the share's median rule) it changed no message count
+        (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
+        not by clusters between them."""
         free = list(clusters)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
             if not self.locked(tr, t_us) or not free:
@@ -102,7 +115,7 @@ class Tracker:
                 free.pop(i)
                 tr.last_seen_us = t_us
         clusters = free
-        live = [tr for tr in self.tracks if not self.locked(tr, t_us)]
+        live = [tr for tr in self.tracks if self.tentative(tr) or (self.hold_dark is False and not self.locked(tr, t_us))]
         tracks = live
         if tracks and clusters:
             pred = np.array([tr.predict(t_us) for tr in tracks])
@@ -158,40 +171,54 @@ class Tracker:
             tr.last_seen_us = t_us
         tr.record(t_us, self.history_every)
 
-    def share(self, residuals: list[tuple[float, float, float, float, int]], others: list[Track], gain: float,
-              within_px: float, t_us: int) -> None:
-        """Rigid body: the LEDs of one transmitter move together in the image, so the locked tracks
-        dark in this step take ``gain`` x the alpha-beta update of the LEDs that pulsed (as one
-        filter of the body's translation would): each of ``others`` moves by gain x a x the mean
-        residual (measurement - prediction, px; the median, so one outlier moves nothing) of the
-        followed tracks within ``within_px`` of it,
-        and its velocity by gain x b x their median residual over the time since their last update
-        (gaps under ``follow_max_dt_us`` only). Each such track is first carried to ``t_us`` by its
-        own prediction, so velocities taken up step by step add up as the body's motion does.
-        ``residuals`` holds (x, y, rx, ry, dt_us) per followed track."""
+    def share(self, residuals: list[tuple], others: list[Track], gain: float, within_px: float, t_us: int) -> None:
+        """Rigid body: the LEDs of one transmitter move together in the image, so a locked track dark
+        in this step moves as the LEDs near it that pulsed (within ``within_px``) moved: by the median
+        of their motion rates, not by their filters' corrections. ``residuals`` holds, per followed
+        track, (x, y, rx, ry, dt_us, vx, vy): its predicted position, its measurement minus that
+        prediction, the time since its previous update and its velocity before this update (px, µs,
+        px/µs); its motion over those dt_us was v dt + a r (the alpha-beta step), a rate of
+        v + a r / dt. Each of ``others`` moves by ``gain`` x the median rate over the time since its
+        own last update and takes ``gain`` x the median of the same tracks' velocities after their
+        update (v + b r / dt): its body's motion, not its own, carries it from here on (all LEDs of a
+        mode-2 body are dark together in a copy gap: with velocity 0 a dark track stood still while
+        its body moved, and uav-mode2 seed 4 lost LOW_BATTERY at 1.7 s). Only tracks followed across gaps under ``follow_max_dt_us`` say how
+        the body moves (a longer dark resets a filter's velocity), and only three or more of them:
+        the median is the body's motion when most of the tracks that pulsed are its LEDs; of one or
+        two, one track decides, and that may be a locked clutter track following a blade's bursts
+        (issue 12). With fewer the dark track keeps its place.
+
+        Why (uav-mode2 seed 1, 6.36-6.49 s, and the fast link, UAV at 20 m, t_p 100 µs): a LED's
+        centroid jitters by ~1 px from pulse to pulse, so its residuals do too; summed into a dark
+        track's velocity (b r / dt, 60 px/s per px at 5 ms steps, 1200 px/s at the fast link's 250 µs)
+        step after step, from whichever one or two tracks pulsed, they carried LED 2's track 10 px off
+        its LED in a 30 ms copy gap (a new track took copies 2 and 3: the value was lost), and at
+        the fast link one clutter track racing 2-3 px a step moved three dark LEDs' tracks 4-10 px in
+        2 ms, in the middle of their first copy."""
         if not residuals or gain <= 0.0:
             return
-        res = np.array(residuals, dtype=np.float64)
+        res = np.array(residuals, dtype=np.float64).reshape(-1, 7)
         dt = res[:, 4]
-        rate = np.where((dt > 0) & (dt < self.follow_max_dt), 1.0 / np.maximum(dt, 1.0), 0.0)
-        # per followed track: rx, ry and their rates; the median of each column over the near ones
-        cols = np.column_stack((res[:, 2], res[:, 3], res[:, 2] * rate, res[:, 3] * rate))
+        moving = (dt > 0) & (dt < self.follow_max_dt)
+        if np.count_nonzero(moving) < 3:
+            return
+        res, dt = res[moving], dt[moving]
+        # per followed track: its motion rate over its last dt, and its velocity after its update
+        rate = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt,
+                                res[:, 5] + self.b * res[:, 2] / dt, res[:, 6] + self.b * res[:, 3] / dt))
         medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
-            if near.any():
+            if np.count_nonzero(near) >= 3:
                 key = near.tobytes()
                 med = medians.get(key)
                 if med is None:
-                    med = medians[key] = np.median(cols[near], axis=0)
-                tr.x, tr.y = tr.predict(t_us)  # moved from here on with the body's velocity
+                    med = medians[key] = np.median(rate[near], axis=0)
+                gap = t_us - tr.t_us
+                tr.x += gain * float(med[0]) * gap
+                tr.y += gain * float(med[1]) * gap
+                tr.vx, tr.vy = gain * float(med[2]), gain * float(med[3])
                 tr.t_us = t_us
-                # the median, not the mean (issue 12): the body's motion is what most of its LEDs show;
-                # a locked clutter track following a blade's bursts must not drag the dark LEDs
-                tr.x += gain * self.a * float(med[0])
-                tr.y += gain * self.a * float(med[1])
-                tr.vx += gain * self.b * float(med[2])
-                tr.vy += gain * self.b * float(med[3])
 
     def settle(self, tr: Track, t_us: int) -> bool:
         """Stop a track that is no longer locked where its motion has carried it by ``t_us``: its
