@@ -36,6 +36,16 @@ class DecodedCopy:
     reason: str | None = None
     counter: int | None = None  # authenticated framing: the message counter of a copy whose tag matched
     drone: int | None = None  # the transmitter ID of the copy's header (link.drone_ids; None: none or bad)
+    # per symbol: whether the timing vouches for it (every ON and dark interval of the symbol and the
+    # gaps on both sides in band, its count a symbol's; SPEC.md Sect. 5, "What a copy vouches for").
+    # None: all symbols when the copy is ok, none otherwise (the checked, ID and authenticated framings)
+    sound: tuple[bool, ...] | None = None
+
+    def vouched(self) -> tuple[bool, ...]:
+        """Per symbol: whether this copy's timing vouches for it (``sound``, or the copy's status)."""
+        if self.sound is not None and len(self.sound) == len(self.symbols):
+            return self.sound
+        return (self.status == OK,) * len(self.symbols)
 
 
 @dataclass(frozen=True)
@@ -92,8 +102,13 @@ class _Bands:
 
 def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynamic",
                  end_us: int | None = None, start_us: int | None = None,
-                 start_is_edge: bool = False, auth=None, replay=None) -> DecodeResult:
+                 start_is_edge: bool = False, auth=None, replay=None, min_agree: int = 2) -> DecodeResult:
     """Decode every LED's edges.
+
+    ``min_agree``: a message is ``ok`` only when at least min(min_agree, R) of its copies agree
+    (``vote_copies``); one with fewer is ``incomplete``. The default 2 never reports a single copy
+    as a message; ``min_agree=1`` asks explicitly for single-copy acceptance (a caller that applies
+    its own rule, like the streaming receiver).
 
     ``auth``: an ``auth.Verifier`` (its key) for a codebook with ``link.auth``; without one such a
     codebook's copies are ``unauthenticated``. ``replay``: the ``auth.ReplayGuard`` whose state
@@ -128,7 +143,7 @@ def decode_edges(cb: Codebook, edges: Sequence[np.ndarray], scheme: str = "dynam
                 verifier = replace(verifier, fingerprint=cb.fingerprint)
             copies = [verifier.copy(ecb, c) for c in copies]
         result.copies.extend(copies)
-        result.messages.extend(vote_copies(ecb, copies))
+        result.messages.extend(vote_copies(ecb, copies, min_agree))
     result.messages.sort(key=lambda m: (m.start_us, m.leds))
     if ecb.link.auth is not None:  # anti-replay, in time order (protocol/auth.py ReplayGuard)
         guard = replay if replay is not None else _auth.ReplayGuard.for_codebook(ecb)
@@ -145,12 +160,19 @@ def _leading_dark(cb: Codebook, first: DecodedCopy, dark: int, exact: bool = Fal
         if fits:
             return first
         why = f"gap {dark} µs before the copy at {first.start_us} µs fits no copy-boundary class"
-        return replace(first, status=INVALID, reason="; ".join(r for r in (first.reason, why) if r))
+        return replace(first, status=INVALID, reason="; ".join(r for r in (first.reason, why) if r),
+                       sound=_unsound_first(first))
     limit = bands.t_off + bands.B + bands.j2
     if dark > limit or first.status == INVALID:
         return first
     why = f"only {dark} µs of dark observed before the first copy (needs > {limit} µs): its start may be lost"
-    return replace(first, status=INCOMPLETE, reason="; ".join(r for r in (first.reason, why) if r))
+    return replace(first, status=INCOMPLETE, reason="; ".join(r for r in (first.reason, why) if r),
+                   sound=_unsound_first(first))
+
+
+def _unsound_first(c: DecodedCopy) -> tuple[bool, ...] | None:
+    """``c.sound`` with its first symbol no longer vouched for (the dark before it is unknown or bad)."""
+    return (False,) + c.sound[1:] if c.sound else c.sound
 
 
 def _checked(cb: Codebook, counts: list[int], reasons: list[str]) -> list[int]:
@@ -185,6 +207,7 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
     dark_bad = np.where(cls == 3, dark < nominal - bands.j2, np.abs(dark - nominal) > bands.j2)
     on_bad = np.abs(on - bands.t_on) > bands.j2
 
+    plain = _plain(cb)
     cuts = np.flatnonzero(cls >= 2) + 1  # first pulse index of each new copy
     starts = np.concatenate(([0], cuts))
     stops = np.concatenate((cuts, [n]))
@@ -216,14 +239,45 @@ def _dynamic_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None) -
         last_fall = int(falls[b - 1]) if b - 1 < falls.size else None
         end = (last_fall - bands.t_on + cb.link.t_p) if last_fall is not None else int(rises[b - 1]) + cb.link.t_p
         status = INVALID if reasons else OK
+        open_tail = False
         if ci == len(starts) - 1:
             if open_end:
-                status, reasons = INCOMPLETE, reasons + ["stream ends while the LED is ON"]
+                status, reasons, open_tail = INCOMPLETE, reasons + ["stream ends while the LED is ON"], True
             elif end_us is not None and end_us - last_fall < bands.t_off + bands.G - bands.j2:
-                status, reasons = INCOMPLETE, reasons + ["stream ends before the message gap"]
+                status, reasons, open_tail = INCOMPLETE, reasons + ["stream ends before the message gap"], True
+        sound = None
+        if plain:  # the paper's framing: which symbols the timing vouches for (positional voting)
+            sound = _dynamic_sound(a, counts, symbols, on_bad, dark_bad, open_tail)
         copies.append(DecodedCopy(led, int(group[ci]), int(rises[a]), end, tuple(counts), symbols, status,
-                                  "; ".join(reasons) or None, drone=drone))
+                                  "; ".join(reasons) or None, drone=drone, sound=sound))
     return copies
+
+
+def _plain(cb: Codebook) -> bool:
+    """The paper's framing: no check, transmitter-ID or authentication symbols (a copy's symbols are
+    its counts one to one, and positional voting is on)."""
+    L = cb.link
+    return L.check_modulus is None and L.drone_ids is None and L.auth is None
+
+
+def _dynamic_sound(a: int, counts: list[int], symbols: tuple, on_bad: np.ndarray, dark_bad: np.ndarray,
+                   open_tail: bool) -> tuple[bool, ...]:
+    """Per symbol of the copy whose first pulse is pulse ``a``: every ON interval of its pulses,
+    every dark inside it and the dark before and after it lie in their bands, and its count names a
+    symbol. A gained or lost pulse always moves one of those intervals out of its band (one t_p >
+    2J), so a symbol next to a timing fault is never vouched for. ``open_tail``: the stream ends in
+    or just after the copy, so its last symbol may not be over."""
+    out = []
+    p0 = a
+    for j, (n, name) in enumerate(zip(counts, symbols)):
+        p1 = p0 + n
+        ok = name is not None and p1 <= on_bad.size and not on_bad[p0:p1].any()
+        ok = ok and not dark_bad[max(p0 - 1, 0):min(p1, dark_bad.size)].any()  # darks p0-1 .. p1-1
+        if j == len(counts) - 1 and open_tail:
+            ok = False
+        out.append(bool(ok))
+        p0 = p1
+    return tuple(out)
 
 
 # -- fixed N-pulse and ASCII (frame-timed) ----------------------------------------------------------
@@ -250,6 +304,8 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
         counts: list[int] = []
         chars: list[str] = []
         reasons: list[str] = carried
+        frame_sound: list[bool] = []  # per frame: its pulses on their slots (and, below, the gaps beside it)
+        first_bad = bool(carried)  # the gap before this copy was out of its band
         carried = []
         k = 0
         while True:
@@ -268,6 +324,7 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
                 counts.append(int((fe.size + 1) // 2))
             if why:
                 reasons.append(why)
+            frame_sound.append(why is None)
             k += 1
             i = hi
             if hi >= rises.size:
@@ -306,8 +363,17 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
         else:
             next_group = group
         status = INCOMPLETE if incomplete else (INVALID if reasons else OK)
+        sound = None
+        if _plain(cb) and frame_sound:  # which symbols the timing vouches for (as in _dynamic_sound)
+            fs = list(frame_sound)
+            fs[0] = fs[0] and not first_bad
+            fs[-1] = fs[-1] and not carried and not incomplete
+            if ascii_mode:  # a predefined message's text is one symbol: vouched for when every character is
+                sound = tuple(fs) if len(symbols) == len(fs) else (all(fs),) * len(symbols)
+            else:
+                sound = tuple(f and name is not None for f, name in zip(fs, symbols))
         copies.append(DecodedCopy(led, group, start, end, tuple(counts), tuple(symbols), status,
-                                  "; ".join(reasons) or None, drone=drone))
+                                  "; ".join(reasons) or None, drone=drone, sound=sound))
         group = next_group
         if k == 0:  # defensive: never loop without progress
             i += 1
@@ -356,19 +422,49 @@ def _text_symbols(cb: Codebook, text: str) -> tuple[str, ...] | None:
 # -- voting ------------------------------------------------------------------------------------
 
 
-def vote_copies(cb: Codebook, copies: Sequence[DecodedCopy]) -> list[DecodedMessage]:
-    """One message per transmission group of one LED: majority over its copies (SPEC.md, Sect. 5)."""
+def vote_copies(cb: Codebook, copies: Sequence[DecodedCopy], min_agree: int = 2) -> list[DecodedMessage]:
+    """One message per transmission group of one LED: majority over its copies (SPEC.md, Sect. 5).
+    A message is ``ok`` only when at least ``min(min_agree, R)`` copies agree on it (``agree``, below);
+    with fewer it is ``incomplete`` ("only k of R copies agree"). ``min_agree=1`` is the caller's
+    explicit request for single-copy acceptance (a receiver that applies its own rule afterwards)."""
+    need = _need(cb, min_agree)
     out = []
     groups: dict[tuple[int, int], list[DecodedCopy]] = {}
     for c in copies:
         groups.setdefault((c.led, c.group), []).append(c)
     for (led, _), cs in groups.items():
-        out.append(_vote(cb, cs, (led,)))
+        out.append(_vote(cb, cs, (led,), need))
     return out
 
 
-def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[int, ...]) -> DecodedMessage:
+def _need(cb: Codebook, min_agree: int) -> int:
+    if not isinstance(min_agree, int) or min_agree < 1:
+        raise ValueError(f"min_agree must be an integer >= 1, not {min_agree!r}")
+    return min(min_agree, cb.link.redundancy)
+
+
+def _vouched(c: DecodedCopy | DecodedMessage) -> tuple[bool, ...]:
+    """Per symbol, whether ``c`` vouches for it: a copy's timing (``DecodedCopy.vouched``); a voted
+    message vouches for all its symbols when ok."""
+    if isinstance(c, DecodedCopy):
+        return c.vouched()
+    return (c.status == OK,) * len(c.symbols)
+
+
+def _agreeing(cs: Sequence[DecodedCopy | DecodedMessage], winner: tuple, drone, counter) -> int:
+    """How many copies agree on ``winner``: the least, over its symbol positions, of the copies (of
+    its length, drone and counter) that read that symbol there *and* whose timing vouches for it. A
+    copy with a timing fault supports the symbols away from the fault, never the ones beside it."""
+    same = [c for c in cs if len(c.symbols) == len(winner) and c.drone == drone and c.counter == counter]
+    if not winner:
+        return 0
+    return min(sum(1 for c in same if c.symbols[i] == sym and _vouched(c)[i]) for i, sym in enumerate(winner))
+
+
+def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[int, ...],
+          need: int = 1) -> DecodedMessage:
     start, end = min(c.start_us for c in cs), max(c.end_us for c in cs)
+    R = cb.link.redundancy
     ok = [c for c in cs if c.status == OK and interpret(cb, c.symbols).kind not in (INCOMPLETE, INVALID)]
     if ok:
         # the transmitter ID is part of what is voted: copies of another drone never agree (droneid.py);
@@ -377,11 +473,12 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
         best = max(tally.values())
         drone, winner, counter = next(k for k in ((c.drone, c.symbols, c.counter) for c in ok) if tally[k] == best)
         # checked framing: only copies that passed their check agree (a failed copy with the same data
-        # symbols is no evidence: its check says something in it is wrong)
-        agree = sum(1 for c in (ok if cb.link.check_modulus is not None else cs)
-                    if c.symbols == winner and c.counter == counter and c.drone == drone)
-        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), OK, len(cs), agree, counter=counter,
-                              drone=drone)
+        # symbols is no evidence: its check says something in it is wrong); the paper's framing: a
+        # failed copy agrees on the symbols its timing vouches for (_agreeing)
+        agree = _agreeing(ok if cb.link.check_modulus is not None else cs, winner, drone, counter)
+        status, reason = (OK, None) if agree >= need else (INCOMPLETE, f"only {agree} of {R} copies agree")
+        return DecodedMessage(leds, start, end, winner, interpret(cb, winner), status, len(cs), agree, reason,
+                              counter=counter, drone=drone)
     # Positional voting repairs copies that each lost a different symbol; more copies than R means a
     # copy was split by a timing fault, and then the pieces must not be voted into a message.
     # With the checked framing only copies that passed their check are voted: a positional majority
@@ -389,10 +486,13 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
     positional = (_positional(cs) if len(cs) <= cb.link.redundancy * len(leds)
                   and cb.link.check_modulus is None and cb.link.auth is None and cb.link.drone_ids is None else None)
     if positional is not None:
-        content = interpret(cb, positional)
+        symbols, agree = positional
+        content = interpret(cb, symbols)
         if content.kind not in (INCOMPLETE, INVALID):
-            agree = sum(1 for c in cs if c.symbols == positional)
-            return DecodedMessage(leds, start, end, positional, content, OK, len(cs), agree, vote="positional")
+            status, reason = ((OK, None) if agree >= need else
+                              (INCOMPLETE, f"only {agree} of {R} copies vouch for every symbol"))
+            return DecodedMessage(leds, start, end, symbols, content, status, len(cs), agree, reason,
+                                  vote="positional")
     first = next((c for c in cs if c.status == _auth.UNAUTHENTICATED), cs[0])
     content = interpret(cb, [s for s in first.symbols if s is not None])
     if first.status == _auth.UNAUTHENTICATED:  # a good frame whose tag does not match
@@ -408,32 +508,40 @@ def _vote(cb: Codebook, cs: Sequence[DecodedCopy | DecodedMessage], leds: tuple[
                           drone=first.drone)
 
 
-def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[str, ...] | None:
-    """Per-position majority over the copies of the most common length (needs >= 2 such copies)."""
+def _positional(cs: Sequence[DecodedCopy | DecodedMessage]) -> tuple[tuple[str, ...], int] | None:
+    """Per-position majority over the copies of the most common length (needs >= 2 such copies),
+    counting at each position only the copies whose timing vouches for the symbol there (a copy
+    that gained or lost a pulse is never evidence for the symbol beside its fault); returns the
+    sequence and the least number of copies that vouch for a symbol of it (its ``agree``)."""
     lengths = Counter(len(c.symbols) for c in cs)
     length, count = lengths.most_common(1)[0]
     if count < 2 or length == 0:
         return None
-    same = [c.symbols for c in cs if len(c.symbols) == length]
-    out = []
+    same = [c for c in cs if len(c.symbols) == length]
+    out, support = [], []
     for pos in range(length):
-        tally = Counter(s[pos] for s in same if s[pos] is not None)
+        tally = Counter(c.symbols[pos] for c in same if c.symbols[pos] is not None and _vouched(c)[pos])
         if not tally:
             return None
         (sym, n), *rest = tally.most_common()
         if rest and rest[0][1] == n:
             return None
         out.append(sym)
-    return tuple(out)
+        support.append(n)
+    return tuple(out), min(support)
 
 
-def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage]) -> list[DecodedMessage]:
+def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage], min_agree: int = 2) -> list[DecodedMessage]:
     """Mode 1: messages of different LEDs that overlap in time are one message; vote across them.
-    With transmitter IDs (``link.drone_ids``) messages of different drones are never voted together."""
+    With transmitter IDs (``link.drone_ids``) messages of different drones are never voted together.
+    The vote is ``ok`` only when the copies that agree on it, summed over the LEDs whose ok message
+    is the winner (their ``agree``), number at least ``min(min_agree, R)``; else ``incomplete``: one
+    LED's single copy is no more evidence across LEDs than on its own."""
+    need = _need(cb, min_agree)
     if cb.link.drone_ids is not None and len({m.drone for m in messages}) > 1:
         out = []
         for d in sorted({m.drone for m in messages}, key=lambda d: (d is None, d or 0)):
-            out += vote_across_leds(cb, [m for m in messages if m.drone == d])
+            out += vote_across_leds(cb, [m for m in messages if m.drone == d], min_agree)
         return sorted(out, key=lambda m: (m.start_us, m.leds))
     out: list[DecodedMessage] = []
     pending = sorted(messages, key=lambda m: m.start_us)
@@ -447,6 +555,12 @@ def vote_across_leds(cb: Codebook, messages: Sequence[DecodedMessage]) -> list[D
         if cluster:
             leds = tuple(sorted({l for c in cluster for l in c.leds}))
             voted = _vote(cb, cluster, leds)
+            if voted.status == OK:
+                copies = sum(c.agree for c in cluster if c.status == OK and c.symbols == voted.symbols
+                             and c.drone == voted.drone and c.counter == voted.counter)
+                if copies < need:
+                    voted = replace(voted, status=INCOMPLETE,
+                                    reason=f"only {copies} copies over {len(leds)} LEDs agree (needs {need})")
             out.append(replace(voted, copies=sum(c.copies for c in cluster)))
         if m is not None:
             cluster, cluster_end = [m], m.end_us

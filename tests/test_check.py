@@ -358,4 +358,7 @@ def test_a_copy_that_failed_its_check_does_not_agree():
     res = decoder.decode_edges(CHECKED, [np.concatenate([e1, e2])], start_us=-10**6)
     assert [c.status for c in res.copies] == ["ok", "invalid"]
     (m,) = res.messages
-    assert m.status == "ok" and m.agree == 1  # one copy: the receiver's min_agree = 2 keeps it from "ok"
+    assert m.status == "incomplete" and m.agree == 1  # one agreeing copy: not ok (decode_edges' min_agree = 2)
+    assert "only 1 of 3 copies agree" in m.reason
+    (m,) = decoder.decode_edges(CHECKED, [np.concatenate([e1, e2])], start_us=-10**6, min_agree=1).messages
+    assert m.status == "ok" and m.agree == 1  # single-copy acceptance asked for: the failed copy still does not agree

@@ -101,7 +101,7 @@ def _transmission_edges(cb, value):
     return tr.per_led[0], tl.edges[0]
 
 
-def test_the_reference_decoder_outvotes_the_truncated_copy_and_reports_a_lone_one_ok():
+def test_the_reference_decoder_outvotes_the_truncated_copy_and_a_lone_one_is_not_ok():
     want, e = _transmission_edges(CHECKED, VALUE)
     assert sent_counts(CHECKED, want)[-1] == 1
     cut = e[:-2]  # copy 3's 1-pulse check vanished: the LED stays dark after it
@@ -110,10 +110,13 @@ def test_the_reference_decoder_outvotes_the_truncated_copy_and_reports_a_lone_on
     assert res.copies[2].symbols == want[:-1]  # copy 3 reads as 6 digits: a mode-2 value, wrong
     (m,) = res.messages
     assert (m.symbols, m.status, m.agree, m.copies) == (want, "ok", 2, 3)  # the vote keeps the truth
-    # copies 1 and 2 lost whole, copy 3 alone: the reference decoder has no agreement rule
+    # copies 1 and 2 lost whole, copy 3 alone: one copy is not a message (decode_edges' min_agree = 2)
     n3 = sum(sent_counts(CHECKED, want)) * 4  # edges of copies 1 and 2 (2 per pulse)
     alone = decoder.decode_edges(CHECKED, [cut[n3:]], start_us=0)
     (m,) = alone.messages
+    assert (m.status, m.agree, m.content.kind, m.symbols) == ("incomplete", 1, "value2", want[:-1])
+    # ... unless the caller asks for single-copy acceptance: then the wrong copy is reported ok
+    (m,) = decoder.decode_edges(CHECKED, [cut[n3:]], start_us=0, min_agree=1).messages
     assert (m.status, m.agree, m.content.kind, m.symbols) == ("ok", 1, "value2", want[:-1])
 
 

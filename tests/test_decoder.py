@@ -3,7 +3,10 @@ beyond the bound, and on cut streams, failure is reported (never a wrong 'ok')."
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from npulse.protocol import messages
@@ -119,14 +122,86 @@ def test_positional_vote_recovers_when_every_copy_differs(paper90):
     e = tl.edges[0]
     copies = [c for c in tl.copies if c.led == 0]
     drops = []
-    for c, sym in zip(copies, range(3)):  # a different symbol loses a pulse in each copy
-        s = c.start_us + sum(paper90.symbol(n).pulses * 2000 + 10000 for n in c.symbols[:sym])
+    for c, sym in zip(copies, range(3)):  # a different symbol loses its second pulse in each copy
+        s = c.start_us + sum(paper90.symbol(n).pulses * 2000 + 10000 for n in c.symbols[:sym]) + 2000
         i = int(np.searchsorted(e, s))
         drops += [i, i + 1]
     e = np.delete(e, drops)
     result = decode_edges(paper90, [e], "dynamic")
     m = result.messages[0]
-    assert m.status == "ok" and m.vote == "positional" and m.symbols == tr.per_led[0] and m.agree == 0
+    # no copy reads the message whole, but every symbol is vouched for by the two copies without a
+    # fault beside it (the 3 ms dark inside the faulty symbol is out of its band): agree = 2
+    assert [c.vouched().count(False) for c in result.copies] == [1, 1, 1]
+    assert m.status == "ok" and m.vote == "positional" and m.symbols == tr.per_led[0] and m.agree == 2
+
+
+def test_copies_that_gained_the_same_pulse_do_not_outvote_the_right_one(paper90):
+    """Issue 12/13 (uav-mode2-near-props seed 1003): a blade flash right after the sign digit of
+    copies 1 and 3 made both read "2" for "1"; both copies were invalid (the symbol gap after the
+    extra pulse is a t_p short), yet the positional vote over them reported the wrong value ok with
+    agree 2. A copy is no evidence for the symbols beside its timing fault: only copy 2 vouches for
+    the sign digit, so the message is not ok (before the fix: ok, '122451')."""
+    tr = messages.mode2_values(paper90, "battery", {"x": 24.4821})
+    sent = tr.per_led[0]
+    assert sent == ("1", "1", "2", "4", "5", "1")
+    tl = build_timeline(paper90, [tr])
+    e = list(tl.edges[0])
+    copies = [c for c in tl.copies if c.led == 0]
+    L = paper90.link
+    for c in (copies[0], copies[2]):  # one pulse more, on the pulse grid, after symbol 2's last pulse
+        last = c.start_us + (paper90.symbol("1").pulses + paper90.symbol("1").pulses) * L.t_p + L.B - L.t_p
+        e += [last + L.t_p, last + L.t_p + L.t_on]
+    # copy 2: a pulse lost inside its exponent digit (another symbol, so copy 2 is invalid too)
+    c = copies[1]
+    s = c.start_us + sum(paper90.symbol(n).pulses * L.t_p + L.B for n in sent[:5]) + L.t_p
+    e = [t for t in e if not s <= t <= s + L.t_on]
+    e = np.array(sorted(e), dtype=np.int64)
+    result = decode_edges(paper90, [e], "dynamic")
+    assert [c.status for c in result.copies] == ["invalid"] * 3
+    assert result.copies[0].symbols == result.copies[2].symbols == ("1", "2", "2", "4", "5", "1")
+    (m,) = result.messages
+    # per position, the copies that vouch: the sign digit and the digit after it only copy 2
+    # (right), the exponent only copies 1 and 3 (right): the right value, but one copy for two digits
+    assert (m.symbols, m.status, m.agree, m.vote) == (sent, "incomplete", 1, "positional")
+    (m,) = decode_edges(paper90, [e], "dynamic", min_agree=1).messages
+    assert (m.symbols, m.status) == (sent, "ok")
+
+
+def test_one_copy_is_not_a_message_unless_asked(paper90):
+    """The reference decoder says what it checked: one agreeing copy is ``incomplete`` (a lone copy
+    of one symbol is what a single stray pulse makes), ``ok`` only with ``min_agree=1``."""
+    tr = messages.mode3_ids(paper90)
+    tl = build_timeline(paper90, [tr])
+    first = [c for c in tl.copies if c.led == 1][0]
+    e = tl.edges[1]
+    one = e[(e >= first.start_us) & (e <= first.end_us)]
+    (m,) = decode_edges(paper90, [one]).messages
+    assert (m.status, m.symbols, m.agree) == ("incomplete", ("LED_2",), 1)
+    assert m.reason == "only 1 of 3 copies agree"
+    (m,) = decode_edges(paper90, [one], min_agree=1).messages
+    assert (m.status, m.agree) == ("ok", 1)
+    (m,) = decode_edges(paper90, [e]).messages
+    assert (m.status, m.agree) == ("ok", 3)
+    with pytest.raises(ValueError):
+        decode_edges(paper90, [e], min_agree=0)
+
+
+def test_a_vote_across_leds_needs_two_agreeing_copies(paper90):
+    """Mode 1: one LED's single copy is no more evidence across LEDs than on its own."""
+    tr = messages.mode1_value(paper90, "accelerometer", "z", -9.81)
+    tl = build_timeline(paper90, [tr])
+    firsts = []
+    for led in range(2):
+        c = [c for c in tl.copies if c.led == led][0]
+        e = tl.edges[led]
+        firsts.append(e[(e >= c.start_us) & (e <= c.end_us)])
+    m0 = decode_edges(paper90, [firsts[0]], min_agree=1).messages[0]
+    m1 = replace(decode_edges(paper90, [firsts[1]], min_agree=1).messages[0], leds=(1,))
+    bad = replace(m1, symbols=("1",) + m1.symbols[1:])
+    (v,) = vote_across_leds(paper90, [m0, bad])
+    assert v.status == "incomplete" and "only 1 copies" in v.reason
+    (v,) = vote_across_leds(paper90, [m0, m1])
+    assert v.status == "ok" and v.symbols == tr.per_led[0]
 
 
 def test_mode1_vote_across_leds(paper90):

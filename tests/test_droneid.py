@@ -82,7 +82,8 @@ def test_another_drone_id_with_a_valid_check_is_another_drone():
     """The header is part of the message: the same symbols from drone 2 decode as drone 2."""
     names = ("1", "1", "4", "2", "5", "8", "1")
     for drone in range(1, D + 1):
-        res = decoder.decode_edges(DRONES, [edges_from_counts(sent_counts(names, drone))], start_us=-10**6)
+        # one copy: ok only when single-copy acceptance is asked for (SPEC.md Sect. 5, min_agree)
+        res = decoder.decode_edges(DRONES, [edges_from_counts(sent_counts(names, drone))], start_us=-10**6, min_agree=1)
         assert [(m.status, m.symbols, m.drone) for m in res.messages] == [("ok", names, drone)]
 
 
@@ -94,7 +95,7 @@ def test_vote_across_leds_never_mixes_drones(per_led):
     msgs = []
     for led, (drone, word) in enumerate(per_led):
         counts = sent_counts([word], drone)
-        res = decoder.decode_edges(DRONES, [edges_from_counts(counts, start=1000)], start_us=-10**6)
+        res = decoder.decode_edges(DRONES, [edges_from_counts(counts, start=1000)], start_us=-10**6, min_agree=1)
         msgs += [decoder.replace(m, leds=(led,)) for m in res.messages]
     voted = decoder.vote_across_leds(DRONES, msgs)
     for v in voted:

@@ -33,6 +33,7 @@ from .config import ReceiverConfig
 from .darkgate import DarkGate
 from .detect import DetectorError, DetectStage
 from .filters import FilterStage
+from .ledids import LedIdStage
 from .message import Message
 from .pulses import S_GOOD, S_OSN, S_OSX, S_OSY, S_SN, S_SX, S_SY, PulseParams, PulseStage
 from .stream_decode import StreamDecoder
@@ -115,7 +116,9 @@ class Receiver:
         self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate and cfg.scheme != "ascii" else None
         self.decoders: dict[int, StreamDecoder] = {}
         self.track_obj: dict[int, Track] = {}  # the track of every decoder, also after the track ended
-        self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement)
+        self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement, min_agree=cfg.min_agree)
+        # mode 3: an LED ID is ok only beside another LED's ID of the same transmission (ledids.py)
+        self.ledids = LedIdStage(self.cb, cfg.scheme, margin_us=res.hold_us + cfg.step_us)
         self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
@@ -218,6 +221,7 @@ class Receiver:
         now = self.step * self.cfg.step_us
         for tid, dec in self.decoders.items():
             out += self._emit(tid, dec.poll(now, final=True), now)
+        out += self._confirmed(self.ledids.run(now, final=True), now)
         out += self._count(self.vote.run(now, final=True))
         return out
 
@@ -267,6 +271,7 @@ class Receiver:
             if dec.n and dec.n % 2 == 0:
                 cand += [end_reaches(dec.last + dec.thr_msg), end_reaches(dec.last + dec.thr_tx)]
         cand += [end_reaches(t) for t in self.vote.deadlines()]
+        cand += [end_reaches(t) for t in self.ledids.deadlines()]
         future = [c for c in cand if c >= self.step]
         return min(future) if future else 2**62
 
@@ -394,6 +399,7 @@ class Receiver:
         if prof is not None:
             t6 = time.perf_counter()
             prof["decode"] += t6 - t5
+        out += self._confirmed(self.ledids.run(end, final=False), end)
         # vote
         out += self._count(self.vote.run(end, final=False))
         if prof is not None:
@@ -496,18 +502,36 @@ class Receiver:
                         m = replace(m, status=status, reason=why)
                 if status in (_auth.UNAUTHENTICATED, _auth.REPLAYED):
                     self.stats[status] += 1
-            if status == "ok" and track is not None:
-                track.proven_us = now  # its LED's track: not taken over (Tracker.proven)
-            if status == "ok" and m.content.kind == "led_id" and track is not None:
-                track.led_id = m.content.led_id
             msg = Message(now, m.start_us, m.end_us, tid, (tid,), track.led_id if track else None, m.symbols,
                           m.content, status, m.copies, m.agree, tuple(c.symbols for c in copies),
                           tuple(c.start_us for c in copies), pos, "led", reason, pos_us, replace(m, leds=(tid,)),
                           drone=m.drone)
+            if self.ledids.wants(msg):  # held until another LED of its transmission confirms it (ledids.py)
+                c = (support or copies)[0]
+                self.ledids.offer(msg, (c.start_us, c.end_us))
+                continue
+            if status == "ok" and track is not None:
+                track.proven_us = now  # its LED's track: not taken over (Tracker.proven)
+                if m.content.kind == "led_id":
+                    track.led_id = m.content.led_id
+                    msg = replace(msg, led_id=track.led_id)
             out.append(msg)
             self.vote.offer(msg)
         self.stats["messages"] += len(out)
         return out
+
+    def _confirmed(self, msgs: list[Message], now: int) -> list[Message]:
+        """The LED ID messages the mode-3 stage releases; a confirmed one marks its track as its
+        LED's (``proven``, ``led_id``), as an ok message does when emitted."""
+        out = []
+        for msg in msgs:
+            track = self.track_obj.get(msg.track)
+            if msg.status == "ok" and track is not None:
+                track.proven_us = now
+                track.led_id = msg.content.led_id
+                msg = replace(msg, led_id=track.led_id)
+            out.append(msg)
+        return self._count(out)
 
     def _count(self, msgs: list[Message]) -> list[Message]:
         self.stats["messages"] += len(msgs)
@@ -516,9 +540,14 @@ class Receiver:
     @staticmethod
     def _carries(copy: DecodedCopy, symbols: tuple) -> bool:
         """A copy carries ``symbols`` when equal to them or — for a message of 3 or more symbols —
-        when it begins with them (the copy ran on into stray pulses after the message)."""
+        when it begins with them (the copy ran on into stray pulses after the message), and its
+        timing vouches for each of them (``DecodedCopy.vouched``: a copy that gained or lost a pulse
+        is no evidence for the symbols beside its fault; SPEC.md Sect. 5)."""
         n = len(symbols)
-        return tuple(copy.symbols) == symbols or (n >= 3 and tuple(copy.symbols[:n]) == symbols)
+        got = tuple(copy.symbols)
+        if not (got == symbols or (n >= 3 and got[:n] == symbols)):
+            return False
+        return all(copy.vouched()[:n])
 
     def _displacement(self, tid: int, t0: int, t1: int) -> tuple[float, float] | None:
         """How far track ``tid`` moved from ``t0`` to ``t1`` (px, from its history; None: unknown),

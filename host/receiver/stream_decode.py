@@ -12,6 +12,10 @@ copy's leading dark is then known exactly and must fit a copy-boundary class, el
 copy is decoded only once t_off + G - 2J of dark follows it (the message-gap band's lower edge), so
 a pulse closer than that after it lands in the same decode and makes both copies ``invalid``. With
 the paper's framing the receiver decodes at the class threshold (latency G + 2 ms) as before.
+
+The decoder is asked for single-copy acceptance (``min_agree=1``): its messages of one agreeing copy
+stay ``ok`` here, because the receiver applies its own agreement rule (``ReceiverConfig.min_agree``,
+``Receiver._emit``) and the mode-1 vote across LEDs may confirm a single copy with another LED's.
 """
 
 from __future__ import annotations
@@ -90,9 +94,10 @@ class StreamDecoder:
         if self.strict:
             start, exact = (self.prev_edge, True) if self.prev_edge is not None else (self.start_us, False)
             result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us, start_us=start, start_is_edge=exact,
-                                  auth=self.auth)
+                                  auth=self.auth, min_agree=1)
         else:
-            result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None, auth=self.auth)
+            result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us if final else None, auth=self.auth,
+                                  min_agree=1)
         R = self.cb.link.redundancy
         groups = sorted({c.group for c in result.copies})
         last = groups[-1] if groups else 0
@@ -103,7 +108,7 @@ class StreamDecoder:
         self.prev_edge = int(edges[-1])
         messages = result.messages
         if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
-            messages = vote_within_transmissions(self.cb, result.copies)
+            messages = vote_within_transmissions(self.cb, result.copies, min_agree=1)
         out = []
         for m in messages:
             copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]

@@ -63,7 +63,7 @@ def within_transmissions(cb: Codebook, copies: list[DecodedCopy]) -> list[Decode
     return out
 
 
-def vote_within_transmissions(cb: Codebook, copies: list[DecodedCopy]) -> list[DecodedMessage]:
-    """The decoder's vote (``vote_copies``) over the groups of ``within_transmissions``."""
-    msgs = vote_copies(cb, within_transmissions(cb, copies))
+def vote_within_transmissions(cb: Codebook, copies: list[DecodedCopy], min_agree: int = 2) -> list[DecodedMessage]:
+    """The decoder's vote (``vote_copies``, with its ``min_agree``) over the groups of ``within_transmissions``."""
+    msgs = vote_copies(cb, within_transmissions(cb, copies), min_agree)
     return sorted(msgs, key=lambda m: (m.start_us, m.leds))

@@ -17,8 +17,10 @@ VOTED_KINDS = ("value1", "predefined", "text")  # contents a mode-1 broadcast ca
 
 
 class VoteStage:
-    def __init__(self, cb: Codebook, hold_us: int, bodies: BodyConfig | None = None, motion: Motion | None = None):
-        self.cb, self.hold_us = cb, hold_us
+    def __init__(self, cb: Codebook, hold_us: int, bodies: BodyConfig | None = None, motion: Motion | None = None,
+                 min_agree: int = 2):
+        """``min_agree``: a vote is ok only when this many copies (summed over its LEDs) agree."""
+        self.cb, self.hold_us, self.min_agree = cb, hold_us, min_agree
         self.bodies, self.motion = bodies or BodyConfig(), motion
         self.pending: list[Message] = []
 
@@ -63,7 +65,7 @@ class VoteStage:
         kinds = {m.content.kind for m in g}
         if kinds != {"value1"} and len({m.symbols for m in g}) != 1:
             return []  # different offline messages per LED: mode 2, not a mode-1 broadcast
-        v = vote_across_leds(self.cb, [m.decoded for m in g])[0]
+        v = vote_across_leds(self.cb, [m.decoded for m in g], self.min_agree)[0]
         drone = v.drone if v.drone is not None else body_drone(g)
         return [Message(now, v.start_us, v.end_us, None, tracks, None, v.symbols, v.content, v.status,
                         v.copies, v.agree, (), (), None, "voted", v.reason, None, v, drone=drone)]
