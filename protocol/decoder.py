@@ -319,12 +319,14 @@ def _framed_copies(cb: Codebook, led: int, e: np.ndarray, end_us: int | None, as
             if ascii_mode:
                 ch, why = _ascii_frame(fe, f, L.t_p, bands.j2)
                 chars.append(ch)
+                frame_sound.append(why is None or _ascii_sampled_safely(fe, f, L.t_p, bands.j2))
             else:
                 ch, why = None, _fixed_frame(fe, f, L.t_p, L.t_on, bands.j2)
                 counts.append(int((fe.size + 1) // 2))
             if why:
                 reasons.append(why)
-            frame_sound.append(why is None)
+            if not ascii_mode:
+                frame_sound.append(why is None)
             k += 1
             i = hi
             if hi >= rises.size:
@@ -402,6 +404,21 @@ def _ascii_frame(fe: np.ndarray, f: int, t_p: int, j2: int) -> tuple[str, str | 
         why = f"bad start/stop bit in character at {f} µs"
     code = int(sum(int(b) << i for i, b in enumerate(level[1:8])))
     return chr(code) if code else "\0", why
+
+
+def _ascii_sampled_safely(fe: np.ndarray, f: int, t_p: int, j2: int) -> bool:
+    """Whether a character whose edges are off their bit boundaries was still read safely: the
+    receiver samples each bit at its centre, so a character vouches for itself when its start and
+    stop bits are right, it has exactly one edge per level change of the bits read (no glitch pulse
+    inside a bit) and every edge lies within t_p / 2 - 2J of a boundary (another 2J of jitter
+    cannot move it across a sample)."""
+    centres = f + (np.arange(9) + 0.5) * t_p
+    level = (np.searchsorted(fe, centres, side="right") % 2).astype(int)
+    if level[0] != 1 or level[8] != 0:
+        return False
+    changes = int(np.count_nonzero(np.diff(np.concatenate(([0], level)))))
+    rel = (fe - f) / t_p
+    return fe.size == changes and bool(np.all(np.abs(rel - np.round(rel)) * t_p <= t_p / 2 - j2))
 
 
 def _text_symbols(cb: Codebook, text: str) -> tuple[str, ...] | None:
