@@ -188,7 +188,9 @@ def run_chunk(job) -> dict:
             e = _perturb(tl.edges[led], p, rng, bounds=bounds)
             if not e.size:
                 continue
-            d = decode_edges(cb, [e], start_us=int(e[0]) - 10**6, end_us=int(e[-1]) + 10**6)
+            # single-copy acceptance asked for: this benchmark applies MIN_AGREE itself, and the vote across
+            # LEDs below takes single copies (it needs 2 agreeing copies over its LEDs: SPEC.md Sect. 5)
+            d = decode_edges(cb, [e], start_us=int(e[0]) - 10**6, end_us=int(e[-1]) + 10**6, min_agree=1)
             for m in d.messages:
                 if m.status != "ok":
                     continue
@@ -211,7 +213,7 @@ def run_chunk(job) -> dict:
         noise = _perturb(ref, p, rng, noise_only=True,
                          bounds=[(c.start_us, c.end_us) for c in tl.copies if c.led == tl.copies[0].led])
         if noise.size:
-            d = decode_edges(cb, [noise], start_us=int(noise[0]) - 10**6, end_us=int(noise[-1]) + 10**6)
+            d = decode_edges(cb, [noise], start_us=int(noise[0]) - 10**6, end_us=int(noise[-1]) + 10**6, min_agree=1)
             res["phantom_ok"] += sum(1 for m in d.messages if m.status == "ok" and m.agree >= MIN_AGREE)
     return res
 

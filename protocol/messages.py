@@ -29,11 +29,14 @@ class Transmission:
 
 
 def spell(cb: Codebook, text: str) -> tuple[str, ...]:
-    """Symbols for an offline message: its predefined symbol if one has this text, else letters."""
+    """Symbols for an offline message: its predefined symbol if one has this text, else letters.
+    An LED ID symbol is refused: a lone LED ID is a mode-3 message (SPEC.md Sect. 3, "LED IDs")."""
     pre = cb.message_by_text(text)
     if pre is not None:
         return (pre.name,)
     if cb.symbol_exists(text):
+        if cb.by_name[text].kind == "led_id":
+            raise EncodeError(f"{text!r} is an LED ID: LED IDs are sent in mode 3 only (SPEC.md Sect. 3, LED IDs)")
         return (text,)
     out = []
     for ch in text.upper():

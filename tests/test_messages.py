@@ -49,3 +49,11 @@ def test_encode_errors(paper90, hello):
         messages.mode1_value(hello, "gyroscope", "x", 1.0)
     with pytest.raises(EncodeError, match="no symbol for '!'"):
         messages.spell(paper90, "HI!")
+
+
+def test_offline_refuses_an_led_id(paper90):
+    """A lone LED ID symbol is a mode-3 message (SPEC.md Sect. 3, LED IDs): not an offline text."""
+    for mode, texts in ((1, ["LED_1"]), (2, ["LED_2", "Low battery"])):
+        with pytest.raises(EncodeError, match="mode 3 only"):
+            messages.offline(paper90, texts, mode)
+    assert messages.offline(paper90, ["A"], 1).per_led[0] == ("A",)  # other symbol names still spell
