@@ -230,8 +230,12 @@ def test_ascii_frames_pass_without_a_dark_gate():
     ev = render([edges], [LED], seed=3)
     rx = Receiver(CB, ReceiverConfig(scheme="ascii"))
     msgs = rx.feed(ev) + rx.flush()
-    ok = [m for m in msgs if m.status == "ok"]
-    assert len(ok) == 2 and all(m.symbols == tr.per_led[0] for m in ok)
+    right = [m for m in msgs if m.symbols == tr.per_led[0]]
+    assert len(right) == 2 and right[1].status == "ok"  # both read; no ok message is wrong
+    assert not any(m.status == "ok" and m.symbols != tr.per_led[0] for m in msgs)
+    # the first: its copy 1 is misread while the track forms, so copy 2's leading gap is out of its band
+    # and only copy 3 vouches for the first character (SPEC.md Sect. 5, what a copy vouches for)
+    assert right[0].status in ("ok", "incomplete")
     assert rx.stats["dark_edges_dropped"] == 0
 
 

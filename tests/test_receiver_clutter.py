@@ -203,8 +203,11 @@ def test_a_led_dark_while_its_body_moves_keeps_its_track():
         rx = Receiver(CB, ReceiverConfig(kite_gain=gain, lock_us=400_000))  # locked through the dark
         led1.append([m for m in rx.feed(ev) + rx.flush() if m.kind == "led" and m.symbols == ("LED_1",)])
     shared, alone = led1
-    assert [m.status for m in shared] == ["ok", "ok"]
+    # every copy of LED 1 read (agree 3); the messages are incomplete only because no other LED sends
+    # an ID here (LEDs 2-4 pulse on): an LED ID needs another LED's ID to be ok (host/receiver/ledids.py)
+    assert [(m.agree, m.status) for m in shared] == [(3, "incomplete")] * 2
+    assert all("no other LED ID" in m.reason for m in shared)
     assert shared[0].track == shared[1].track  # carried along by the three LEDs that kept pulsing
     # without: its track stays where the LED was, absorbs the LED's new cluster (locked tracks are not
     # moved by clusters) and reads nothing: the second message is lost
-    assert [m.status for m in alone] == ["ok"]
+    assert [m.agree for m in alone] == [3]
