@@ -18,6 +18,7 @@ import numpy as np
 from . import auth as _auth
 from . import check, droneid
 from .codebook import Codebook
+from .errors import DecodeArgumentError
 from .messages import Content, interpret
 from .schemes import effective
 
@@ -456,7 +457,7 @@ def vote_copies(cb: Codebook, copies: Sequence[DecodedCopy], min_agree: int = 2)
 
 def _need(cb: Codebook, min_agree: int) -> int:
     if not isinstance(min_agree, int) or min_agree < 1:
-        raise ValueError(f"min_agree must be an integer >= 1, not {min_agree!r}")
+        raise DecodeArgumentError(f"min_agree must be an integer >= 1, not {min_agree!r}")
     return min(min_agree, cb.link.redundancy)
 
 

@@ -32,3 +32,7 @@ class Float5DecodeError(NpulseError):
 
 class TimelineError(NpulseError):
     """Edge lists that are not a valid timeline (unsorted, not alternating)."""
+
+
+class DecodeArgumentError(NpulseError, ValueError):
+    """A decoder called with an argument outside its domain (e.g. ``min_agree`` < 1)."""

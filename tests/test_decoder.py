@@ -11,6 +11,7 @@ from hypothesis import given, settings, strategies as st
 
 from npulse.protocol import messages
 from npulse.protocol.decoder import decode_edges, vote_across_leds
+from npulse.protocol.errors import DecodeArgumentError
 from npulse.protocol.timeline import build_timeline
 
 from protocol_strategies import codebooks, transmissions
@@ -182,7 +183,7 @@ def test_one_copy_is_not_a_message_unless_asked(paper90):
     assert (m.status, m.agree) == ("ok", 1)
     (m,) = decode_edges(paper90, [e]).messages
     assert (m.status, m.agree) == ("ok", 3)
-    with pytest.raises(ValueError):
+    with pytest.raises(DecodeArgumentError, match="min_agree"):
         decode_edges(paper90, [e], min_agree=0)
 
 
