@@ -225,3 +225,36 @@ def test_unknown_pulse_count_is_invalid(hello):
     e = np.arange(2 * 20) * 1000  # 20 pulses: hello has 12 symbols
     result = decode_edges(hello, [e])
     assert result.copies[0].status == "invalid" and "no symbol has [20] pulses" in result.copies[0].reason
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_a_vouched_symbol_is_never_wrong_after_one_pulse_error(data):
+    """One pulse lost or gained (on the pulse grid, next to a symbol) anywhere but at the open ends of
+    the transmission (before copy 1, after copy R: SPEC.md Sect. 5, bounded gaps): every symbol a
+    copy vouches for is the one sent, and no message is ok and wrong."""
+    from npulse.protocol.generated import Paper90Codec
+
+    cb = Paper90Codec.codebook()
+    value = data.draw(st.floats(-9.9e5, 9.9e5, allow_nan=False).filter(lambda v: abs(v) > 1e-3))
+    tr = (messages.mode1_value(cb, "gyroscope", "z", value) if data.draw(st.booleans())
+          else messages.mode2_values(cb, "battery", {"x": value}))
+    sent = tr.per_led[0]
+    tl = build_timeline(cb, [tr])
+    e = tl.edges[0]
+    rises = e[0::2]
+    L = cb.link
+    if data.draw(st.booleans()):  # lose pulse k (not the transmission's first or last pulse)
+        k = data.draw(st.integers(1, rises.size - 2))
+        e = np.delete(e, [2 * k, 2 * k + 1])
+    else:  # gain a pulse one t_p before or after pulse k, in a dark that is not inside a symbol
+        k = data.draw(st.integers(0, rises.size - 1))
+        t = int(rises[k]) + data.draw(st.sampled_from([-L.t_p, L.t_p]))
+        if t <= int(rises[0]) or t >= int(rises[-1]) or np.any(np.abs(rises - t) < L.t_p):
+            return
+        e = np.sort(np.concatenate([e, [t, t + L.t_on]]))
+    result = decode_edges(cb, [e], "dynamic")
+    for c in result.copies:
+        if len(c.symbols) == len(sent):
+            assert all(s == want for s, want, v in zip(c.symbols, sent, c.vouched()) if v), (c, sent)
+    assert not any(m.status == "ok" and m.symbols != sent for m in result.messages)
