@@ -210,9 +210,10 @@ def run_tp100(tmp_path, cb, elf, seed: int):
            messages.mode1_value(cb, s1, axis, v1),
            messages.offline(cb, [p.text for p in preds], 2)]
     tl = build_timeline(cb, txs)
-    t_us = int(tl.end_us) + 80_000
-    status_at = t_us - 30_000
-    host = b"".join(cmds) + busy_host_stream(rnd, int(status_at * 10.5e-3), 10)  # fed by status_at
+    busy_until = int(tl.end_us) + 50_000  # the firmware starts ~50 ms after boot: busy to its end
+    status_at = busy_until + 50_000  # the backlog of host bytes drains first (nothing is dropped)
+    t_us = status_at + 30_000
+    host = b"".join(cmds) + busy_host_stream(rnd, int(busy_until * 10.5e-3), 10)  # fed by busy_until
     (tmp_path / "u0.bin").write_bytes(fwsim.timed_chunks([(0, host), (status_at, encode_frame(Cmd.QUERY_STATUS, 250))]))
     (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
     sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT, elf=elf,
@@ -231,12 +232,20 @@ def run_tp100(tmp_path, cb, elf, seed: int):
     st = [f for f in frames if f.type == Cmd.STATUS and f.seq == 250]
     assert st, "no STATUS reply"
     groups = fwsim.group_messages(fwsim.decode(cb, sim).messages)
+    # nothing is lost on the host link: every well-formed frame of the stream got its ACK, in order
+    # (a QUERY_STATUS its STATUS too), the last QUERY_STATUS included
+    sent = [(f.type, f.seq) for f in FrameReader().feed(host)] + [(Cmd.QUERY_STATUS, 250)]
+    acked = [(f.body["type"], f.seq) for f in frames if f.type == Cmd.ACK]
+    assert acked == sent, f"{len(sent)} well-formed host frames, {len(acked)} ACKs"
+    assert len([f for f in frames if f.type == Cmd.STATUS]) == len([1 for t, _ in sent if t == Cmd.QUERY_STATUS])
+    assert st[-1].body["frames_ok"] == len(sent), st[-1].body
     return worst, st[-1].body, groups, txs, sum(len(e) for e in tl.edges)
 
 
 def check_tp100(worst, status, groups, txs):
     assert worst <= TOL_US, f"worst edge deviation {worst} µs"
     assert status["late_aborts"] == 0 and status["transmissions"] == 4, status
+    assert status["mav_overrun"] == 0, status  # no MAVLink byte lost (issue 14: 1-4 per run before)
     assert len(groups) == 4 and all(m.status == "ok" for g in groups for m in g), groups
     for g, tx in zip(groups, txs):  # every LED's message read back as sent
         assert sorted((m.leds[0], m.symbols) for m in g) == sorted(

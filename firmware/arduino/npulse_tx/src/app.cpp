@@ -1,4 +1,7 @@
 #include "app.h"
+#if defined(NPULSE_RING_REPORT) && defined(__AVR__)
+#include "board.h"
+#endif
 
 #include "modes.h"
 
@@ -114,6 +117,11 @@ void App::host_status(HostStatus& s) const {
   s.fc_sysid = telemetry_.locked_sysid();
   s.fc_compid = telemetry_.locked_compid();
   s.fc_link = (uint8_t)telemetry_.link(now_ms_);
+#if defined(NPULSE_RING_REPORT) && defined(__AVR__)  // test build: the receive rings' high-water marks
+  s.mag_overflows = board_host_rx_max_fill();      // instead of these two counters (firmware/README.md)
+  s.fc_stale = board_mav_rx_max_fill();
+  s.mav_filtered = board_host_rx_lost();  // UART0 bytes lost to a full ring
+#endif
 }
 void App::on_mavlink_byte(uint8_t b) {
   ++mavlink_bytes_;

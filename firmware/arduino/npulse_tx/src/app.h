@@ -61,7 +61,7 @@ class App {
   // host().tx_*) and the flight controller (UART1, MAVLink). Main-loop context.
   void on_host_byte(uint8_t b);
   void on_mavlink_byte(uint8_t b);
-  void on_mavlink_overrun() { telemetry_.note_overrun(); }
+  void on_mavlink_overrun(uint16_t n = 1) { telemetry_.note_overrun(n); }  // n bytes lost
   HostLink& host() { return host_; }
   const HostLink& host() const { return host_; }
   // ---- host commands (called by HostLink after validation) ----

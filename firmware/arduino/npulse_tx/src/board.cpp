@@ -9,6 +9,7 @@
 
 #include "app.h"
 #include "board.h"
+#include "byte_ring.h"
 #include "i2c_wire.h"
 #include "icm20948.h"
 #include "scheduler.h"
@@ -22,7 +23,36 @@ Scheduler g_sched;
 App g_app;
 WireBus g_i2c;
 Icm20948 g_imu;
+ByteRing<kHostRxRing> g_host_rx;  // UART0 -> main loop
+ByteRing<kMavRxRing> g_mav_rx;    // UART1 -> main loop
+// UART0 replies, main loop -> UDRE interrupt. Its indices stay below 256 (high byte always 0), so
+// the interrupt never sees half of a 16-bit index write and push/pop need no atomic block here.
+ByteRing<kHostTxRingUart> g_host_tx;
+static_assert(kHostTxRingUart <= 256, "the UART0 transmit ring relies on 8-bit indices");
 }  // namespace npulse
+
+// The receive interrupts: the byte into its ring (a full ring drops and counts it; a hardware data
+// overrun, DORn, is counted the same way). ~40 cycles with interrupts off, like the core's.
+ISR(USART0_RX_vect) {
+  const uint8_t lost = UCSR0A & (1 << DOR0);
+  const uint8_t b = UDR0;
+  if (lost) npulse::g_host_rx.note_lost();
+  npulse::g_host_rx.push(b);
+}
+ISR(USART1_RX_vect) {
+  const uint8_t lost = UCSR1A & (1 << DOR1);
+  const uint8_t b = UDR1;
+  if (lost) npulse::g_mav_rx.note_lost();
+  npulse::g_mav_rx.push(b);
+}
+// UART0 data register empty: the next reply byte, or the interrupt off when the ring is empty
+ISR(USART0_UDRE_vect) {
+  if (npulse::g_host_tx.available()) {
+    UDR0 = npulse::g_host_tx.pop();
+  } else {
+    UCSR0B &= (uint8_t)~(1 << UDRIE0);
+  }
+}
 
 // The value the next compare interrupt writes to PORTA and the low byte of its tick (read by the
 // naked interrupt below), and the state it shares with compare B.
@@ -260,11 +290,28 @@ static constexpr uint16_t kScriptEepromBytes =
 
 namespace npulse {
 
+static void uart_begin() {
+  // U2X (8 samples per bit): UBRR = F_CPU / (8 baud) - 1, rounded: 115200 -> 16 (117,647 baud,
+  // +2.1 %, as the core's Serial), 57600 -> 34 (57,143 baud, -0.8 %)
+  UCSR0A = (1 << U2X0);
+  UBRR0 = 16;
+  UCSR0C = (1 << UCSZ01) | (1 << UCSZ00);  // 8N1
+  UCSR0B = (1 << RXEN0) | (1 << TXEN0) | (1 << RXCIE0);
+  UCSR1A = (1 << U2X1);
+  UBRR1 = 34;
+  UCSR1C = (1 << UCSZ11) | (1 << UCSZ10);
+  UCSR1B = (1 << RXEN1) | (1 << TXEN1) | (1 << RXCIE1);
+}
+
 void board_setup() {
+  g_host_rx.reset();
+  g_mav_rx.reset();
+  g_host_tx.reset();
+  uart_begin();
   PORTA = 0;
   DDRA = 0xFF;  // PA0..PA3 LEDs; PA4..PA7 driven low (the ISR writes the whole port)
 #if defined(NPULSE_ISR_PROBE)
-  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5) | (1 << PB4);
+  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5) | (1 << PB4) | (1 << PB3) | (1 << PB2);
   DDRC = 0xFF;
 #endif
   g_sched.init();
@@ -301,16 +348,48 @@ void board_loop(uint32_t now_ms) {
 #if defined(NPULSE_ISR_PROBE)  // debug build: PB4 (pin 10) toggles once per main-loop iteration
   PINB = (1 << PB4);
 #endif
+  // bytes lost to a full ring since the last pass: counted (SPEC 6)
+  static uint16_t host_lost_seen = 0, mav_lost_seen = 0;
+  const uint16_t host_lost = g_host_rx.dropped(), mav_lost = g_mav_rx.dropped();
+  if (host_lost != host_lost_seen) g_app.host().note_rx_lost((uint16_t)(host_lost - host_lost_seen));
+  if (mav_lost != mav_lost_seen) g_app.on_mavlink_overrun((uint16_t)(mav_lost - mav_lost_seen));
+  host_lost_seen = host_lost;
+  mav_lost_seen = mav_lost;
+#if defined(NPULSE_ISR_PROBE)  // PB5 high while host bytes are parsed, PB3 MAVLink bytes, PB2 the poll
+  PINB = (1 << PB5);           // (toggles by PINB writes: atomic, the interrupts write PORTB too)
+#endif
+  ring_drain(g_host_rx, kRxBytesPerPass, [](uint8_t b) { g_app.on_host_byte(b); });
+#if defined(NPULSE_ISR_PROBE)
+  PINB = (1 << PB5) | (1 << PB3);
+#endif
+  ring_drain(g_mav_rx, kRxBytesPerPass, [](uint8_t b) { g_app.on_mavlink_byte(b); });
+#if defined(NPULSE_ISR_PROBE)
+  PINB = (1 << PB3) | (1 << PB2);
+#endif
   g_app.poll(now_ms);
+#if defined(NPULSE_ISR_PROBE)
+  PINB = (1 << PB2);
+#endif
+  // host-link replies: only what fits in the transmit ring, never waiting
+  bool queued = false;
+  while (g_app.host().tx_available() && g_host_tx.available() < g_host_tx.capacity()) {
+    g_host_tx.push(g_app.host().tx_pop());
+    queued = true;
+  }
+  if (queued) {  // UDRE interrupt on (read-modify-write of a memory-mapped register: interrupts off)
+    const uint8_t sreg = SREG;
+    cli();
+    UCSR0B |= (1 << UDRIE0);
+    SREG = sreg;
+  }
 #if defined(NPULSE_I2C_STRESS)  // test build: keep the I2C bus busy all the time
   ImuReading r;
   g_imu.read(r);
 #endif
 }
-void board_host_byte(uint8_t b) { g_app.on_host_byte(b); }
-int board_host_tx() { return g_app.host().tx_available() ? g_app.host().tx_pop() : -1; }
-void board_mavlink_byte(uint8_t b) { g_app.on_mavlink_byte(b); }
-void board_mavlink_overrun() { g_app.on_mavlink_overrun(); }
+uint16_t board_host_rx_max_fill() { return g_host_rx.max_fill(); }
+uint16_t board_mav_rx_max_fill() { return g_mav_rx.max_fill(); }
+uint16_t board_host_rx_lost() { return g_host_rx.dropped(); }
 
 }  // namespace npulse
 #endif  // __AVR__

@@ -3,13 +3,16 @@
 #include <stdint.h>
 
 namespace npulse {
+// UART0 (host link, 115200 8N1) and UART1 (MAVLink, 57600 8N1) are the board's own (issue 14, not
+// the Arduino core's Serial/Serial1): lean receive interrupts into rings of src/byte_ring.h
+// (kHostRxRing, kMavRxRing bytes), UART0 replies from a transmit ring by the UDRE interrupt.
 void board_setup();
+// One main-loop pass: at most kRxBytesPerPass bytes from each receive ring (the rest waits there),
+// bytes lost to a full ring counted (STATUS mav_overrun on UART1, frames_rejected on UART0), the app's
+// poll, then host-link replies into the transmit ring as room allows (never waiting).
 void board_loop(uint32_t now_ms);  // now_ms: millis()
-void board_host_byte(uint8_t b);     // a byte received on Serial (UART0, host link)
-// The next host-link reply byte for Serial (-1: none). Call only while Serial has room
-// (Serial.availableForWrite()), so that the main loop never waits for the UART.
-int board_host_tx();
-void board_mavlink_byte(uint8_t b);  // a byte received on Serial1 (UART1, MAVLink)
-// Serial1's receive buffer was found full: bytes may have been dropped (counted, STATUS mav_overrun).
-void board_mavlink_overrun();
+// High-water marks of the receive rings (bytes; debug and tests)
+uint16_t board_host_rx_max_fill();
+uint16_t board_mav_rx_max_fill();
+uint16_t board_host_rx_lost();  // UART0 bytes lost to a full ring (also in frames_rejected)
 }  // namespace npulse

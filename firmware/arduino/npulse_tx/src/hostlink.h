@@ -132,6 +132,9 @@ class HostLink {
   uint16_t frames_rejected() const { return frames_rejected_; }
   uint16_t replies_dropped() const { return replies_dropped_; }  // no room in the TX ring
   uint16_t duplicates() const { return duplicates_; }
+  // bytes lost to a full UART0 receive ring (src/byte_ring.h): counted as rejected frames, one per
+  // byte (the frame they belonged to fails its CRC or never completes; a host resends it)
+  void note_rx_lost(uint16_t n) { frames_rejected_ = (uint16_t)(frames_rejected_ + n); }
 
  private:
   void handle(const uint8_t* p, uint8_t n, App& app);

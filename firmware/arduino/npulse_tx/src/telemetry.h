@@ -5,8 +5,8 @@
 // Frames (src/mavlink_rx.h): every frame is walked to its end by its length (up to 255 payload
 // bytes); frames of messages outside the dialect are skipped unbuffered and counted as "unknown"
 // (their CRC cannot be checked), frames of known messages with a wrong CRC as "bad CRC", bytes
-// outside frames as garbage; "overrun" counts the times the UART's receive buffer was found full
-// (bytes may have been lost there; the board reports it, note_overrun()).
+// outside frames as garbage; "overrun" counts the bytes lost to a full UART receive ring (the board
+// reports them, note_overrun(); src/byte_ring.h).
 //
 // Source filter: the values come from one system/component, the autopilot: by default the first
 // whose HEARTBEAT has a real autopilot type (autopilot != MAV_AUTOPILOT_INVALID, type != GCS),
@@ -78,13 +78,13 @@ class Telemetry {
   uint8_t config_sysid() const { return cfg_sys_; }
   uint8_t config_compid() const { return cfg_comp_; }
   // The board found the UART receive buffer full (bytes may have been dropped there).
-  void note_overrun() { ++overrun_; }
+  void note_overrun(uint16_t n = 1) { overrun_ += n; }  // n bytes lost to a full receive ring
 
   uint32_t frames() const { return ok_; }            // frames of known messages, good CRC (any source)
   uint32_t unknown() const { return unknown_; }      // complete frames of messages outside the dialect
   uint32_t bad_crc() const { return bad_crc_; }      // frames of known messages with a wrong CRC
   uint32_t garbage() const { return garbage_; }      // bytes outside frames, broken-off headers
-  uint32_t overrun() const { return overrun_; }      // UART receive buffer found full
+  uint32_t overrun() const { return overrun_; }      // bytes lost to a full UART receive ring
   uint32_t filtered() const { return filtered_; }    // good frames from other systems/components
   uint32_t heartbeats() const { return heartbeats_; }  // of the locked autopilot
 
