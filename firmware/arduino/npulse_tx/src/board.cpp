@@ -311,7 +311,7 @@ void board_setup() {
   PORTA = 0;
   DDRA = 0xFF;  // PA0..PA3 LEDs; PA4..PA7 driven low (the ISR writes the whole port)
 #if defined(NPULSE_ISR_PROBE)
-  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5) | (1 << PB4) | (1 << PB3) | (1 << PB2);
+  DDRB |= (1 << PB7) | (1 << PB6) | (1 << PB5) | (1 << PB4) | (1 << PB2) | (1 << PB1) | (1 << PB0);
   DDRC = 0xFF;
 #endif
   g_sched.init();
@@ -355,16 +355,16 @@ void board_loop(uint32_t now_ms) {
   if (mav_lost != mav_lost_seen) g_app.on_mavlink_overrun((uint16_t)(mav_lost - mav_lost_seen));
   host_lost_seen = host_lost;
   mav_lost_seen = mav_lost;
-#if defined(NPULSE_ISR_PROBE)  // PB5 high while host bytes are parsed, PB3 MAVLink bytes, PB2 the poll
-  PINB = (1 << PB5);           // (toggles by PINB writes: atomic, the interrupts write PORTB too)
+#if defined(NPULSE_ISR_PROBE)  // PB1 high while host bytes are parsed, PB0 MAVLink bytes, PB2 the poll
+  PINB = (1 << PB1);           // (toggles by PINB writes: atomic, the interrupts write PORTB too)
 #endif
   ring_drain(g_host_rx, kRxBytesPerPass, [](uint8_t b) { g_app.on_host_byte(b); });
 #if defined(NPULSE_ISR_PROBE)
-  PINB = (1 << PB5) | (1 << PB3);
+  PINB = (1 << PB1) | (1 << PB0);
 #endif
   ring_drain(g_mav_rx, kRxBytesPerPass, [](uint8_t b) { g_app.on_mavlink_byte(b); });
 #if defined(NPULSE_ISR_PROBE)
-  PINB = (1 << PB3) | (1 << PB2);
+  PINB = (1 << PB0) | (1 << PB2);
 #endif
   g_app.poll(now_ms);
 #if defined(NPULSE_ISR_PROBE)

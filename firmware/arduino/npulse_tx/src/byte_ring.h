@@ -83,11 +83,12 @@ uint16_t ring_drain(Ring& r, uint16_t max, F f) {
 
 // Receive rings and per-pass shares (src/board.cpp), sized by the worst fill measured during t_p =
 // 100 µs transmissions with both UARTs at line rate (firmware/README.md; the NPULSE_RING_REPORT
-// build): the main loop gets so little CPU then that host bytes pile up for the whole ~200 ms of
-// back-to-back transmissions (UART0: up to 931 of 2047 bytes = 178 ms at 115200 baud; UART1: up to
-// 211 of 511 = 89 ms at 57600 baud).
+// build, seeds 1410, 1411): the main loop gets so little CPU then that host bytes pile up for the
+// whole ~200 ms of back-to-back transmissions (UART0: up to 863 of 1023 bytes, the ring is 89 ms at
+// 115200 baud; UART1: up to 142 of 511, 89 ms at 57600 baud). Static RAM stays within the 4 KB of
+// tests/firmware/test_firmware_sim.py (a 2048-byte UART0 ring would not).
 #ifndef NPULSE_HOST_RX_RING
-#define NPULSE_HOST_RX_RING 2048
+#define NPULSE_HOST_RX_RING 1024
 #endif
 constexpr uint16_t kHostRxRing = NPULSE_HOST_RX_RING;
 constexpr uint16_t kMavRxRing = 512;

@@ -6,9 +6,11 @@
 namespace npulse {
 
 uint16_t crc16_ccitt(uint16_t crc, uint8_t byte) {
-  crc ^= (uint16_t)byte << 8;
-  for (uint8_t i = 0; i < 8; ++i) crc = (crc & 0x8000) ? (uint16_t)((crc << 1) ^ 0x1021) : (uint16_t)(crc << 1);
-  return crc;
+  // poly 0x1021, MSB first, one byte at a time without a table (the same CRC as the bit loop it
+  // replaced, ~4x faster on the AVR: the host link checks and signs every frame with it, issue 14)
+  uint8_t x = (uint8_t)((crc >> 8) ^ byte);
+  x ^= (uint8_t)(x >> 4);
+  return (uint16_t)((crc << 8) ^ ((uint16_t)x << 12) ^ ((uint16_t)x << 5) ^ x);
 }
 
 bool Script::open(ByteReader rd, const void* ctx, uint16_t max_len, bool check_crc) {
