@@ -199,10 +199,11 @@ def test_real_log_second_vehicle_status_and_unknown_battery(tmp_path):
 
 
 def test_uart1_overrun_counted(tmp_path):
-    """A main loop slower than Serial1's receive ring (63 bytes = 11 ms at 57600 baud; a test build
-    that waits 15 ms per pass, -DNPULSE_SLOW_LOOP_US=15000) loses bytes: STATUS counts the passes
-    that found the ring full (mav_overrun) and the frames broken by the loss, apart from unknown
-    ones; the normal build on the same input counts no overrun."""
+    """A main loop slower than UART1's input (a test build that waits 15 ms per pass,
+    -DNPULSE_SLOW_LOOP_US=15000: 32 bytes per pass, ~2 kB/s, from the 511-byte receive ring, issue
+    14) loses bytes in the tlog's bursts: STATUS counts the bytes lost to the full ring (mav_overrun)
+    and the frames broken by the loss, apart from unknown ones; the normal build on the same input
+    counts no overrun."""
     from npulse.protocol.hostlink import Cmd, FrameReader, encode_frame
 
     fwsim.make("firmware", "FW_BUILD=build/firmware-slowloop", "FW_DEFINES=-DNPULSE_SLOW_LOOP_US=15000")
