@@ -1,6 +1,6 @@
-// npulse transmitter: the host link on Serial (UART0, USB), protocol/SPEC.md Sect. 6 and
+// npulse transmitter: the host link on UART0 (USB), protocol/SPEC.md Sect. 6 and
 // protocol/hostlink.py. Pure C++ (no Arduino.h): bytes in (from the main loop, never from an
-// interrupt), reply bytes out through a ring buffer that the sketch drains into Serial.
+// interrupt), reply bytes out through a ring buffer that src/board.cpp drains into UART0.
 //
 // Frame on the wire: COBS(payload) 0x00, payload = type u8, seq u8, body, CRC-16/CCITT-FALSE u16le
 // over type..body, at most 64 bytes. The decoder runs byte by byte in a bounded buffer (64 bytes) and
@@ -119,7 +119,7 @@ class HostLink {
   // One byte from UART0; a completed frame is executed at once into `app` (main loop context).
   void on_byte(uint8_t b, App& app);
 
-  // ---- replies: the sketch moves them into Serial as room allows ----
+  // ---- replies: src/board.cpp moves them into its UART0 transmit ring as room allows ----
   uint16_t tx_available() const { return (uint16_t)(tx_head_ - tx_tail_); }
   uint8_t tx_pop() { return tx_[tx_tail_++ & (kHostTxRing - 1)]; }
 

@@ -1,4 +1,4 @@
-// npulse transmitter: MAVLink telemetry from the flight controller (Serial1). Pure C++: bytes in,
+// npulse transmitter: MAVLink telemetry from the flight controller (UART1). Pure C++: bytes in,
 // values out; the MAVLink C headers (src/mavlink/, pymavlink mavgen, trimmed to the messages used)
 // stay inside telemetry.cpp and mavlink_rx.cpp. Rules: firmware/README.md "MAVLink input".
 //

@@ -39,8 +39,8 @@ LinkParams default_link_params();
 // the UART interrupts ~80: ~570-770 of the 800 cycles of 50 µs; the ring of precomputed writes
 // (src/scheduler.h) never fell below 33 of its 63 entries. Every edge within 0.375 µs of the Python
 // timeline at t_p 100, 200, 250, 500 and 1000 µs (tests/firmware/test_firmware_fast_link.py); the
-// main loop gets the rest (MAVLink's receive ring overran once or twice per 150 ms of back-to-back
-// t_p = 100 µs transmissions with both UARTs at full line rate, counted in STATUS mav_overrun).
+// main loop gets the rest: too little for both UARTs at full line rate during back-to-back t_p =
+// 100 µs transmissions, so their bytes wait in the receive rings (src/byte_ring.h: none lost).
 // A 40 µs grid (t_p = 80 µs, 640 cycles) leaves the main loop next to nothing: refused.
 // TxEdgeGen counts 16 bits of the grid: (t_off + B), (t_off + G) and the fixed frame + G must stay
 // below 0xFFFF grids. paper-90: grid 1000 µs.
