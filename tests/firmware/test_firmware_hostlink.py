@@ -314,3 +314,28 @@ def test_send_value3_nan_axis_leaves_its_led_dark(tmp_path):
     assert sorted(by_led) == [0, 2, 3] and by_led[3].kind == "sensor" and by_led[3].sensor == "battery"
     for led, w in ((0, 16.22), (2, -3.5)):
         assert abs(by_led[led].value - w) <= half_unit(w) * (1 + 1e-6)
+
+
+def test_uart0_bytes_lost_to_a_full_ring_are_counted(tmp_path):
+    """Issue 14: UART0's receive ring (1023 bytes, src/byte_ring.h) never drops silently. A main loop
+    slower than the host's line rate (the -DNPULSE_SLOW_LOOP_US=15000 build: 32 bytes per 15 ms pass)
+    under 7200 bytes of SET_MODE frames back to back (each followed by 4 delimiters: its 9-byte ACK
+    must fit the line rate out) loses bytes: STATUS counts each in frames_rejected, and the frames
+    the loss broke get no ACK; the normal build ACKs every frame."""
+    fwsim.make("firmware", "FW_BUILD=build/firmware-slowloop", "FW_DEFINES=-DNPULSE_SLOW_LOOP_US=15000")
+    flood = b"".join(encode_frame(Cmd.SET_MODE, i & 0xFF, mode=2, scheme=0) + bytes(4) for i in range(600))
+    (tmp_path / "u0.bin").write_bytes(fwsim.timed_chunks([(10_000, flood),
+                                                           (2_500_000, encode_frame(Cmd.QUERY_STATUS, 77))]))
+    got = {}
+    for name, elf in (("slow", ROOT / "build" / "firmware-slowloop" / "npulse_tx.elf"), ("normal", fwsim.ELF)):
+        sim = fwsim.run_harness(tmp_path, 2_800_000, eeprom=EMPTY_SCRIPT, elf=elf,
+                                extra=["--uart0-timed", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin")])
+        frames = FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
+        st = [f for f in frames if f.type == Cmd.STATUS and f.seq == 77]
+        assert len(st) == 1, sim.stderr
+        got[name] = (st[0].body, len([f for f in frames if f.type == Cmd.ACK and f.body["type"] == Cmd.SET_MODE]))
+    (normal, normal_acks), (slow, slow_acks) = got["normal"], got["slow"]
+    assert normal_acks == 600 and normal["frames_ok"] == 601 and normal["frames_rejected"] == 0
+    lost = slow["frames_rejected"]  # one per byte lost (and one per frame the loss broke)
+    assert lost > 1000 and slow_acks < 600 and slow["frames_ok"] == slow_acks + 1
+    print(f"slow main loop: {600 - slow_acks} of 600 frames lost, frames_rejected {lost}")
