@@ -8,7 +8,9 @@ within 1 µs of the Python timeline of the same transmissions on the fast codebo
 decoder must read them back, and STATUS must count no late interrupt. t_p = 100 µs (a 50 µs grid:
 codebooks/fast/paper-90-tp100us.yaml, and paper-90-checked-tp100us.yaml in an ELF built with its
 tables) runs the same way with random messages on all four LEDs (the firmware's ring of
-precomputed port writes, src/scheduler.h); t_p = 80 µs (a 40 µs grid) is answered BAD_VALUE."""
+precomputed port writes, src/scheduler.h), where nothing may be lost either: STATUS mav_overrun 0 and
+one ACK per well-formed host frame, in order (the firmware's UART rings, src/byte_ring.h); t_p = 80 µs
+(a 40 µs grid) is answered BAD_VALUE."""
 
 from __future__ import annotations
 
