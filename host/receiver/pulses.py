@@ -247,6 +247,55 @@ def _paint_discs(cx, cy, r, rows, width, height, coarse_w, label, coarse, out_id
     return m
 
 
+@njit(cache=True, nogil=True)
+def _disc_radii(xy, rank, oi, rad, radius_px, radius_max_px, offset_min, offset_ratio, prow, pcx, pcy, pr,
+                cx, cy, offset):
+    """The discs of ``_paint`` in one pass (``disc_radii_numpy`` is the rule in numpy, the same
+    floats): disc j is centred on ``xy[oi[j]]``, its radius ``2 rad[j] + 1`` within
+    [``radius_px``, ``radius_max_px``] and at most 0.45 x the distance to the nearest other row q
+    of ``xy`` that bounds it (for a ranked disc, rank > 0: those of at least its rank; else all);
+    writes the centres and radii to ``pcx``, ``pcy``, ``pr`` and, at the state row ``prow[j]``, the
+    centre and the LED's own radius (``max(offset_min, offset_ratio x radius)``) to ``cx``, ``cy``,
+    ``offset``; returns the pixels the discs can cover (the size of ``_paint_discs``' outputs)."""
+    cap = 0
+    for j in range(oi.size):
+        o = oi[j]
+        c_x, c_y = xy[o, 0], xy[o, 1]
+        r = min(max(radius_px, 2.0 * rad[j] + 1.0), radius_max_px)
+        own = rank[o]
+        dmin = np.inf
+        near = False
+        for q in range(xy.shape[0]):
+            if q == o or (own > 0 and rank[q] < own):
+                continue
+            near = True
+            dmin = min(dmin, np.hypot(xy[q, 0] - c_x, xy[q, 1] - c_y))
+        if near:
+            r = min(r, 0.45 * dmin)
+        pcx[j], pcy[j], pr[j] = c_x, c_y, r
+        row = prow[j]
+        cx[row], cy[row] = c_x, c_y
+        offset[row] = max(offset_min, offset_ratio * r)
+        side = 2.0 * np.ceil(r) + 2.0
+        cap += np.int64(side * side)
+    return cap
+
+
+def disc_radii_numpy(xy, rank, oi, rad, radius_px, radius_max_px):
+    """The radii of ``_disc_radii`` with numpy's whole-array operations (the reference for its floats)."""
+    n = oi.size
+    pcx, pcy = xy[oi, 0].copy(), xy[oi, 1].copy()
+    r = np.minimum(np.maximum(radius_px, 2.0 * rad + 1.0), radius_max_px)
+    own_rank = rank[oi]
+    near = np.where(own_rank[:, None] > 0, rank[None, :] >= own_rank[:, None], True)
+    near[np.arange(n), oi] = False
+    if near.any():
+        d = np.hypot(xy[None, :, 0] - pcx[:, None], xy[None, :, 1] - pcy[:, None])
+        dmin = np.where(near, d, np.inf).min(axis=1)
+        r = np.where(near.any(axis=1), np.minimum(r, 0.45 * dmin), r)
+    return pcx, pcy, r
+
+
 class PulseStage:
     """Stage 4: each live track's disc is painted into a label image, and the kernel turns the kept
     events on labelled pixels into that track's edges (``extract_edges``). A track born in this
@@ -328,31 +377,21 @@ class PulseStage:
         if self.cx.size < self.state.shape[0]:
             n = self.state.shape[0]
             self.cx, self.cy, self.offset = np.resize(self.cx, n), np.resize(self.cy, n), np.resize(self.offset, n)
-        xy = np.array([tr.predict(t_us) for tr in others]).reshape(-1, 2)
+        xy = np.array([tr.predict(t_us) for tr in others], dtype=float).reshape(-1, 2)
         rank = np.array([int(locked[tr.id]) for tr in others], dtype=np.int64)
         index = {tr.id: i for i, tr in enumerate(others)}
         order = sorted(tracks, key=lambda tr: locked[tr.id])
         n = len(order)
         if n == 0:
             return painted
-        # all discs at once (element by element the same arithmetic as one disc at a time)
+        # all discs at once, in one kernel (element by element the numpy arithmetic of ``disc_radii_numpy``)
         oi = np.array([index[tr.id] for tr in order], dtype=np.int64)
-        pcx, pcy = xy[oi, 0].copy(), xy[oi, 1].copy()
-        r = np.minimum(np.maximum(cfg.radius_px, 2.0 * np.array([tr.radius for tr in order], dtype=float) + 1.0),
-                       cfg.radius_max_px)
-        own_rank = rank[oi]
-        # which others bound each disc: for a ranked track, those of at least its rank; else all
-        near = np.where(own_rank[:, None] > 0, rank[None, :] >= own_rank[:, None], True)
-        near[np.arange(n), oi] = False
-        if near.any():
-            d = np.hypot(xy[None, :, 0] - pcx[:, None], xy[None, :, 1] - pcy[:, None])
-            dmin = np.where(near, d, np.inf).min(axis=1)
-            r = np.where(near.any(axis=1), np.minimum(r, 0.45 * dmin), r)
-        pr = r
+        rad = np.array([tr.radius for tr in order], dtype=float)
         prow = np.array([self.rows[tr.id] for tr in order], dtype=np.int32)
-        self.cx[prow], self.cy[prow] = pcx, pcy
-        self.offset[prow] = np.maximum(cfg.burst_offset_min_px, cfg.burst_offset_ratio * pr)
-        cap = int(np.sum((2 * np.ceil(pr) + 2) ** 2))
+        pcx, pcy, pr = np.empty(n), np.empty(n), np.empty(n)
+        cap = _disc_radii(xy, rank, oi, rad, float(cfg.radius_px), float(cfg.radius_max_px),
+                          float(cfg.burst_offset_min_px), float(cfg.burst_offset_ratio), prow,
+                          pcx, pcy, pr, self.cx, self.cy, self.offset)
         idx = np.empty(cap, dtype=np.int64)
         blocks = np.empty(cap, dtype=np.int64)
         m = _paint_discs(pcx, pcy, pr, prow, W, H, self.prm.coarse_w, self.label, self.coarse, idx, blocks)
