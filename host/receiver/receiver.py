@@ -40,6 +40,8 @@ from .track import Track, Tracker
 from .vote import VoteStage
 
 STAGES = ("filter", "detect", "track", "pulses", "decode", "vote")
+_MOVE_COLS = [S_GOOD, S_SX, S_SY, S_SN, S_OSX, S_OSY, S_OSN]  # the pulse state columns _move_tracks reads
+_SUM_COLS = [S_SX, S_SY, S_SN, S_OSX, S_OSY, S_OSN]  # ... and zeroes once a track followed them
 
 
 class ReceiverError(NpulseError):
@@ -428,25 +430,31 @@ class Receiver:
         cfg, state, rows = self.cfg, self.pulses.state, self.pulses.rows
         residuals, still = [], []
         moved = False
-        for tr in tracks:
-            st = state[rows[tr.id]]
-            if st[S_GOOD] > -(2**61):
-                tr.last_good_us = int(st[S_GOOD])
+        # the state columns read here, for all tracks at once (one gather, not a numpy scalar per read);
+        # the followed rows' sums are zeroed after the loop (no row is read twice)
+        trows = [rows[tr.id] for tr in tracks]
+        cols = state[trows][:, _MOVE_COLS].tolist() if trows else []
+        spent = []
+        for tr, row, (good, sx, sy, sn, osx, osy, osn) in zip(tracks, trows, cols):
+            if good > -(2**61):
+                tr.last_good_us = good
             locked = self.tracker.locked(tr, mid)
-            n = st[S_SN] + st[S_OSN]
+            n = sn + osn
             if n >= 3:
                 px, py = tr.predict(mid)
                 # the LED's own pixels: a measure of the body's motion — from a track that is transmitting
                 # now (a good pulse within the longest dark inside a transmission, t_off + G + 2J), not
                 # one locked by a stray good pulse of clutter (issue 12: blade-following tracks dragged LEDs)
-                if locked and st[S_SN] >= 3 and mid - tr.last_good_us <= self._within_tx:
-                    residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us))
-                self.tracker.follow(tr, (st[S_SX] + st[S_OSX]) / n, (st[S_SY] + st[S_OSY]) / n, mid)
-                st[S_SX] = st[S_SY] = st[S_SN] = st[S_OSX] = st[S_OSY] = st[S_OSN] = 0
+                if locked and sn >= 3 and mid - tr.last_good_us <= self._within_tx:
+                    residuals.append((px, py, sx / sn - px, sy / sn - py, mid - tr.t_us))
+                self.tracker.follow(tr, (sx + osx) / n, (sy + osy) / n, mid)
+                spent.append(row)
             elif locked:
                 still.append(tr)
             elif tr.last_good_us is not None:
                 moved |= self.tracker.settle(tr, mid)
+        if spent:
+            state[np.ix_(spent, _SUM_COLS)] = 0
         self.tracker.share(residuals, still, cfg.kite_gain, cfg.kite_px, mid)
         self._moved = moved
 
@@ -454,10 +462,11 @@ class Receiver:
         """Each track's new edges to its decoder; what every decoder completes by ``end``."""
         if rows.size:
             row_to_tid = {row: tid for tid, row in self.pulses.rows.items()}
-            order = np.argsort(rows, kind="stable")
+            order = rows.argsort(kind="stable")
             r_sorted, t_sorted, l_sorted = rows[order], times[order], levels[order]
-            bounds = np.flatnonzero(np.diff(r_sorted)) + 1
-            for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [r_sorted.size]))):
+            bounds = (np.flatnonzero(r_sorted[1:] != r_sorted[:-1]) + 1).tolist()
+            starts = [0] + bounds
+            for a, b in zip(starts, bounds + [r_sorted.size]):
                 tid = row_to_tid[int(r_sorted[a])]
                 t_e, l_e = t_sorted[a:b], l_sorted[a:b]
                 if self.gate is not None:
