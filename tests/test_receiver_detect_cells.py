@@ -80,3 +80,19 @@ def test_cluster_moments_are_numpys_floats(seed, m, bin_px, min_events):
     got = _clusters_from_cells(ys, xs, counts, labels, n, bin_px, min_events)
     want = _clusters_from_cells_numpy(ys, xs, counts, labels, n, bin_px, min_events)
     assert [(c.x, c.y, c.weight, c.radius) for c in got] == [(c.x, c.y, c.weight, c.radius) for c in want]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.floats(0.05, 0.7), st.integers(1, 4), st.integers(1, 8))
+def test_fused_grid_kernel_gives_the_numpy_path_clusters(seed, density, tau, min_events):
+    """``detect_grid`` with ``cells`` and ``index`` (the receiver's path: ``_grid_moments``, one
+    kernel) gives the clusters of the numpy path, for live cells in any order (the receiver's come
+    in the order first met) and the receiver's int32 histogram; the index is left zero."""
+    rng = np.random.default_rng(seed)
+    h, w = 17, 23
+    H = ((rng.random((h, w)) < density) * rng.integers(1, 9, (h, w))).astype(np.int32)
+    live = rng.permutation(np.flatnonzero(H.ravel()))
+    index = np.zeros(h * w, dtype=np.int32)
+    fused = detect_grid(H, 4, tau, min_events, cells=live, index=index)
+    assert fused == detect_grid(H, 4, tau, min_events, cells=live) and not index.any()
+    assert fused == detect_grid(H, 4, tau, min_events)

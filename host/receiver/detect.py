@@ -98,6 +98,9 @@ def detect_grid(H: np.ndarray, bin_px: int, tau: int, min_events: int, cells: np
     (``_components_dense``) instead of by a binary search; the labels are the same."""
     h, w = H.shape
     flat = H.ravel()
+    if cells is not None and index is not None:  # the receiver's path: one kernel, the same floats
+        _, mom = _grid_moments(flat, cells, tau, w, index, float(bin_px), float(min_events))
+        return [Cluster(float(r[0]), float(r[1]), int(r[2]), float(r[3])) for r in mom.tolist()]
     if cells is None:
         cells = np.flatnonzero(flat >= tau)
     else:
@@ -290,6 +293,30 @@ class DbscanDetector:
 register_detector("grid", lambda cfg, w, h: GridDetector(cfg, np.zeros(-(-w // cfg.bin_px) * -(-h // cfg.bin_px),
                                                                           dtype=np.int32)))
 register_detector("dbscan", lambda cfg, w, h: DbscanDetector(cfg))
+
+
+@njit(cache=True, nogil=True)
+def _grid_moments(flat, cells, tau, w, index, bin_px, min_events):
+    """``detect_grid`` with ``cells`` and ``index`` in one pass: the cells with ``flat >= tau``,
+    sorted, their components (``_components_dense``) and the moments of each (``_cluster_moments``),
+    with the same arithmetic as the numpy steps it replaces (no intermediate arrays in Python)."""
+    sel = np.empty(cells.size, dtype=np.int64)
+    m = 0
+    for i in range(cells.size):
+        c = cells[i]
+        if flat[c] >= tau:
+            sel[m] = c
+            m += 1
+    sel = np.sort(sel[:m])
+    if m == 0:
+        return np.empty(0, dtype=np.int64), np.empty((0, 4))
+    labels = _components_dense(sel, w, index)
+    ys = sel // w
+    xs = sel - ys * w
+    counts = np.empty(m)
+    for i in range(m):
+        counts[i] = flat[sel[i]]
+    return _cluster_moments(ys, xs, counts, labels, labels.max(), bin_px, min_events)
 
 
 @njit(cache=True, nogil=True)
