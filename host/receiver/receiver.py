@@ -40,8 +40,10 @@ from .track import Track, Tracker
 from .vote import VoteStage
 
 STAGES = ("filter", "detect", "track", "pulses", "decode", "vote")
-_MOVE_COLS = [S_GOOD, S_SX, S_SY, S_SN, S_OSX, S_OSY, S_OSN]  # the pulse state columns _move_tracks reads
-_SUM_COLS = [S_SX, S_SY, S_SN, S_OSX, S_OSY, S_OSN]  # ... and zeroes once a track followed them
+# the pulse state's burst sums that _move_tracks zeroes once a track followed them: two runs of columns
+_SUMS, _OSUMS = slice(S_SX, S_SN + 1), slice(S_OSX, S_OSN + 1)
+if (S_SY, S_SN, S_OSY, S_OSN) != (S_SX + 1, S_SX + 2, S_OSX + 1, S_OSX + 2):
+    raise ImportError("pulses' burst sums are no longer adjacent columns: receiver._SUMS must change")
 
 
 class ReceiverError(NpulseError):
@@ -430,12 +432,11 @@ class Receiver:
         cfg, state, rows = self.cfg, self.pulses.state, self.pulses.rows
         residuals, still = [], []
         moved = False
-        # the state columns read here, for all tracks at once (one gather, not a numpy scalar per read);
-        # the followed rows' sums are zeroed after the loop (no row is read twice)
+        # the tracks' state rows read at once as Python ints (one gather, not a numpy scalar per read)
         trows = [rows[tr.id] for tr in tracks]
-        cols = state[trows][:, _MOVE_COLS].tolist() if trows else []
-        spent = []
-        for tr, row, (good, sx, sy, sn, osx, osy, osn) in zip(tracks, trows, cols):
+        for tr, row, vals in zip(tracks, trows, state[trows].tolist() if trows else []):
+            good, sx, sy, sn = vals[S_GOOD], vals[S_SX], vals[S_SY], vals[S_SN]
+            osx, osy, osn = vals[S_OSX], vals[S_OSY], vals[S_OSN]
             if good > -(2**61):
                 tr.last_good_us = good
             locked = self.tracker.locked(tr, mid)
@@ -448,13 +449,13 @@ class Receiver:
                 if locked and sn >= 3 and mid - tr.last_good_us <= self._within_tx:
                     residuals.append((px, py, sx / sn - px, sy / sn - py, mid - tr.t_us))
                 self.tracker.follow(tr, (sx + osx) / n, (sy + osy) / n, mid)
-                spent.append(row)
+                st = state[row]
+                st[_SUMS] = 0  # S_SX, S_SY, S_SN
+                st[_OSUMS] = 0  # S_OSX, S_OSY, S_OSN
             elif locked:
                 still.append(tr)
             elif tr.last_good_us is not None:
                 moved |= self.tracker.settle(tr, mid)
-        if spent:
-            state[np.ix_(spent, _SUM_COLS)] = 0
         self.tracker.share(residuals, still, cfg.kite_gain, cfg.kite_px, mid)
         self._moved = moved
 
