@@ -252,10 +252,11 @@ def test_kernels_on_worker_threads_release_the_gil():
     """``--workers``: the reader, filter and pulses kernels run beside each other on threads, so
     each must drop the GIL while it runs (numba ``nogil``); pulses' kernels held it before."""
     from npulse.host.events import evt2, evt3, stream
-    from npulse.host.receiver import filters, pulses
+    from npulse.host.receiver import detect, filters, pulses
 
     for k in (evt3.decode_evt3, evt2.EVT2.kernel,
-              stream._outside, filters._filter_band, filters._census_kernel, pulses._extract, pulses._paint_discs):
+              stream._outside, filters._filter_band, filters._census_kernel, pulses._extract, pulses._paint_discs,
+              pulses._disc_radii, detect._grid_moments):
         assert k.targetoptions.get("nogil") is True, k.py_func.__name__
 
 
