@@ -41,6 +41,10 @@ from .track import Track, Tracker
 from .vote import VoteStage
 
 STAGES = ("filter", "detect", "track", "pulses", "decode", "vote")
+# the pulse state's burst sums that _move_tracks zeroes once a track followed them: two runs of columns
+_SUMS, _OSUMS = slice(S_SX, S_SN + 1), slice(S_OSX, S_OSN + 1)
+if (S_SY, S_SN, S_OSY, S_OSN) != (S_SX + 1, S_SX + 2, S_OSX + 1, S_OSX + 2):
+    raise ImportError("pulses' burst sums are no longer adjacent columns: receiver._SUMS must change")
 
 
 class ReceiverError(NpulseError):
@@ -434,22 +438,26 @@ class Receiver:
         cfg, state, rows = self.cfg, self.pulses.state, self.pulses.rows
         residuals, still = [], []
         moved = False
-        for tr in tracks:
-            st = state[rows[tr.id]]
-            if st[S_GOOD] > -(2**61):
-                tr.last_good_us = int(st[S_GOOD])
+        # the tracks' state rows read at once as Python ints (one gather, not a numpy scalar per read)
+        trows = [rows[tr.id] for tr in tracks]
+        for tr, row, vals in zip(tracks, trows, state[trows].tolist() if trows else []):
+            good, sx, sy, sn = vals[S_GOOD], vals[S_SX], vals[S_SY], vals[S_SN]
+            osx, osy, osn = vals[S_OSX], vals[S_OSY], vals[S_OSN]
+            if good > -(2**61):
+                tr.last_good_us = good
             locked = self.tracker.locked(tr, mid)
-            n = st[S_SN] + st[S_OSN]
+            n = sn + osn
             if n >= 3:
                 px, py = tr.predict(mid)
                 # the LED's own pixels: a measure of the body's motion — from a track that is transmitting
                 # now (a good pulse within the longest dark inside a transmission, t_off + G + 2J), not
                 # one locked by a stray good pulse of clutter (issue 12: blade-following tracks dragged LEDs)
-                if locked and st[S_SN] >= 3 and mid - tr.last_good_us <= self._within_tx:
-                    residuals.append((px, py, st[S_SX] / st[S_SN] - px, st[S_SY] / st[S_SN] - py, mid - tr.t_us,
-                                      tr.vx, tr.vy))
-                self.tracker.follow(tr, (st[S_SX] + st[S_OSX]) / n, (st[S_SY] + st[S_OSY]) / n, mid)
-                st[S_SX] = st[S_SY] = st[S_SN] = st[S_OSX] = st[S_OSY] = st[S_OSN] = 0
+                if locked and sn >= 3 and mid - tr.last_good_us <= self._within_tx:
+                    residuals.append((px, py, sx / sn - px, sy / sn - py, mid - tr.t_us, tr.vx, tr.vy))
+                self.tracker.follow(tr, (sx + osx) / n, (sy + osy) / n, mid)
+                st = state[row]
+                st[_SUMS] = 0  # S_SX, S_SY, S_SN
+                st[_OSUMS] = 0  # S_OSX, S_OSY, S_OSN
             elif locked:
                 still.append(tr)
             elif tr.last_good_us is not None:
@@ -461,10 +469,11 @@ class Receiver:
         """Each track's new edges to its decoder; what every decoder completes by ``end``."""
         if rows.size:
             row_to_tid = {row: tid for tid, row in self.pulses.rows.items()}
-            order = np.argsort(rows, kind="stable")
+            order = rows.argsort(kind="stable")
             r_sorted, t_sorted, l_sorted = rows[order], times[order], levels[order]
-            bounds = np.flatnonzero(np.diff(r_sorted)) + 1
-            for a, b in zip(np.concatenate(([0], bounds)), np.concatenate((bounds, [r_sorted.size]))):
+            bounds = (np.flatnonzero(r_sorted[1:] != r_sorted[:-1]) + 1).tolist()
+            starts = [0] + bounds
+            for a, b in zip(starts, bounds + [r_sorted.size]):
                 tid = row_to_tid[int(r_sorted[a])]
                 t_e, l_e = t_sorted[a:b], l_sorted[a:b]
                 if self.gate is not None:
