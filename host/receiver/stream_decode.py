@@ -1,7 +1,8 @@
 """Incremental decoding of one track's edges with the protocol's reference decoder.
 
 A copy is known to be over once the LED has been dark for the message-gap threshold
-(t_off + (B + G) / 2, 21 ms for paper-90); the transmission is over once R copies are in, or the
+(t_off + (B + G) / 2, 21 ms for paper-90); the transmission is over once R copies are in (a piece of
+a copy cut by lost pulses not counted: ``transmissions.pieces``), or the
 dark reaches the transmission-gap threshold (t_off + (G + G_T) / 2). Then the group's edges are
 decoded and voted, and the edges dropped, so memory stays bounded.
 
@@ -25,7 +26,7 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
-from .transmissions import vote_within_transmissions
+from .transmissions import pieces, vote_within_transmissions
 
 
 class StreamDecoder:
@@ -102,7 +103,10 @@ class StreamDecoder:
         groups = sorted({c.group for c in result.copies})
         last = groups[-1] if groups else 0
         in_last = [c for c in result.copies if c.group == last]
-        if not (final or dark >= self.thr_tx or len(in_last) >= R):
+        n_last = len(in_last)
+        if self.scheme == "dynamic":  # a piece of a copy cut by lost pulses is not one of the R (transmissions.py)
+            n_last -= sum(p for c, p in zip(result.copies, pieces(self.cb, result.copies)) if c.group == last)
+        if not (final or dark >= self.thr_tx or n_last >= R):
             return []
         self.parts, self.levels, self.n = [], [], 0
         self.prev_edge = int(edges[-1])

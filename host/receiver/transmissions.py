@@ -29,6 +29,42 @@ def message_gap_band(cb: Codebook) -> tuple[int, int]:
     return nominal - 2 * L.jitter_us, nominal + 2 * L.jitter_us
 
 
+def _grouping(cb: Codebook, copies: list[DecodedCopy]) -> list[tuple[int, bool]]:
+    """Per copy (one LED's, in time order): (vote group, whether it is a piece). The rule: see
+    ``within_transmissions``."""
+    lo, hi = message_gap_band(cb)
+    L = cb.link
+    R = L.redundancy
+    j2 = 2 * L.jitter_us
+    out, group, first, longest, n, pieces = [], 0, None, 0, 0, 0
+    for i, c in enumerate(copies):
+        length = c.end_us - c.start_us
+        piece = False
+        if i:
+            prev = copies[i - 1]
+            dark = c.start_us - (prev.end_us + L.t_on - L.t_p)
+            span = (R - 1) * (max(longest, length) + L.t_off + L.G + j2)
+            in_band = lo <= dark <= hi
+            fits = (len(c.counts) >= 2 and len(first.counts) >= 2 and dark < L.t_off + L.G_T - j2
+                    and c.start_us - first.start_us <= span)
+            beyond = pieces and c.start_us - first.start_us > span  # a group with pieces: by position only
+            if c.group != prev.group or n >= R or beyond or not (in_band or fits):
+                group, first, longest, n, pieces = group + 1, None, 0, 0, 0
+            else:
+                piece = not in_band
+        if first is None:
+            first = c
+        longest, n, pieces = max(longest, length), n + (0 if piece else 1), pieces + piece
+        out.append((group, piece))
+    return out
+
+
+def pieces(cb: Codebook, copies: list[DecodedCopy]) -> list[bool]:
+    """Per copy: whether it joined its group over a boundary dark outside the message-gap band (a
+    piece: it does not count toward the R copies of its transmission; ``within_transmissions``)."""
+    return [p for _, p in _grouping(cb, copies)]
+
+
 def within_transmissions(cb: Codebook, copies: list[DecodedCopy]) -> list[DecodedCopy]:
     """``copies`` (one LED's, in time order) with ``group`` renumbered. A new group starts at a
     transmission-class boundary (the decoder's group), after R copies, and at a boundary dark
@@ -40,27 +76,15 @@ def within_transmissions(cb: Codebook, copies: list[DecodedCopy]) -> list[Decode
     Only for copies of two or more symbols: single pulses of clutter make one-symbol copies (LED_1)
     that agree whenever their spacing fits, while two clutter-made copies of several symbols agree
     only by chance.
+    Pieces (issue 14, UAV 20 m at t_p 100 µs, seeds 5000/5001 at 160 ms): pulses lost inside a copy
+    (a dark of 2.5 ms in copy 1) cut it in two, each piece a "copy" (both invalid, bounded gaps).
+    A copy that joined over a dark outside the band is such a piece and does not count toward the
+    R copies, else copy 1's two pieces and copy 2 made R and copy 3 was voted alone (two messages of
+    the same symbols, each 1 of 3). A group that holds a piece admits a copy only by position: at
+    most (R - 1)(l + t_off + G + 2J) after its first copy (the fits rule's span), so a copy after
+    copy R with a dark in the band by chance (clutter) stays out, as the count kept it out before.
     (The last fall of a copy is ``end_us + t_on - t_p``, the decoder's ``end_us``.)"""
-    lo, hi = message_gap_band(cb)
-    L = cb.link
-    R = L.redundancy
-    j2 = 2 * L.jitter_us
-    out, group, first, longest, n = [], 0, None, 0, 0
-    for i, c in enumerate(copies):
-        length = c.end_us - c.start_us
-        if i:
-            prev = copies[i - 1]
-            dark = c.start_us - (prev.end_us + L.t_on - L.t_p)
-            span = (R - 1) * (max(longest, length) + L.t_off + L.G + j2)
-            fits = (len(c.counts) >= 2 and len(first.counts) >= 2 and dark < L.t_off + L.G_T - j2
-                    and c.start_us - first.start_us <= span)
-            if c.group != prev.group or n >= R or not (lo <= dark <= hi or fits):
-                group, first, longest, n = group + 1, None, 0, 0
-        if first is None:
-            first = c
-        longest, n = max(longest, length), n + 1
-        out.append(replace(c, group=group))
-    return out
+    return [replace(c, group=g) for c, (g, _) in zip(copies, _grouping(cb, copies))]
 
 
 def vote_within_transmissions(cb: Codebook, copies: list[DecodedCopy], min_agree: int = 2) -> list[DecodedMessage]:
