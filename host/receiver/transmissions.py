@@ -36,7 +36,7 @@ def _grouping(cb: Codebook, copies: list[DecodedCopy]) -> list[tuple[int, bool]]
     L = cb.link
     R = L.redundancy
     j2 = 2 * L.jitter_us
-    out, group, first, longest, n, pieces = [], 0, None, 0, 0, 0
+    out, group, first, longest, n, n_pieces = [], 0, None, 0, 0, 0
     for i, c in enumerate(copies):
         length = c.end_us - c.start_us
         piece = False
@@ -47,14 +47,14 @@ def _grouping(cb: Codebook, copies: list[DecodedCopy]) -> list[tuple[int, bool]]
             in_band = lo <= dark <= hi
             fits = (len(c.counts) >= 2 and len(first.counts) >= 2 and dark < L.t_off + L.G_T - j2
                     and c.start_us - first.start_us <= span)
-            beyond = pieces and c.start_us - first.start_us > span  # a group with pieces: by position only
+            beyond = n_pieces and c.start_us - first.start_us > span  # a group with pieces: by position only
             if c.group != prev.group or n >= R or beyond or not (in_band or fits):
-                group, first, longest, n, pieces = group + 1, None, 0, 0, 0
+                group, first, longest, n, n_pieces = group + 1, None, 0, 0, 0
             else:
                 piece = not in_band
         if first is None:
             first = c
-        longest, n, pieces = max(longest, length), n + (0 if piece else 1), pieces + piece
+        longest, n, n_pieces = max(longest, length), n + (0 if piece else 1), n_pieces + piece
         out.append((group, piece))
     return out
 
