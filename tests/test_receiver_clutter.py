@@ -212,8 +212,6 @@ def test_a_led_dark_while_its_body_moves_keeps_its_track():
     assert [(m.agree, m.status) for m in shared] == [(3, "incomplete")] * 2
     assert all("no other LED ID" in m.reason for m in shared)
     assert shared[0].track == shared[1].track  # carried along by the three LEDs that kept pulsing
-    # without: its track stays where the LED was (locked tracks are not moved by clusters); the LED's new
-    # cluster, ~10 px off, is farther than merge_px, so it is not absorbed but gets a track of its own
-    # (Tracker.update, issue 12): the message is read, on a new track (the LED's track is not kept)
-    assert [m.agree for m in alone] == [3, 3]
-    assert alone[0].track != alone[1].track
+    # without: its track stays where the LED was, absorbs the LED's new cluster (locked tracks are not
+    # moved by clusters) and reads nothing: the second message is lost
+    assert [m.agree for m in alone] == [3]
