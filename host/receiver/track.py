@@ -94,13 +94,8 @@ class Tracker:
 
         A locked track (one with a good pulse within ``lock_us``) is not moved by clusters — while
         its LED is dark between pulses, the clusters near it are other things (propellers) — but
-        absorbs the one cluster nearest to it if that is closer than ``merge_px`` (its own LED's: a
-        track there would be merged into it, ``_merge``); it is moved by the centroid of its own burst
-        events instead (``follow``). A cluster farther than ``merge_px`` from every locked track is
-        another source and is associated or gets a track of its own: within the whole gate (10 px) a
-        locked clutter track swallowed the clusters of a LED beside it (issue 12, uav-mode3-near-props
-        seed 1100, 0.2 s: a blade-locked track 11 px from LED 1 took its clusters of copies 1 and 2, so
-        LED 1's track was born only at 237 ms and its first copy was lost). A track re-found by a cluster after
+        absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by the
+        centroid of its own burst events instead (``follow``). A track re-found by a cluster after
         ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set). With ``hold_dark``
         (``TrackConfig``; off by default) a track that has shown a good pulse is not moved by clusters
         when it is not locked either: its LED is dark, so the clusters near it are other things; it
@@ -110,13 +105,13 @@ class Tracker:
         (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
         not by clusters between them."""
         free = list(clusters)
-        for tr in self.tracks:  # each locked track absorbs the one nearest cluster that is its LED's
+        for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
             if not self.locked(tr, t_us) or not free:
                 continue
             px, py = tr.predict(t_us)
             d = [np.hypot(c.x - px, c.y - py) for c in free]
             i = int(np.argmin(d))
-            if d[i] < self.merge_px:
+            if d[i] <= self.gate:
                 free.pop(i)
                 tr.last_seen_us = t_us
         clusters = free
