@@ -123,6 +123,23 @@ def _find(parent, i):
 
 
 @njit(cache=True, nogil=True)
+def _labels(parent):
+    """Component labels 1..n from a union-find forest whose roots are each set's smallest index, in
+    the order of the roots (a root comes before its members)."""
+    m = parent.size
+    labels = np.zeros(m, dtype=np.int64)
+    n = 0
+    for i in range(m):
+        r = _find(parent, i)
+        if r == i:
+            n += 1
+            labels[i] = n
+        else:
+            labels[i] = labels[r]
+    return labels
+
+
+@njit(cache=True, nogil=True)
 def _components(cells, w):
     """8-connected component labels (1..n) of sorted linear cell indices, by union-find."""
     m = cells.size
@@ -140,16 +157,7 @@ def _components(cells, w):
                 a, b = _find(parent, i), _find(parent, j)
                 if a != b:
                     parent[max(a, b)] = min(a, b)
-    labels = np.zeros(m, dtype=np.int64)
-    n = 0
-    for i in range(m):
-        r = _find(parent, i)
-        if r == i:
-            n += 1
-            labels[i] = n
-        else:
-            labels[i] = labels[r]
-    return labels
+    return _labels(parent)
 
 
 @njit(cache=True, nogil=True)
@@ -176,16 +184,7 @@ def _components_dense(cells, w, index):
                     parent[max(a, b)] = min(a, b)
     for i in range(m):
         index[cells[i]] = 0
-    labels = np.zeros(m, dtype=np.int64)
-    n = 0
-    for i in range(m):
-        r = _find(parent, i)
-        if r == i:
-            n += 1
-            labels[i] = n
-        else:
-            labels[i] = labels[r]
-    return labels
+    return _labels(parent)
 
 
 def dbscan(points: np.ndarray, eps: float, min_samples: int) -> np.ndarray:

@@ -15,6 +15,7 @@ one ACK per well-formed host frame, in order (the firmware's UART rings, src/byt
 from __future__ import annotations
 
 import random
+import re
 
 import pytest
 
@@ -66,6 +67,14 @@ def busy_host_stream(rnd: random.Random, n_bytes: int, seq0: int) -> bytes:
     return bytes(out)
 
 
+def assert_both_uarts_busy(sim) -> None:
+    """The harness fed both UARTs (its ``uartN fed K/`` and ``(R B/s`` lines): more than 1,000 bytes
+    each, UART0 above 9,000 B/s and UART1 above 4,500 B/s (near their line rates)."""
+    fed = [int(m) for m in re.findall(r"uart\d fed (\d+)/", sim.stderr)]
+    rates = [float(m) for m in re.findall(r"\((\d+) B/s", sim.stderr)]
+    assert len(fed) == 2 and min(fed) > 1000 and rates[0] > 9000 and rates[1] > 4500, sim.stderr
+
+
 def test_firmware_timing_rule_on_the_fast_codebooks():
     links = {f.name: load_codebook(f).link for f in sorted((ROOT / "codebooks" / "fast").glob("*.yaml"))}
     ok = {k: firmware_timing_problem(v.pulse_period_us, v.pulse_on_us) for k, v in links.items()}
@@ -105,11 +114,7 @@ def test_tp250us_edges_within_1us_with_host_link_and_mavlink_busy(tmp_path):
     sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
                             extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
                                    "--uart1", str(tmp_path / "u1.bin")])
-    import re
-
-    fed = [int(m) for m in re.findall(r"uart\d fed (\d+)/", sim.stderr)]
-    rates = [float(m) for m in re.findall(r"\((\d+) B/s", sim.stderr)]
-    assert len(fed) == 2 and min(fed) > 1000 and rates[0] > 9000 and rates[1] > 4500, sim.stderr
+    assert_both_uarts_busy(sim)
     frames = FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
     acks = [(f.body["type"], f.seq, f.body["result"]) for f in frames if f.type == Cmd.ACK]
     assert acks[:8] == [(5, 1, Result.OK), (5, 6, Result.BAD_VALUE), (1, 7, Result.OK), (3, 8, Result.OK),
@@ -221,11 +226,7 @@ def run_tp100(tmp_path, cb, elf, seed: int):
     sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT, elf=elf,
                             extra=["--uart0-timed", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
                                    "--uart1", str(tmp_path / "u1.bin")])
-    import re
-
-    fed = [int(m) for m in re.findall(r"uart\d fed (\d+)/", sim.stderr)]
-    rates = [float(m) for m in re.findall(r"\((\d+) B/s", sim.stderr)]
-    assert len(fed) == 2 and min(fed) > 1000 and rates[0] > 9000 and rates[1] > 4500, sim.stderr
+    assert_both_uarts_busy(sim)
     frames = FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
     acks = [(f.body["type"], f.seq, f.body["result"]) for f in frames if f.type == Cmd.ACK]
     assert acks[:7] == [(5, 1, Result.OK), (5, 2, Result.BAD_VALUE), (1, 3, Result.OK), (4, 4, Result.OK),
