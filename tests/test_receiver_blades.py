@@ -277,14 +277,17 @@ def test_a_blade_edge_that_fires_only_off_beside_a_led_does_not_corrupt_it():
 def test_the_ascii_baseline_uses_no_repeats():
     """Repeats (sweeps.py) only where the bright level lasts t_on: an ASCII frame holds it up to 8 t_p,
     and a stray event of the other polarity a little before a LED's fall (shot noise on the bright
-    pixel: uav-mode2-ascii seed 0) makes the fall a repeat; two such falls and the LED's own pixel is
-    swept. The receiver's mask for the ASCII scheme has no repeats; the dynamic one has."""
+    pixel: uav-mode2-ascii seed 0) makes the fall a repeat; two such falls and the LED's own pixel was
+    swept. Since a polarity change forgets the last repeat (sweeps.py; issue 14, t_p 100 µs) the
+    rise between the falls keeps these two apart, so the rule no longer marks this case either; the
+    receiver's mask for the ASCII scheme still has no repeats (a stray on each side of a fall within
+    one long level would still make two), the dynamic one has."""
     xs, ys, ts, ps = [], [], [], []
     for t0 in range(0, 60_000, 18_000):  # ON for 8 t_p, a stray OFF 1.8 ms before the fall, the fall
         xs += [3] * 3; ys += [3] * 3; ts += [t0, t0 + 14_200, t0 + 16_000]; ps += [1, 0, 0]
     ev = _events(xs, ys, ts, ps)
     keep = np.ones(ev.size, dtype=bool)
-    assert SweepMask(8, 8, 500, 66_000, repeats=True).run(ev, keep).any()  # the LED's falls marked
+    assert not SweepMask(8, 8, 500, 66_000, repeats=True).run(ev, keep).any()  # the rise between: no sweep
     assert not SweepMask(8, 8, 500, 66_000, repeats=False).run(ev, keep).any()
     assert Receiver(CB, ReceiverConfig(scheme="ascii")).sweeps.repeats is False
     assert Receiver(CB, ReceiverConfig()).sweeps.repeats is True

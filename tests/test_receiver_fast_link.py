@@ -174,3 +174,36 @@ def test_a_dark_rooms_slow_rim_does_not_split_pulses():
     _, t, lv = extract_edges(ev, np.ones(ev.size, dtype=bool), coarse, label, new_state(1), cx, cy, off, prm)
     assert t.size == 2 * rises.size, np.diff(t).tolist()
     assert np.all(np.abs(t[0::2] - rises) < 100) and np.all(lv[0::2] == 1)
+
+
+def test_a_leds_symbol_tails_do_not_sweep_its_own_pixel():
+    """The sweep rule's repeats (sweeps.py) at t_p 100 µs: after a symbol's last fall the LED is dark
+    and the late OFF events of its bright pixel (spread by the sensor's latency) can pause longer
+    than ``sweep_us`` (25 µs here), so each symbol's tail holds one OFF repeat. Paired across the
+    symbol between them (the pixel alternated ON/OFF all through it), two such tails made a "sweep"
+    with a period of one symbol: the pixel was swept for two symbols and the LED's falls were lost
+    (UAV 20 m, tuning seed 5001, LED 1's pixel (684, 364) at 11.8-12.4 ms). A polarity change now
+    forgets the last repeat: only a pixel that repeats one polarity with no change between (a
+    blade edge whose reverse never fires) is swept."""
+    rx = Receiver(CB100, ReceiverConfig())
+    sweep_us, hold_us = rx.sweeps.sweep_us, rx.sweeps.hold_max_us
+    assert sweep_us == 25 and hold_us >= 2_000  # from the link: 0.5 min(t_on, t_off); t_off + (G + G_T) / 2
+    ts, ps = [], []
+    for s in range(3):  # three symbols of 6 pulses, 1.1 ms apart (t_on = t_off = 50 µs)
+        t0 = 10_000 + 1_100 * s
+        for j in range(6):
+            ts += [t0 + 100 * j + d for d in (0, 4, 9)]; ps += [1, 1, 1]
+            ts += [t0 + 100 * j + 50 + d for d in (0, 6, 13)]; ps += [0, 0, 0]
+        tail = t0 + 550 + 13
+        ts += [tail + 40]; ps += [0]  # the slow tail: a late OFF event after a pause of 40 µs (> sweep_us)
+    ev = np.zeros(len(ts), dtype=EVENT_DTYPE)
+    ev["x"], ev["y"], ev["t"], ev["p"] = 3, 3, ts, ps
+    from npulse.host.receiver.sweeps import SweepMask
+
+    clutter = SweepMask(8, 8, sweep_us, hold_us).run(ev, np.ones(ev.size, dtype=bool))
+    third = ev["t"] >= 10_000 + 2 * 1_100
+    assert not clutter[third & (ev["t"] < 10_000 + 2 * 1_100 + 550)].any()  # the third symbol's pulses kept
+    # the same pixel repeating OFF with nothing between (a blade edge whose reverse never fires) is swept
+    off = np.zeros(6, dtype=EVENT_DTYPE)
+    off["x"], off["y"], off["t"], off["p"] = 1, 1, [0, 300, 600, 900, 1_200, 1_500], 0
+    assert SweepMask(8, 8, sweep_us, hold_us).run(off, np.ones(6, dtype=bool))[2:].all()

@@ -15,8 +15,13 @@ comes back at the blade-pass rate. So, per pixel:
   edge whose reverse transition is too weak or slow to fire makes the same polarity on every pass
   (uav-mode2 seed 4: OFF every 4.7 ms, 5 px from LED 0, and LED 0's track took it as its second
   copy). One repeat is no evidence (a LED rising after a blade's slow dip, OFF then ON, repeats ON
-  once; a noise event); a repeat of the same polarity as the pixel's previous repeat is a sweep
-  (``repeats=False``, config ``sweep_repeats``: off, for comparison). Repeats are used only where
+  once; a noise event); a repeat of the same polarity as the pixel's previous repeat, with no
+  polarity change between them, is a sweep (``repeats=False``, config ``sweep_repeats``: off, for
+  comparison). A polarity change forgets the last repeat: the pixel alternated, as a LED does, so
+  the level did not go the same way "again" (the OFF tail after a LED's symbol, its late events
+  spread by the sensor's latency, can hold a pause longer than ``sweep_us`` at a short t_p: a
+  repeat at each symbol's end; paired across the symbols between them, they swept the LED's own
+  brightest pixels for 2 x ~1.1 ms, and its falls were lost: UAV 20 m, t_p 100 µs). Repeats are used only where
   the LED's bright level lasts ``t_on`` (dynamic and fixed N-pulse timing): the ASCII baseline holds
   it for up to 8 ``t_p``, and shot noise on a bright pixel fires stray events of either polarity in
   that time, so a LED's own edge becomes a repeat (uav-mode2-ascii seed 0, 3 s: LED 0's fall at
@@ -81,6 +86,7 @@ def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats) ->
                 rows[k, C_PERIOD] = ti - last
             rows[k, C_SWEEP] = ti
         rows[k, C_CHANGE] = 2 * ti + pol
+        rows[k, C_REPEAT] = NEVER  # the pixel alternated, as a LED does: an earlier repeat is no longer "again"
     elif repeats and since_last >= sweep_us:  # a new run of the same polarity: a repeat
         prev = np.int64(rows[k, C_REPEAT])
         if prev > NEVER and (prev & 1) == pol:  # the same polarity repeats again: a sweep
