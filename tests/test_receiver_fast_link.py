@@ -14,6 +14,7 @@ from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.receiver import Receiver, ReceiverConfig
 from npulse.host.receiver.config import LINK_RULES
 from npulse.host.receiver.pulses import BLOCK_SHIFT, PulseParams, extract_edges, new_state
+from npulse.host.receiver.sweeps import SweepMask
 from npulse.protocol import messages
 from npulse.protocol.codebook import load_codebook
 from npulse.protocol.generated import Paper90Codec
@@ -198,8 +199,6 @@ def test_a_leds_symbol_tails_do_not_sweep_its_own_pixel():
         ts += [tail + 40]; ps += [0]  # the slow tail: a late OFF event after a pause of 40 µs (> sweep_us)
     ev = np.zeros(len(ts), dtype=EVENT_DTYPE)
     ev["x"], ev["y"], ev["t"], ev["p"] = 3, 3, ts, ps
-    from npulse.host.receiver.sweeps import SweepMask
-
     clutter = SweepMask(8, 8, sweep_us, hold_us).run(ev, np.ones(ev.size, dtype=bool))
     third = ev["t"] >= 10_000 + 2 * 1_100
     assert not clutter[third & (ev["t"] < 10_000 + 2 * 1_100 + 550)].any()  # the third symbol's pulses kept

@@ -111,7 +111,7 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     ``sweeps.NCOL`` columns), and ``keep_edge`` is ``keep_raw`` less the events on swept pixels.
     numba's on-disk cache of this kernel is keyed on this file only, not on ``sweeps.py`` whose rule
     is compiled into it: a change of ``sweep_event`` needs this file changed too (or the cache
-    cleared), else a stale rule runs (rule of 2026-12 issue 14: a polarity change forgets a repeat)."""
+    cleared), else the old rule runs (as it did after issue 14's change of the repeat rule)."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
     ncol = rows.shape[1]
     sweep = wprm.size > 0
