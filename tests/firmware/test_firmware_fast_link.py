@@ -75,6 +75,17 @@ def assert_both_uarts_busy(sim) -> None:
     assert len(fed) == 2 and min(fed) > 1000 and rates[0] > 9000 and rates[1] > 4500, sim.stderr
 
 
+def run_busy(tmp_path, cmds: list[bytes], t_us: int, rnd: random.Random):
+    """The firmware for ``t_us`` with ``cmds`` and then random host frames on UART0 and random bytes on
+    UART1, both near their line rates (in this order from ``rnd``); returns the run and its UART0 frames."""
+    (tmp_path / "u0.bin").write_bytes(b"".join(cmds) + busy_host_stream(rnd, int(t_us * 11.6e-3), 10))
+    (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
+    sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
+                            extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
+                                   "--uart1", str(tmp_path / "u1.bin")])
+    return sim, FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
+
+
 def test_firmware_timing_rule_on_the_fast_codebooks():
     links = {f.name: load_codebook(f).link for f in sorted((ROOT / "codebooks" / "fast").glob("*.yaml"))}
     ok = {k: firmware_timing_problem(v.pulse_period_us, v.pulse_on_us) for k, v in links.items()}
@@ -107,15 +118,8 @@ def test_tp250us_edges_within_1us_with_host_link_and_mavlink_busy(tmp_path):
            messages.offline(FAST, ["Low battery", "GPS fix acquired", "Landed", "Armed"], 2)]
     tl = build_timeline(FAST, txs)
     t_us = tl.end_us + 80_000
-    head = b"".join(cmds)
-    stream = head + busy_host_stream(rnd, int(t_us * 11.6e-3), 10)
-    (tmp_path / "u0.bin").write_bytes(stream)
-    (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
-    sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
-                            extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
-                                   "--uart1", str(tmp_path / "u1.bin")])
+    sim, frames = run_busy(tmp_path, cmds, t_us, rnd)
     assert_both_uarts_busy(sim)
-    frames = FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
     acks = [(f.body["type"], f.seq, f.body["result"]) for f in frames if f.type == Cmd.ACK]
     assert acks[:8] == [(5, 1, Result.OK), (5, 6, Result.BAD_VALUE), (1, 7, Result.OK), (3, 8, Result.OK),
                         (1, 2, Result.OK), (4, 3, Result.OK), (7, 4, Result.OK), (2, 5, Result.OK)], acks[:8]
@@ -143,13 +147,8 @@ def test_slower_fast_links_edges_within_1us_with_both_uarts_busy(tmp_path, name)
             encode_frame(Cmd.SEND_VALUE3, 3, sensor=4, x=0.125, y=-2.5, z=1.0)]
     tl = build_timeline(cb, [messages.mode2_values(cb, 4, {"x": 0.125, "y": -2.5, "z": 1.0})])
     t_us = tl.end_us + 60_000
-    (tmp_path / "u0.bin").write_bytes(b"".join(cmds) + busy_host_stream(rnd, int(t_us * 11.6e-3), 10))
-    (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
-    sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
-                            extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
-                                   "--uart1", str(tmp_path / "u1.bin")])
-    acks = [(f.body["type"], f.seq, f.body["result"]) for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
-            if f.type == Cmd.ACK]
+    sim, frames = run_busy(tmp_path, cmds, t_us, rnd)
+    acks = [(f.body["type"], f.seq, f.body["result"]) for f in frames if f.type == Cmd.ACK]
     assert acks[:3] == [(5, 1, Result.OK), (1, 2, Result.OK), (4, 3, Result.OK)], acks[:3]
     worst = fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US)
     assert worst <= TOL_US
@@ -180,13 +179,8 @@ def test_tp200us_back_to_back_transmissions_start_on_time(tmp_path):
            Transmission(tuple(("Z", "0", "LED_1", "Y") if k in (0, 1, 3) else () for k in range(P)))]
     tl = build_timeline(cb, txs)
     t_us = tl.end_us + 60_000
-    (tmp_path / "u0.bin").write_bytes(b"".join(cmds) + busy_host_stream(rnd, int(t_us * 11.6e-3), 10))
-    (tmp_path / "u1.bin").write_bytes(rnd.randbytes(int(t_us * 5.8e-3)))
-    sim = fwsim.run_harness(tmp_path, t_us, eeprom=EMPTY_SCRIPT,
-                            extra=["--uart0", str(tmp_path / "u0.bin"), "--uart0-out", str(tmp_path / "u0out.bin"),
-                                   "--uart1", str(tmp_path / "u1.bin")])
-    acks = [(f.body["type"], f.seq, f.body["result"]) for f in FrameReader().feed((tmp_path / "u0out.bin").read_bytes())
-            if f.type == Cmd.ACK]
+    sim, frames = run_busy(tmp_path, cmds, t_us, rnd)
+    acks = [(f.body["type"], f.seq, f.body["result"]) for f in frames if f.type == Cmd.ACK]
     assert acks[:4] == [(5, 1, Result.OK), (1, 2, Result.OK), (4, 3, Result.OK), (7, 4, Result.OK)], acks[:4]
     worst = fwsim.compare_edges(sim.per_led, list(tl.edges), TOL_US)
     assert worst <= TOL_US
