@@ -10,6 +10,14 @@ import numpy as np
 from npulse.host.events.dtype import EVENT_DTYPE
 
 
+
+def events(x, y, t, p) -> np.ndarray:
+    """An event array (the project's dtype) from its four columns."""
+    ev = np.empty(len(t), dtype=EVENT_DTYPE)
+    ev["x"], ev["y"], ev["t"], ev["p"] = x, y, t, p
+    return ev
+
+
 def render(edges: list[np.ndarray], positions: list[tuple[float, float]], seed: int = 0, radius: int = 2,
            per_pixel: int = 2, latency_us: float = 80.0, noise_hz: float = 2000.0, size=(1280, 720),
            t_end: int | None = None, drop: float = 0.0) -> np.ndarray:

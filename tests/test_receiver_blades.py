@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.receiver import Receiver, ReceiverConfig
 from npulse.host.receiver.stream_decode import StreamDecoder
 from npulse.host.receiver.sweeps import SweepMask
@@ -16,16 +15,10 @@ from npulse.protocol.generated import Paper90Codec
 from npulse.protocol.timeline import build_timeline
 
 from blade_synth import blade
-from receiver_synth import render
+from receiver_synth import events as _events, render
 
 CB = Paper90Codec.codebook()
 LED = (400, 300)
-
-
-def _events(x, y, t, p) -> np.ndarray:
-    ev = np.empty(len(t), dtype=EVENT_DTYPE)
-    ev["x"], ev["y"], ev["t"], ev["p"] = x, y, t, p
-    return ev
 
 
 def _sorted(*parts) -> np.ndarray:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.receiver import Receiver, ReceiverConfig
 from npulse.host.receiver.detect import Cluster
 from npulse.host.receiver.filters import HotPixelCensus, PixelState, filter_events
@@ -14,16 +13,10 @@ from npulse.protocol import messages
 from npulse.protocol.generated import Paper90Codec
 from npulse.protocol.timeline import build_timeline
 
-from receiver_synth import render
+from receiver_synth import events as _events, render
 
 CB = Paper90Codec.codebook()
 LED = (400, 300)
-
-
-def _events(x, y, t, p) -> np.ndarray:
-    ev = np.empty(len(t), dtype=EVENT_DTYPE)
-    ev["x"], ev["y"], ev["t"], ev["p"] = x, y, t, p
-    return ev
 
 
 def _blades(t_end: int, period_us: int = 6_000, dwell_us: int = 300, seed: int = 0) -> np.ndarray:
