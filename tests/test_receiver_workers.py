@@ -98,7 +98,7 @@ def test_two_and_three_workers_give_the_messages_of_one(monkeypatch):
     real = filter_events.__globals__["_filter_band"]
 
     def counted(*a):
-        calls.append(a[9:11])
+        calls.append(a[6:8])  # y0, y1
         return real(*a)
 
     msgs1, stats1 = _decode(1)

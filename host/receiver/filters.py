@@ -91,13 +91,41 @@ def _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour) 
     return False
 
 
+@njit(cache=True, inline="never", nogil=True)
+def _off_band(ev, i, base, hot, y0, y1, halo_lo, halo_hi, width, height, refractory, keep_raw, keep_edge,
+              sweep) -> int:
+    """``_filter_band``'s rare events, kept out of its main loop: an event off the sensor (returns 1
+    when this band answers for it: its mask entries cleared) or in one of the halo rows just outside
+    the band (the band's copy of its pixel state updated by the band's own rule); else nothing (0)."""
+    xi = np.int64(ev[i].x)
+    yi = np.int64(ev[i].y)
+    if xi >= width or yi >= height:
+        if (y0 <= yi < y1) or (yi >= height and y1 == height):
+            keep_raw[i] = False
+            if sweep:
+                keep_edge[i] = False
+            return 1
+        return 0
+    if yi == y0 - 1 or yi == y1:  # a halo row: keep the band's copy of its pixel state
+        ti = np.int32(ev[i].t - base)
+        pi = 1 if ev[i].p > 0 else 0
+        k = yi * width + xi
+        h = halo_lo if yi == y0 - 1 else halo_hi
+        last = max(h[xi, 0], h[xi, 1])
+        h[xi, pi] = ti
+        if not ((hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory)):
+            h[xi, 2] = ti
+    return 0
+
+
 @njit(cache=True, nogil=True)
-def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_raw, keep_det, wprm,
-                 keep_edge):
-    """Filter the events of pixel rows ``y0 <= y < y1`` (one band of the sensor; the whole sensor
-    when ``y0 == 0`` and ``y1 == height``) in stream order; returns the count of events outside
-    the sensor that this band answers for (x off the sensor in its rows; y off the sensor when it
-    is the last band). Writes ``keep_raw``/``keep_det`` of its own events only.
+def _filter_band(ev, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_raw, det_idx, wprm, keep_edge):
+    """Filter the events (``ev``: records with fields x, y, t, p, e.g. ``EVENT_DTYPE``) of pixel
+    rows ``y0 <= y < y1`` (one band of the sensor; the whole sensor when ``y0 == 0`` and ``y1 ==
+    height``) in stream order; returns (the count of events outside the sensor that this band
+    answers for: x off the sensor in its rows, y off the sensor when it is the last band; how many
+    of its events are kept for detection). Writes ``keep_raw`` (and ``keep_edge``) of its own events
+    only, and the indices of its events kept for detection, in stream order, to ``det_idx[:m]``.
 
     The events of the pixel rows just outside the band (``y0 - 1``, ``y1``) update the band's
     copies of those rows (``halo_lo``, ``halo_hi``: copies of ``rows`` at the start of the call)
@@ -105,6 +133,8 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     it would in one pass over the whole sensor: bands can run at once, on threads (nogil), and
     give the same result. ``flat``: ``rows`` as 1-D (for the prefetch); ``hot``: the hot-pixel
     mask as bits (``HotPixelCensus.bits``: 115 kB for 1280 x 720, it stays in the cache).
+    Off-sensor and halo events go to ``_off_band`` (the main loop stays small: its values fit
+    the registers); the events are read as records (one base pointer, fixed field offsets).
 
     ``wprm`` (``sweeps.SweepMask.prepare``; empty: no sweep rule): each event kept for decoding
     also goes through the sweep rule on its pixel's row (``sweeps.sweep_event``: ``rows`` then has
@@ -123,58 +153,46 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
     lo, hi = y0 - 1, y1  # the halo rows (may lie outside the sensor: then no event has them)
     outside = 0
-    n = t.size
+    m = 0
+    n = ev.size
     for i in range(n):
         j = i + PREFETCH_AHEAD
         if j < n:
-            xj = np.int64(x[j])
-            yj = np.int64(y[j])
+            xj = np.int64(ev[j].x)
+            yj = np.int64(ev[j].y)
             if xj < width and lo <= yj <= hi and yj < height:
                 prefetch(flat, (yj * width + xj) * ncol)
-        xi = np.int64(x[i])
-        yi = np.int64(y[i])
-        if xi >= width or yi >= height:
-            if (y0 <= yi < y1) or (yi >= height and y1 == height):
-                keep_raw[i] = False
-                keep_det[i] = False
-                if sweep:
-                    keep_edge[i] = False
-                outside += 1
+        xi = np.int64(ev[i].x)
+        yi = np.int64(ev[i].y)
+        if xi >= width or yi <= lo or yi >= hi:  # off the sensor, in a halo row or in another band (yi >= hi
+            if lo <= yi <= hi or yi >= height:  # covers yi >= height: hi <= height)
+                outside += _off_band(ev, i, base, hot, y0, y1, halo_lo, halo_hi, width, height, refractory,
+                                     keep_raw, keep_edge, sweep)
             continue
-        if yi < lo or yi > hi:
-            continue
-        ti = np.int32(t[i] - base)
-        pi = 1 if p[i] > 0 else 0
+        tt = ev[i].t
+        ti = np.int32(tt - base)
+        pi = 1 if ev[i].p > 0 else 0
         k = yi * width + xi
-        if yi == lo or yi == hi:  # a halo row: keep the band's copy of its pixel state
-            h = halo_lo if yi == lo else halo_hi
-            last = max(h[xi, 0], h[xi, 1])
-            h[xi, pi] = ti
-            if not ((hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory)):
-                h[xi, 2] = ti
-            continue
         rows[k, 3] += 1
         last = max(rows[k, 0], rows[k, 1])
         if (hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory):
             rows[k, pi] = ti
             keep_raw[i] = False
-            keep_det[i] = False
             if sweep:
                 keep_edge[i] = False
             continue
         keep_raw[i] = True
         if sweep:  # before the pixel's last kept event becomes this one
-            keep_edge[i] = not sweep_event(rows, k, np.int64(t[i] - sbase), pi, np.int64(ti) - rows[k, 2], sweep_us,
+            keep_edge[i] = not sweep_event(rows, k, np.int64(tt - sbase), pi, np.int64(ti) - rows[k, 2], sweep_us,
                                            hold_max_us, repeats)
         since = ti - rows[k, 1 - pi]
         fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
         rows[k, pi] = ti
-        near = False
-        if fast:
-            near = _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour)
+        if fast and _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour):
+            det_idx[m] = i
+            m += 1
         rows[k, 2] = ti
-        keep_det[i] = near
-    return outside
+    return outside, m
 
 
 _NO_HALO = np.zeros((1, 4), dtype=np.int32)
@@ -213,35 +231,50 @@ def filter_and_sweep(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensu
     """``filter_events`` and, with ``sweep`` (a ``sweeps.SweepMask`` on ``state.rows``), the sweep
     rule in the same pass: (keep for decoding, keep for detection, keep for edges: those kept for
     decoding less the events on swept pixels (without ``sweep``: keep for decoding), outside)."""
+    keep_raw, det_idx, keep_edge, outside = filter_step(ev, state, cfg, hot, pool, bands, prm, sweep)
+    keep_det = np.zeros(ev.size, dtype=np.bool_)
+    keep_det[det_idx] = True
+    return keep_raw, keep_det, keep_edge, outside
+
+
+def filter_step(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus", pool=None, bands: int = 1,
+                prm: np.ndarray | None = None, sweep=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """``filter_and_sweep`` with the events kept for detection as their indices (int64, in stream
+    order) instead of a mask: what ``FilterStage`` uses (the kernel writes the indices as it keeps
+    them, so no later pass over a mask of every event picks them out)."""
     n = ev.size
     keep_raw = np.empty(n, dtype=np.bool_)
-    keep_det = np.empty(n, dtype=np.bool_)
     keep_edge = np.empty(n, dtype=np.bool_) if sweep is not None else keep_raw
     outside = 0
-    if n:
-        if prm is None:
-            prm = filter_params(cfg, state.width, state.height)
-        state.rebase(int(ev["t"][0]))
-        wprm = sweep.prepare(int(ev["t"][0]), int(ev["t"][-1])) if sweep is not None else _NO_SWEEP
-        x, y, t, p = ev["x"], ev["y"], ev["t"], ev["p"]
-        rows, W, H = state.rows, state.width, state.height
-        flat = rows.reshape(-1)
-        if bands <= 1 or pool is None:
-            outside = _filter_band(x, y, t, p, state.base, prm, hot.bits, rows, flat, 0, H, _NO_HALO, _NO_HALO,
-                                   keep_raw, keep_det, wprm, keep_edge)
-        else:
-            edges = band_edges(y, H, bands)
-            jobs = []
-            for y0, y1 in zip(edges[:-1], edges[1:]):
-                lo = rows[(y0 - 1) * W:y0 * W].copy() if y0 > 0 else _NO_HALO
-                hi = rows[y1 * W:(y1 + 1) * W].copy() if y1 < H else _NO_HALO
-                jobs.append((x, y, t, p, state.base, prm, hot.bits, rows, flat, y0, y1, lo, hi, keep_raw, keep_det,
-                             wprm, keep_edge))
-            futures = [pool.submit(_filter_band, *job) for job in jobs[1:]]
-            outside = _filter_band(*jobs[0]) + sum(f.result() for f in futures)
-        if sweep is not None:
-            sweep.swept_events += int(np.count_nonzero(keep_raw)) - int(np.count_nonzero(keep_edge))
-    return keep_raw, keep_det, keep_edge, int(outside)
+    if not n:
+        return keep_raw, np.zeros(0, dtype=np.int64), keep_edge, 0
+    if prm is None:
+        prm = filter_params(cfg, state.width, state.height)
+    t = ev["t"]
+    state.rebase(int(t[0]))
+    wprm = sweep.prepare(int(t[0]), int(t[-1])) if sweep is not None else _NO_SWEEP
+    rows, W, H = state.rows, state.width, state.height
+    flat = rows.reshape(-1)
+    if bands <= 1 or pool is None:
+        det_idx = np.empty(n, dtype=np.int64)
+        outside, m = _filter_band(ev, state.base, prm, hot.bits, rows, flat, 0, H, _NO_HALO, _NO_HALO, keep_raw,
+                                  det_idx, wprm, keep_edge)
+        det_idx = det_idx[:m]
+    else:
+        edges = band_edges(ev["y"], H, bands)
+        jobs = []
+        for y0, y1 in zip(edges[:-1], edges[1:]):
+            lo = rows[(y0 - 1) * W:y0 * W].copy() if y0 > 0 else _NO_HALO
+            hi = rows[y1 * W:(y1 + 1) * W].copy() if y1 < H else _NO_HALO
+            jobs.append((ev, state.base, prm, hot.bits, rows, flat, y0, y1, lo, hi, keep_raw,
+                         np.empty(n, dtype=np.int64), wprm, keep_edge))
+        futures = [pool.submit(_filter_band, *job) for job in jobs[1:]]
+        results = [_filter_band(*jobs[0])] + [f.result() for f in futures]
+        outside = sum(o for o, _ in results)
+        det_idx = np.sort(np.concatenate([job[11][:m] for job, (_, m) in zip(jobs, results)]))
+    if sweep is not None:
+        sweep.swept_events += int(np.count_nonzero(keep_raw)) - int(np.count_nonzero(keep_edge))
+    return keep_raw, det_idx, keep_edge, int(outside)
 
 
 class HotPixelCensus:
@@ -316,6 +349,26 @@ def _gather_rows(src, keep, out):
     return m
 
 
+@njit(cache=True, nogil=True)
+def _take_rows(src, idx, out):
+    """Copy the rows ``idx[m]`` of ``src`` (uint8, one row per record) to row ``m`` of ``out``."""
+    for m in range(idx.size):
+        i = idx[m]
+        for b in range(src.shape[1]):
+            out[m, b] = src[i, b]
+
+
+def take(ev: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``ev[idx]`` (a new array; ``idx``: int64 indices) by a numba loop over the records' bytes
+    (``compress``'s reason)."""
+    if ev.ndim != 1 or not ev.flags.c_contiguous or idx.size == 0:
+        return ev[idx]
+    out = np.empty(idx.size, dtype=ev.dtype)
+    size = ev.dtype.itemsize
+    _take_rows(ev.view(np.uint8).reshape(ev.size, size), idx, out.view(np.uint8).reshape(out.size, size))
+    return out
+
+
 def compress(ev: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """``ev[keep]`` (a new array): for a contiguous 1-D structured array, by a numba loop over
     its records' bytes (numpy's boolean index copies an unaligned record with a generic per-item
@@ -351,9 +404,9 @@ class FilterStage:
     def run(self, ev: np.ndarray, k: int, t_start: int):
         self.hot.tick(t_start)
         bands = self.workers if ev.size >= self.BAND_MIN_EVENTS else 1
-        keep_raw, keep_det, keep_edge, outside = filter_and_sweep(ev, self.pixels, self.cfg, self.hot, self.pool, bands,
-                                                                  self.prm, self.sweep)
-        det = compress(ev, keep_det)
+        keep_raw, det_idx, keep_edge, outside = filter_step(ev, self.pixels, self.cfg, self.hot, self.pool, bands,
+                                                            self.prm, self.sweep)
+        det = take(ev, det_idx)
         cfg = self.cfg
         if cfg.beta > 1.0 and det.size:
             rng = np.random.default_rng([cfg.seed, k])
