@@ -29,6 +29,7 @@ from npulse.protocol import auth as _auth
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
+from .chunktimes import TimesPool, chunk_times
 from .config import ReceiverConfig
 from .darkgate import DarkGate
 from .detect import DetectorError, DetectStage
@@ -125,6 +126,7 @@ class Receiver:
         # mode 3: an LED ID is ok only beside another LED's ID of the same transmission (ledids.py)
         self.ledids = LedIdStage(self.cb, cfg.scheme, margin_us=res.hold_us + cfg.step_us)
         self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
+        self._times = TimesPool()  # the buffers of those t (chunktimes.py)
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
@@ -180,8 +182,8 @@ class Receiver:
         if events.size == 0:
             return []
         self.stats["events"] += int(events.size)
-        t = np.ascontiguousarray(events["t"])
-        if events.size > 1 and np.any(t[1:] < t[:-1]):
+        t, in_order = chunk_times(events, self._times)  # contiguous times (for the step cuts), in one pass
+        if not in_order:
             self.stats["unsorted_chunks"] += 1
             self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
             order = np.argsort(t, kind="stable")
