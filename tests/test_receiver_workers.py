@@ -252,9 +252,9 @@ def test_kernels_on_worker_threads_release_the_gil():
     """``--workers``: the reader, filter and pulses kernels run beside each other on threads, so
     each must drop the GIL while it runs (numba ``nogil``); pulses' kernels held it before."""
     from npulse.host.events import evt2, evt3, stream
-    from npulse.host.receiver import detect, filters, pulses
+    from npulse.host.receiver import chunktimes, detect, filters, pulses
 
-    for k in (evt3.decode_evt3, evt2.EVT2.kernel,
+    for k in (evt3.decode_evt3, evt2.EVT2.kernel, chunktimes._times, filters._take_rows,
               stream._outside, filters._filter_band, filters._census_kernel, pulses._extract, pulses._paint_discs,
               pulses._disc_radii, detect._grid_moments):
         assert k.targetoptions.get("nogil") is True, k.py_func.__name__
@@ -276,3 +276,29 @@ def test_bench_warm_up_runs_every_stage(tmp_path, monkeypatch):
     rep = cmd_bench._warm_up(path, CB, ReceiverConfig(), 2)
     assert calls and sum(calls) > 0
     assert rep["events"] > 0 and rep["stream_us"] == cmd_bench.WARM_US >= 300_000
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 4))
+def test_detection_events_as_indices_are_the_mask_in_stream_order(seed, bands):
+    """The kernel writes the indices of the events kept for detection (``filters.filter_step``);
+    in one band or several they are increasing and pick exactly the mask's events, and
+    ``FilterStage`` hands detection those events in stream order."""
+    from npulse.host.receiver.filters import filter_step
+
+    rng = np.random.default_rng(seed)
+    w, h = 9, 11
+    cfg = ReceiverConfig(highpass_us=3000, highpass_min_us=200, neighbour_us=2000)
+    fcfg = Receiver(CB, cfg).filter.cfg
+    px, ref_px = PixelState(w, h), PixelState(w, h)
+    hot, ref_hot = HotPixelCensus(px, 10**12, 20.0, 200), HotPixelCensus(ref_px, 10**12, 20.0, 200)
+    stage = FilterStage(fcfg, w, h, bands, POOL)
+    for c in range(3):
+        ev = _events(rng, 400, w, h, 20_000)
+        ev["t"] += c * 20_000
+        _, keep_det, _ = filter_events(ev, ref_px, fcfg, ref_hot)
+        _, idx, _, _ = filter_step(ev, px, fcfg, hot, POOL, bands)
+        assert np.array_equal(idx, np.flatnonzero(keep_det)) and np.all(np.diff(idx) > 0)
+        stage.BAND_MIN_EVENTS = 1
+        _, det, _, _ = stage.run(ev, c, c * 20_000)
+        assert det.tobytes() == ev[keep_det].tobytes()
