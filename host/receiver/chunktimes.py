@@ -32,7 +32,7 @@ class TimesPool:
     """int64 buffers for the times of the chunks one receiver holds; a buffer is written again only
     when no array refers to it (the receiver dropped every view of it)."""
 
-    def __init__(self, most: int = 4):
+    def __init__(self, most: int = 2):
         self.most = most
         self.bufs: list[np.ndarray] = []
 
