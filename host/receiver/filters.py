@@ -164,8 +164,8 @@ def _filter_band(ev, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_
                 prefetch(flat, (yj * width + xj) * ncol)
         xi = np.int64(ev[i].x)
         yi = np.int64(ev[i].y)
-        if xi >= width or yi <= lo or yi >= hi:  # off the sensor, in a halo row or in another band (yi >= hi
-            if lo <= yi <= hi or yi >= height:  # covers yi >= height: hi <= height)
+        if xi >= width or yi <= lo or yi >= hi:  # off the sensor (hi <= height), a halo row or another band's
+            if lo <= yi <= hi or yi >= height:  # ... of which only these can concern this band
                 outside += _off_band(ev, i, base, hot, y0, y1, halo_lo, halo_hi, width, height, refractory,
                                      keep_raw, keep_edge, sweep)
             continue
