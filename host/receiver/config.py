@@ -57,6 +57,7 @@ class TrackConfig:
     velocity_gain: float = 0.3
     kite_gain: float = 1.0
     kite_px: float = 150.0
+    kite_agree_px: float = 1.0
     history_every_us: int = 10_000
     merge_px: float = 4.0
     reacquire_after_us: int = 200_000
@@ -185,6 +186,10 @@ class ReceiverConfig:
     # locked tracks within kite_px of it that pulsed (host/receiver/track.py ``Tracker.share``; 0: off)
     kite_gain: float = 1.0
     kite_px: float = 150.0
+    # ... only when three or more of those tracks moved with their median: each within kite_agree_px of
+    # it over its own update interval (a LED's burst centroid jitters by < 1 px; a blade-following
+    # track moves 2-4 px a step along its arc: Tracker.share's docstring, measured at UAV 40 m)
+    kite_agree_px: float = 1.0
     history_every_us: int | None = None  # a track's position history: at most one entry per this (None: B)
     merge_px: float = 4.0  # two tracks closer than this are one LED
     # True: a track that has shown a good pulse is its LED's: while not locked (its LED dark) clusters do

@@ -188,6 +188,19 @@ class Tracker:
         two, one track decides, and that may be a locked clutter track following a blade's bursts
         (issue 12). With fewer the dark track keeps its place.
 
+        Agreement (``TrackConfig.kite_agree_px``): the median is the body's motion only when three or
+        more of the tracks it is taken over moved with it: each rate within ``kite_agree_px`` of the
+        median over that track's own dt (the LEDs of one rigid body move alike, up to their burst
+        centroids' jitter); else the dark track keeps its place, as with fewer than three. Why (UAV at
+        40 m, t_p 100 µs, seed 6000 at 90.1-91.1 ms): in a copy gap of LEDs 0-2 only LED 3 and two
+        locked tracks following blades pulsed; their median (the blades', 3 px a 250 µs step) carried
+        the three dark LEDs' tracks 9 px off in 1 ms, and their second copies went to new tracks (1 of
+        3 agree: lost). Measured on that run (seed 6000, 5-100 ms): a LED track's rate differs from
+        the LEDs' median by <= 0.91 px over its dt in 99 % of its steps (max 1.49), a clutter track's
+        by 2.9 px (median; 13 % within 1 px); of the 156 share steps whose three or more moving
+        tracks held fewer than three LEDs, the 1 px agreement refuses 129, of the 79 with three or
+        more LEDs 2.
+
         Why (uav-mode2 seed 1, 6.36-6.49 s, and the fast link, UAV at 20 m, t_p 100 µs): a LED's
         centroid jitters by ~1 px from pulse to pulse, so its residuals do too; summed into a dark
         track's velocity (b r / dt, 60 px/s per px at 5 ms steps, 1200 px/s at the fast link's 250 µs)
@@ -206,14 +219,19 @@ class Tracker:
         # per followed track: its motion rate over its last dt, and its velocity after its update
         rate = np.column_stack((res[:, 5] + self.a * res[:, 2] / dt, res[:, 6] + self.a * res[:, 3] / dt,
                                 res[:, 5] + self.b * res[:, 2] / dt, res[:, 6] + self.b * res[:, 3] / dt))
-        medians: dict[bytes, np.ndarray] = {}  # the dark LEDs of one body share their near set: one median each
+        agree_px = self.cfg.kite_agree_px
+        medians: dict[bytes, np.ndarray | None] = {}  # the dark LEDs of one body share their near set: one median each
         for tr in others:
             near = np.hypot(res[:, 0] - tr.x, res[:, 1] - tr.y) <= within_px
             if np.count_nonzero(near) >= 3:
                 key = near.tobytes()
-                med = medians.get(key)
-                if med is None:
-                    med = medians[key] = np.median(rate[near], axis=0)
+                if key not in medians:
+                    med = np.median(rate[near], axis=0)
+                    off = np.hypot(rate[near, 0] - med[0], rate[near, 1] - med[1]) * dt[near]
+                    medians[key] = med if np.count_nonzero(off <= agree_px) >= 3 else None
+                med = medians[key]
+                if med is None:  # the tracks that pulsed do not agree on one motion: no body motion known
+                    continue
                 gap = t_us - tr.t_us
                 tr.x += gain * float(med[0]) * gap
                 tr.y += gain * float(med[1]) * gap
