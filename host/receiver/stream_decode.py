@@ -17,6 +17,11 @@ the paper's framing the receiver decodes at the class threshold (latency G + 2 m
 The decoder is asked for single-copy acceptance (``min_agree=1``): its messages of one agreeing copy
 stay ``ok`` here, because the receiver applies its own agreement rule (``ReceiverConfig.min_agree``,
 ``Receiver._emit``) and the mode-1 vote across LEDs may confirm a single copy with another LED's.
+
+Dynamic timing: a stray pulse in a copy gap is dropped before the decode (``transmissions.gap_pulses``,
+counted in ``gap_pulses_dropped``), and while the last pulse held may still turn out to be one
+(``transmissions.gap_pulse_pending``) the decode waits, at most until the message-gap band's upper
+edge after the pulse before it.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
-from .transmissions import pieces, vote_within_transmissions
+from .transmissions import drop_gap_pulses, gap_pulse_pending, pieces, vote_within_transmissions
 
 
 class StreamDecoder:
@@ -47,6 +52,7 @@ class StreamDecoder:
         self.levels: list[np.ndarray] = []  # their levels (1 rise, 0 fall), as extracted
         self.n = 0  # edges held
         self.last = 0  # time of the last edge held
+        self.gap_pulses_dropped = 0  # stray pulses in a copy gap dropped before decoding (transmissions.gap_pulses)
 
     @property
     def pending(self) -> bool:
@@ -92,6 +98,11 @@ class StreamDecoder:
         if len(self.parts) > 1:
             self.parts = [np.concatenate(self.parts)]
         edges = self.parts[0]
+        dropped = 0
+        if self.scheme == "dynamic":  # a stray pulse in a copy gap is no pulse of the copies (transmissions.py)
+            if not final and gap_pulse_pending(self.cb, edges, now_us):
+                return []
+            edges, dropped = drop_gap_pulses(self.cb, edges)
         if self.strict:
             start, exact = (self.prev_edge, True) if self.prev_edge is not None else (self.start_us, False)
             result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us, start_us=start, start_is_edge=exact,
@@ -110,6 +121,7 @@ class StreamDecoder:
             return []
         self.parts, self.levels, self.n = [], [], 0
         self.prev_edge = int(edges[-1])
+        self.gap_pulses_dropped += dropped
         messages = result.messages
         if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
             messages = vote_within_transmissions(self.cb, result.copies, min_agree=1)
