@@ -123,27 +123,45 @@ def test_a_real_lone_pulse_is_never_dropped():
     assert got == [("ok", ("LED_1",), 3)]
 
 
-def test_two_stray_pulses_in_one_gap_are_left_to_the_checks():
-    """Two pulses in one gap: neither one's removal leaves a copy gap, nothing is dropped; copies 1
-    and 2 stay invalid and the message is not ok (lost, never wrong)."""
+def test_two_stray_pulses_in_one_gap_are_dropped_as_one_run():
+    """Two blade passes in one gap (uav-mode3-near-props seed 1010, LED 1 at 1.7 s: two pulses in
+    copy gap 1): neither alone leaves a copy gap, the two together do."""
     tl, edges = _mode3()
     e = edges[2]
     f1 = _copy_ends(tl, 2)[0][1]
     e = _with_pulse(_with_pulse(e, f1 + 8_000), f1 + 20_000)
+    assert gap_pulses(CB, e).tolist() == [3, 4]  # pulses 0-2 copy 1, then the two stray ones
+    got, dec = _decode_all(e)
+    assert got == [("ok", ("LED_3",), 3)]
+    assert dec.gap_pulses_dropped == 2
+
+
+def test_a_pulse_glued_to_a_copy_is_not_dropped():
+    """A pulse one period before copy 2 of LED 4 (dark 1 ms before the copy: it reads as a fifth
+    pulse, seed 1011 at 236 ms): not lone, so not dropped; copies 1 and 2 stay invalid (the gap
+    between them 29 ms), only copy 3 is good: lost, and never read as another count."""
+    tl, edges = _mode3()
+    e = edges[3]
+    s2 = _copy_ends(tl, 3)[1][0]
+    e = _with_pulse(e, s2 - L.t_p, on_us=L.t_on)
     assert gap_pulses(CB, e).size == 0
     got, dec = _decode_all(e)
-    assert not any(s == "ok" and a >= 2 for s, _, a in got)
     assert dec.gap_pulses_dropped == 0
+    assert not [g for g in got if g[0] == "ok" and g[2] >= 2]
+    assert all(sym == ("LED_4",) for status, sym, _ in got if status == "ok")
 
 
 def test_the_rule_is_off_where_a_one_pulse_symbol_can_fill_a_copy_gap():
     """A codebook with t_p + 2B = G (B = 7 t_p, G = 15 t_p): a one-pulse symbol between two symbol
-    gaps would leave exactly a copy gap; the rule does not apply there."""
+    gaps would leave exactly a copy gap; the rule does not apply there (nor with B = 2 t_p, G = 8
+    t_p: two one-pulse symbols, 2 t_p + 3B = G)."""
     bad = replace(CB, link=replace(L, symbol_off_periods=7))
     assert L.t_p + 2 * bad.link.B == bad.link.G
     assert gap_rule_applies(CB) and not gap_rule_applies(bad)
     e, _ = _stray_in_gap(led=2, gap=0, frac=0.4)
     assert gap_pulses(bad, e).size == 0
+    bad2 = replace(CB, link=replace(L, symbol_off_periods=2, message_gap_periods=8))
+    assert not gap_rule_applies(bad2)
 
 
 def _all_modes_edges(start_us):

@@ -37,50 +37,80 @@ def message_gap_band(cb: Codebook) -> tuple[int, int]:
 
 
 def gap_rule_applies(cb: Codebook) -> bool:
-    """Whether no pulse of a transmission, in its timing (every edge within J), can pass for a stray
-    pulse in a copy gap (``gap_pulses``): a lone pulse of a transmission is a one-pulse symbol, its
-    darks t_off + X and t_off + Y (X, Y in {B, G}; a transmission gap is longer than any message
-    gap), so with it taken away the dark is t_p + t_off + X + Y ± 2J. Only X = Y = B can come near
-    t_off + G ± 2J: the rule holds when |t_p + 2B - G| > 4J (paper-90: 8 ms against 1.2 ms)."""
+    """Whether no run of pulses of a transmission, in its timing (every edge within J), can pass for
+    stray pulses in a copy gap (``gap_pulses``). A lone pulse of a transmission is a one-pulse
+    symbol: a run of k of them lies between k + 1 darks t_off + X (X in {B, G}; a transmission gap
+    is longer than any message gap), so with the run taken away the dark is k t_p + t_off + sum X
+    ± 2J. With any X = G that exceeds the band (k t_p > 4J); with every X = B it is
+    k (t_p + B) + B + t_off: the rule holds when that is never within 4J of t_off + G
+    (paper-90: k = 1, 2 give 22 and 34 ms against 30 ms, 4J = 1.2 ms)."""
     L = cb.link
-    return abs(L.t_p + 2 * L.B - L.G) > 4 * L.jitter_us
+    k = 1
+    while k * (L.t_p + L.B) + L.B <= L.G + 4 * L.jitter_us:
+        if abs(k * (L.t_p + L.B) + L.B - L.G) <= 4 * L.jitter_us:
+            return False
+        k += 1
+    return True
+
+
+def _lone(cb: Codebook, edges: np.ndarray):
+    """(rises, falls, left, right) of the whole pulses of ``edges``: ``left[i]`` / ``right[i]``
+    whether the dark before / after pulse i is longer than any dark inside a symbol (t_off + 2J)."""
+    L = cb.link
+    n = edges.size // 2
+    r, f = edges[0:2 * n:2].astype(np.int64), edges[1:2 * n:2].astype(np.int64)
+    inner = L.t_off + 2 * L.jitter_us
+    left = np.zeros(n, dtype=bool)
+    right = np.zeros(n, dtype=bool)
+    if n > 1:
+        gap = r[1:] - f[:-1] > inner
+        left[1:], right[:-1] = gap, gap
+    return r, f, left, right
 
 
 def gap_pulses(cb: Codebook, edges: np.ndarray) -> np.ndarray:
     """Indices of the pulses (pulse i: ``edges[2i]`` rise, ``edges[2i + 1]`` fall; one track's
     edges, in time order) that are stray pulses in a copy gap, to be dropped before decoding.
 
-    The rule (issue 12, SPEC.md Sect. 5 "A stray pulse in a copy gap"): pulse i, with a pulse kept
-    before it and a pulse after it, is dropped when it is **lone** (the dark before it and the dark
-    after it are both longer than any dark inside a symbol, > t_off + 2J) and the dark from the fall
-    before it to the rise after it lies in the message-gap band t_off + G ± 2J (``message_gap_band``).
-    That dark is exactly what one copy gap is, and no pulse of a transmission makes it: a lone pulse
-    of a transmission is a one-pulse symbol between darks of at least t_off + B, and the codebook
-    check ``gap_rule_applies`` keeps t_p + 2B + t_off away from the band (else nothing is dropped).
-    A pulse of a transmission is dropped only where pulses were lost or gained beside it (darks
-    that are no copy's own), and what is left faces every check a copy faces (bands, bounded gaps,
-    vouching, the vote, the LED-ID rule): dropping takes evidence away, it never makes a copy ok
-    that was not one in its own timing. Pulses are taken left to right; after a drop the next
-    pulse's dark before it is measured from the kept pulse (it is then a copy gap or longer, so two
-    pulses side by side are never both dropped). Dynamic timing (the caller's scheme)."""
+    The rule (issue 12, SPEC.md Sect. 5 "Stray pulses in a copy gap"): a run of consecutive pulses,
+    with a pulse kept before it and a pulse after it, is dropped when every pulse of it is **lone**
+    (the dark before it and the dark after it both longer than any dark inside a symbol,
+    > t_off + 2J) and the dark from the fall before the run to the rise after it lies in the
+    message-gap band t_off + G ± 2J (``message_gap_band``). That dark is exactly one copy gap, and
+    no pulses of a transmission leave it: lone pulses of a transmission are one-pulse symbols
+    between darks of at least t_off + B, and the codebook check ``gap_rule_applies`` keeps every
+    such run's dark away from the band (else nothing is dropped). A pulse of a transmission is
+    dropped only where pulses were lost or gained beside it (darks that are no copy's own), and
+    what is left faces every check a copy faces (bands, bounded gaps, vouching, the vote, the
+    LED-ID rule): dropping takes evidence away, it never makes a copy ok that its own timing does
+    not. Runs are taken left to right, each from the last kept pulse, the shortest first. Dynamic
+    timing (the caller's scheme)."""
     edges = np.asarray(edges)
     n = edges.size // 2
     if n < 3 or not gap_rule_applies(cb):
         return np.zeros(0, dtype=np.int64)
-    L = cb.link
     lo, hi = message_gap_band(cb)
-    inner = L.t_off + 2 * L.jitter_us  # the longest dark inside a symbol
-    r, f = edges[0:2 * n:2].astype(np.int64), edges[1:2 * n:2].astype(np.int64)
-    before = r[1:-1] - f[:-2]  # dark before pulse i (i = 1..n-2), from the pulse before it
-    after = r[2:] - f[1:-1]
-    span = r[2:] - f[:-2]
-    cand = np.flatnonzero((before > inner) & (after > inner) & (span >= lo) & (span <= hi)) + 1
-    out, last_dropped = [], -2
-    for i in cand.tolist():
-        if i == last_dropped + 1:  # the pulse before it was dropped: its dark before is a copy gap or longer
-            continue
-        out.append(i)
-        last_dropped = i
+    r, f, left, right = _lone(cb, edges)
+    lone = left & right
+    out: list[int] = []
+    a, i = 0, 1  # a: the last kept pulse; i: the first pulse of a run from it
+    while i < n - 1:
+        found = None
+        if lone[i]:
+            for j in range(i + 1, n):  # the run i..j-1, the pulse after it j
+                span = int(r[j] - f[a])
+                if span > hi:
+                    break
+                if span >= lo:
+                    found = j
+                    break
+                if not lone[j]:
+                    break
+        if found is None:
+            a, i = i, i + 1
+        else:
+            out.extend(range(i, found))
+            a, i = found, found + 1
     return np.asarray(out, dtype=np.int64)
 
 
@@ -96,21 +126,31 @@ def drop_gap_pulses(cb: Codebook, edges: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def gap_pulse_pending(cb: Codebook, edges: np.ndarray, now_us: int) -> bool:
-    """Whether the last pulse of ``edges`` (ending on a fall) may still turn out to be a stray
-    pulse in a copy gap (``gap_pulses``) once the next rise comes: it is lone on its left (the dark
-    before it > t_off + 2J), its fall leaves room for a lone dark before the band's upper edge
-    (f + t_off + 2J < f_prev + t_off + G + 2J), and that edge is not yet past at ``now_us``. A
-    streaming decoder waits then: counted as a copy, it would close the transmission one copy early
-    (R copies in: the third copy decoded alone, apart from the first two)."""
+    """Whether the last pulses of ``edges`` (ending on a fall) may still turn out to be stray pulses
+    in a copy gap (``gap_pulses``) once the next rise comes: for a pulse a before them, the pulses
+    after a are lone so far (the dark after the last one is still open), the last one's fall leaves
+    room for a lone dark before the band's upper edge (f_last + t_off + 2J < f_a + t_off + G + 2J),
+    and that edge is not yet past at ``now_us``. A streaming decoder waits then: counted as a copy,
+    a stray pulse would close the transmission one copy early (R copies in: the third copy decoded
+    alone, apart from the first two). Real pulses never hold it: a lone pulse of a transmission
+    comes at least t_off + B after the fall before it, so the decoder, which polls only after
+    t_off + (B + G) / 2 of dark, is already past that edge."""
     edges = np.asarray(edges)
     n = edges.size // 2
     if n < 2 or edges.size % 2 or not gap_rule_applies(cb):
         return False
-    L = cb.link
     _, hi = message_gap_band(cb)
-    inner = L.t_off + 2 * L.jitter_us
-    f_prev, r, f = int(edges[-3]), int(edges[-2]), int(edges[-1])
-    return r - f_prev > inner and f + inner < f_prev + hi and now_us < f_prev + hi
+    inner = cb.link.t_off + 2 * cb.link.jitter_us
+    r, f, left, right = _lone(cb, edges)
+    for a in range(n - 2, -1, -1):
+        if not left[a + 1] or (a + 1 < n - 1 and not right[a + 1]):
+            return False
+        edge = int(f[a]) + hi
+        if f[n - 1] + inner < edge and now_us < edge:
+            return True
+        if f[n - 1] + inner >= edge:
+            return False
+    return False
 
 
 def _grouping(cb: Codebook, copies: list[DecodedCopy]) -> list[tuple[int, bool]]:
