@@ -182,3 +182,20 @@ def test_no_pulse_of_a_transmission_is_dropped_within_the_jitter_bound(seed):
         moved = e + rng.integers(-J, J + 1, e.size)
         moved = np.maximum.accumulate(moved)  # edges stay in order
         assert gap_pulses(CB, moved).size == 0
+
+
+NAMES = [s.name for s in CB.symbols]
+
+
+@settings(max_examples=40, deadline=None)
+@given(msgs=st.lists(st.lists(st.sampled_from(NAMES[:12]), min_size=1, max_size=8), min_size=1, max_size=3),
+       seed=st.integers(0, 2**31 - 1))
+def test_no_pulse_of_any_symbol_sequence_is_dropped_within_the_jitter_bound(msgs, seed):
+    """Any symbols (one-pulse LED IDs side by side, digit 0 between symbol gaps: the cases the
+    codebook check ``gap_rule_applies`` is about), transmissions one after another, every edge
+    moved by up to J: nothing is dropped."""
+    trs = [messages.Transmission(tuple(tuple(m) for _ in range(L.leds)), None, None) for m in msgs]
+    e = build_timeline(CB, trs).edges[0] + 10_000
+    rng = np.random.default_rng(seed)
+    moved = np.maximum.accumulate(e + rng.integers(-L.jitter_us, L.jitter_us + 1, e.size))
+    assert gap_pulses(CB, moved).size == 0
