@@ -18,10 +18,11 @@ The decoder is asked for single-copy acceptance (``min_agree=1``): its messages 
 stay ``ok`` here, because the receiver applies its own agreement rule (``ReceiverConfig.min_agree``,
 ``Receiver._emit``) and the mode-1 vote across LEDs may confirm a single copy with another LED's.
 
-Dynamic timing: a stray pulse in a copy gap is dropped before the decode (``transmissions.gap_pulses``,
-counted in ``gap_pulses_dropped``), and while the last pulse held may still turn out to be one
+Dynamic timing: stray pulses in a copy gap (a run of lone pulses whose removal leaves one dark in the
+message-gap band) are dropped before the decode (``transmissions.gap_pulses``, counted in
+``gap_pulses_dropped``), and while the last pulses held may still turn out to be such a run
 (``transmissions.gap_pulse_pending``) the decode waits, at most until the message-gap band's upper
-edge after the pulse before it.
+edge after the pulse before them.
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ class StreamDecoder:
             self.parts = [np.concatenate(self.parts)]
         edges = self.parts[0]
         dropped = 0
-        if self.scheme == "dynamic":  # a stray pulse in a copy gap is no pulse of the copies (transmissions.py)
+        if self.scheme == "dynamic":  # stray pulses in a copy gap are no pulses of the copies (transmissions.py)
             if not final and gap_pulse_pending(self.cb, edges, now_us):
                 return []
             edges, dropped = drop_gap_pulses(self.cb, edges)
