@@ -111,7 +111,9 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     ``sweeps.NCOL`` columns), and ``keep_edge`` is ``keep_raw`` less the events on swept pixels.
     numba's on-disk cache of this kernel is keyed on this file only, not on ``sweeps.py`` whose rule
     is compiled into it: a change of ``sweep_event`` needs this file changed too (or the cache
-    cleared), else the old rule runs (as it did after issue 14's change of the repeat rule)."""
+    cleared), else the old rule runs (as it did after issue 14's change of the repeat rule). numba
+    0.68 keys the cache on a hash of this file's text, not its time: ``touch`` is not enough, the
+    text must change (last: issue 14's dark lab, a polarity change ends a repeat's sweep)."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
     ncol = rows.shape[1]
     sweep = wprm.size > 0

@@ -26,6 +26,20 @@ comes back at the blade-pass rate. So, per pixel:
   it for up to 8 ``t_p``, and shot noise on a bright pixel fires stray events of either polarity in
   that time, so a LED's own edge becomes a repeat (uav-mode2-ascii seed 0, 3 s: LED 0's fall at
   1.752 s read as the second OFF repeat of its pixel and dropped; MAR 87.5 % -> 37.5 % with repeats);
+- a polarity change also **ends a sweep that a repeat made** (or renewed): the repeat's evidence is
+  that the level went the same way twice with no change between, and the pixel has just changed.
+  A blade edge whose reverse never fires makes no change, so its pixel stays swept. A LED's own
+  pixel in the dark does repeat: after a symbol's last fall its level decays slowly (the
+  photoreceptor's hyperbolic decay in the dark, and its late events' latency jitter of up to
+  ~300 µs at low intensity), so the OFF tail runs through the whole gap B with pauses of
+  0.2-0.6 ms, each longer than ``sweep_us`` at a short t_p: each pause a repeat, two repeats a
+  sweep whose mark, held for twice its ~0.5 ms period, reached into the next symbol's first pulse
+  (indoor-dark at t_p 500 µs, ``sweep_us`` 125 µs, seed 2000 at 3.2 s: the first pulse lost on the
+  LED's brightest pixels, symbols read one pulse short; MAR 80 % on seeds 2000-2004). No bound on
+  the pause fixes that (the dark decay's pauses grow until the next rise, at any t_p), the
+  LED's next change does: the tail's own events stay swept (they make no edge), the rise is kept.
+  A sweep of two changes keeps its mark across later changes (a blade that dims and releases a
+  pixel changes it twice per pass);
 - the pixel is **swept** (its events are clutter, not LED evidence) from its second sweep on — a
   blade comes back at the blade-pass rate, a noise event beside a LED's edge does not: one sweep
   alone marks nothing — until twice its last sweep-to-sweep interval has passed without another (a
@@ -61,8 +75,9 @@ REBASE_AFTER = 2**28  # µs (~4.5 min): the base moves up when a call's events r
 # the rule's columns of a pixel's int32 row, after filters.PixelState's 4 (8 = 32 bytes, aligned: one
 # cache line per event): the last polarity change (2 x its time + the polarity of the run it began;
 # NEVER: no run yet), the time of the last sweep, the interval between the last two sweeps (0: one
-# sweep so far), the last repeat (2 x its time + its polarity). Column ``C_LAST`` (the filter's "last
-# event kept for decoding") is the time of the pixel's last kept event.
+# sweep so far; negative: the last sweep was a repeat's, which the pixel's next change ends), the last
+# repeat (2 x its time + its polarity). Column ``C_LAST`` (the filter's "last event kept for decoding")
+# is the time of the pixel's last kept event.
 C_LAST = 2
 C_CHANGE, C_SWEEP, C_PERIOD, C_REPEAT = range(4, 8)
 NCOL = 8
@@ -80,6 +95,9 @@ def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats) ->
     swept pixel (clutter). The caller then sets the pixel's last kept event to this one."""
     c2 = np.int64(rows[k, C_CHANGE])
     if c2 == NEVER or (c2 & 1) != pol:  # a polarity change: the first event of a new run
+        if rows[k, C_PERIOD] < 0:  # the pixel was swept on repeats: it alternated, the evidence is gone
+            rows[k, C_SWEEP] = NEVER
+            rows[k, C_PERIOD] = 0
         if c2 != NEVER and ti - (c2 >> 1) < sweep_us:  # two changes closer than a LED makes: a sweep
             last = np.int64(rows[k, C_SWEEP])
             if last > NEVER:
@@ -91,13 +109,13 @@ def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats) ->
         prev = np.int64(rows[k, C_REPEAT])
         if prev > NEVER and (prev & 1) == pol:  # the same polarity repeats again: a sweep
             last = np.int64(rows[k, C_SWEEP])
-            rows[k, C_PERIOD] = ti - (last if last > prev >> 1 else prev >> 1)
+            rows[k, C_PERIOD] = -(ti - (last if last > prev >> 1 else prev >> 1))  # < 0: a repeat's sweep
             rows[k, C_SWEEP] = ti
         rows[k, C_REPEAT] = 2 * ti + pol
         rows[k, C_CHANGE] = 2 * ti + pol
     last = np.int64(rows[k, C_SWEEP])
     if last > NEVER:
-        period = np.int64(rows[k, C_PERIOD])
+        period = abs(np.int64(rows[k, C_PERIOD]))
         return 0 < period <= hold_max_us and ti - last <= 2 * period
     return False
 
