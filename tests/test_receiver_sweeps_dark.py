@@ -85,16 +85,19 @@ def test_a_leds_slow_dark_tails_do_not_sweep_its_next_pulse_and_blades_still_are
     assert not clutter[dip_blade & (ev["t"] < 5_000)].any()
 
 
-def test_a_repeat_sweep_ends_at_the_pixels_next_change_and_a_change_sweep_does_not():
-    """The rule itself: OFF, OFF, OFF 300 µs apart make a repeat sweep (the third is swept); the
-    ON after them is a polarity change and ends it (the pixel alternated, as a LED does). A sweep
-    of two changes (OFF then ON 60 µs later, twice) keeps its mark across the pixel's next change."""
+def test_a_sweep_of_far_repeats_ends_at_the_pixels_next_change_and_near_repeats_and_changes_do_not():
+    """The rule itself (``spread_us`` 300 µs): OFF, OFF, OFF 400 µs apart make a repeat sweep (the
+    third is swept); the ON after them is a polarity change and ends it (two level changes the same
+    way, now the other way: the pixel alternated, as a LED does). OFF runs 150 µs apart (one
+    blade pass's OFF split by latency jitter) keep their mark across the ON as the blade leaves. A
+    sweep of two changes (OFF then ON 60 µs later, twice) keeps its mark across later changes."""
     m = _mask()
-    rep = events([1] * 6, [1] * 6, [0, 300, 600, 700, 710, 730], [0, 0, 0, 1, 1, 1])
+    assert m.spread_us == 300
+    far = events([1] * 6, [1] * 6, [0, 400, 800, 900, 910, 930], [0, 0, 0, 1, 1, 1])
+    near = events([2] * 6, [2] * 6, [0, 150, 300, 400, 410, 430], [0, 0, 0, 1, 1, 1])
     chg = events([3] * 6, [3] * 6, [0, 60, 5_000, 5_060, 5_300, 5_500], [0, 1, 0, 1, 0, 1])
-    clutter = m.run(_sorted(np.concatenate([rep, chg])), np.ones(12, dtype=bool))
-    ev = _sorted(np.concatenate([rep, chg]))
-    r, c = ev["x"] == 1, ev["x"] == 3
-    assert clutter[r].tolist() == [False, False, True, False, False, False]
-    assert clutter[c].tolist() == [False, False, False, True, True, True]
-
+    ev = _sorted(np.concatenate([far, near, chg]))
+    clutter = m.run(ev, np.ones(ev.size, dtype=bool))
+    assert clutter[ev["x"] == 1].tolist() == [False, False, True, False, False, False]
+    assert clutter[ev["x"] == 2].tolist() == [False, False, True, True, True, True]
+    assert clutter[ev["x"] == 3].tolist() == [False, False, False, True, True, True]

@@ -213,6 +213,10 @@ class ReceiverConfig:
     # blade keeps coming back (False: off, for comparison)
     sweep_rule: bool = True
     sweep_repeats: bool = True  # ... and one polarity repeating after a pause is a sweep (not for ascii: sweeps.py)
+    # ... a sweep of repeats farther apart than this ends at the pixel's next polarity change (a LED's slow dark
+    # tail, sweeps.py); closer ones may be one transition's events split by latency jitter (a blade's pass): the
+    # sensor's latency jitter bound, µs (the simulator's jitter_max_us, host/sim/sensor.py)
+    sweep_spread_us: int = 300
     # a track not locked passes edges to its decoder only from a good pulse on (host/receiver/darkgate.py;
     # dynamic and fixed timing only: no ASCII pulse lasts t_on):
     # a dark LED's track does not turn clutter edges into pulses (False: off, for comparison)

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from .prefetch import prefetch
-from .sweeps import NCOL, SweepMask, aligned_rows, sweep_event, W_BASE, W_HOLD_MAX_US, W_REPEATS, W_SWEEP_US
+from .sweeps import NCOL, SweepMask, aligned_rows, sweep_event, W_BASE, W_HOLD_MAX_US, W_REPEATS, W_SPREAD_US, W_SWEEP_US
 
 NEVER = np.int32(-(2**31) + 1)
 REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int32 never overflows
@@ -113,7 +113,8 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     is compiled into it: a change of ``sweep_event`` needs this file changed too (or the cache
     cleared), else the old rule runs (as it did after issue 14's change of the repeat rule). numba
     0.68 keys the cache on a hash of this file's text, not its time: ``touch`` is not enough, the
-    text must change (last: issue 14's dark lab, a polarity change ends a repeat's sweep)."""
+    text must change (last: issue 14's dark lab, a change ends a sweep of repeats farther apart than
+    ``spread_us``)."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
     ncol = rows.shape[1]
     sweep = wprm.size > 0
@@ -121,6 +122,7 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
     sweep_us = wprm[W_SWEEP_US] if sweep else 0
     hold_max_us = wprm[W_HOLD_MAX_US] if sweep else 0
     repeats = sweep and wprm[W_REPEATS] != 0
+    spread_us = wprm[W_SPREAD_US] if sweep else 0
     refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
     highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
     lo, hi = y0 - 1, y1  # the halo rows (may lie outside the sensor: then no event has them)
@@ -167,7 +169,7 @@ def _filter_band(x, y, t, p, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_h
         keep_raw[i] = True
         if sweep:  # before the pixel's last kept event becomes this one
             keep_edge[i] = not sweep_event(rows, k, np.int64(t[i] - sbase), pi, np.int64(ti) - rows[k, 2], sweep_us,
-                                           hold_max_us, repeats)
+                                           hold_max_us, repeats, spread_us)
         since = ti - rows[k, 1 - pi]
         fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
         rows[k, pi] = ti
@@ -337,7 +339,7 @@ class FilterStage:
     ``run(ev, k, t_start) -> (keep_raw, det, outside, keep_edges)``: the mask of events kept for
     decoding, the events for detection, the count of events outside the sensor, and the mask of
     events for the edges: those kept for decoding less the events on swept pixels when ``sweep``
-    (``(sweep_us, hold_max_us, repeats)``, ``sweeps.SweepMask``) is given (its rule runs in the
+    (``(sweep_us, hold_max_us, repeats[, spread_us])``, ``sweeps.SweepMask``) is given (its rule runs in the
     filter's pass, on the filter's pixel rows: ``self.sweep``), else the mask kept for decoding."""
 
     BAND_MIN_EVENTS = 4096  # a step with fewer events is filtered in one band (threads cost more than they save)
@@ -345,7 +347,8 @@ class FilterStage:
     def __init__(self, cfg, width: int, height: int, workers: int = 1, pool=None, sweep: tuple | None = None):
         self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
         self.pixels = PixelState(width, height, NCOL if sweep is not None else 4)
-        self.sweep = SweepMask(width, height, *sweep, rows=self.pixels.rows) if sweep is not None else None
+        self.sweep = (SweepMask(width, height, *sweep[:3], rows=self.pixels.rows,
+                                **({"spread_us": sweep[3]} if len(sweep) > 3 else {})) if sweep is not None else None)
         self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
         self.prm = filter_params(cfg, width, height)
         self.workers, self.pool = workers, pool  # bands of the sensor filtered at once (same result)

@@ -107,8 +107,8 @@ class Receiver:
         L = res.link  # swept pixels (host/receiver/sweeps.py): their events make no edges
         # repeats only where the bright level lasts t_on (sweeps.py: not the ASCII baseline's long levels);
         # the rule runs in the filter's pass, on the filter's pixel rows (one cache miss per event)
-        sweep = ((res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2), cfg.sweep_repeats and cfg.scheme != "ascii")
-                 if cfg.sweep_rule else None)
+        sweep = ((res.highpass_min_us, int(L.t_off + (L.G + L.G_T) / 2), cfg.sweep_repeats and cfg.scheme != "ascii",
+                  cfg.sweep_spread_us) if cfg.sweep_rule else None)
         self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool, sweep)
         self.sweeps = self.filter.sweep  # a sweeps.SweepMask (None: no sweep rule)
         self.tracker = Tracker(cfg.track)

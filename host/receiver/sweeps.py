@@ -26,20 +26,22 @@ comes back at the blade-pass rate. So, per pixel:
   it for up to 8 ``t_p``, and shot noise on a bright pixel fires stray events of either polarity in
   that time, so a LED's own edge becomes a repeat (uav-mode2-ascii seed 0, 3 s: LED 0's fall at
   1.752 s read as the second OFF repeat of its pixel and dropped; MAR 87.5 % -> 37.5 % with repeats);
-- a polarity change also **ends a sweep that a repeat made** (or renewed): the repeat's evidence is
-  that the level went the same way twice with no change between, and the pixel has just changed.
-  A blade edge whose reverse never fires makes no change, so its pixel stays swept. A LED's own
-  pixel in the dark does repeat: after a symbol's last fall its level decays slowly (the
-  photoreceptor's hyperbolic decay in the dark, and its late events' latency jitter of up to
-  ~300 µs at low intensity), so the OFF tail runs through the whole gap B with pauses of
-  0.2-0.6 ms, each longer than ``sweep_us`` at a short t_p: each pause a repeat, two repeats a
-  sweep whose mark, held for twice its ~0.5 ms period, reached into the next symbol's first pulse
-  (indoor-dark at t_p 500 µs, ``sweep_us`` 125 µs, seed 2000 at 3.2 s: the first pulse lost on the
-  LED's brightest pixels, symbols read one pulse short; MAR 80 % on seeds 2000-2004). No bound on
-  the pause fixes that (the dark decay's pauses grow until the next rise, at any t_p), the
-  LED's next change does: the tail's own events stay swept (they make no edge), the rise is kept.
-  A sweep of two changes keeps its mark across later changes (a blade that dims and releases a
-  pixel changes it twice per pass);
+- a polarity change **ends a sweep of repeats farther apart than the sensor's latency spread**
+  (``spread_us``, config ``sweep_spread_us``: 300 µs, the simulator's latency jitter cap): two
+  runs of one polarity that far apart are two level changes the same way, and a change now is
+  the other way: the pixel alternated, as a LED does, the evidence is gone (a blade edge whose
+  reverse never fires makes no change: its pixel stays swept). Repeats closer than that may be
+  one transition's events split by their jitter — a blade's pass at t_p 100 µs, ``sweep_us``
+  25 µs, splits its OFF into repeats 50-150 µs apart before the ON as it leaves (UAV 20 m, seed
+  6004: that ON kept swept is what keeps 2 of 16 messages) — so they keep their mark across the
+  change. The case: a LED's own pixel in the dark (indoor-dark, t_p 500 µs, ``sweep_us`` 125 µs):
+  after a symbol's last fall the level decays slowly (the photoreceptor's hyperbolic decay in
+  the dark, the late events' jitter at low light), the OFF tail runs through the whole gap B
+  with pauses of 0.2-0.9 ms, each a repeat, two a sweep with a period of ~0.5-0.9 ms whose mark
+  (twice the period) reached into the next symbol's first pulse: lost on the LED's brightest
+  pixels, the symbol read one pulse short (seed 2000 at 3.2 s; MAR 80 % on seeds 2000-2004).
+  No bound on the pause alone fixes that (the dark decay's pauses grow until the next rise);
+  the LED's rise, a change, does;
 - the pixel is **swept** (its events are clutter, not LED evidence) from its second sweep on — a
   blade comes back at the blade-pass rate, a noise event beside a LED's edge does not: one sweep
   alone marks nothing — until twice its last sweep-to-sweep interval has passed without another (a
@@ -75,7 +77,7 @@ REBASE_AFTER = 2**28  # µs (~4.5 min): the base moves up when a call's events r
 # the rule's columns of a pixel's int32 row, after filters.PixelState's 4 (8 = 32 bytes, aligned: one
 # cache line per event): the last polarity change (2 x its time + the polarity of the run it began;
 # NEVER: no run yet), the time of the last sweep, the interval between the last two sweeps (0: one
-# sweep so far; negative: the last sweep was a repeat's, which the pixel's next change ends), the last
+# sweep so far; negative: the last sweep was a repeat's, which the pixel's next change may end), the last
 # repeat (2 x its time + its polarity). Column ``C_LAST`` (the filter's "last event kept for decoding")
 # is the time of the pixel's last kept event.
 C_LAST = 2
@@ -83,19 +85,21 @@ C_CHANGE, C_SWEEP, C_PERIOD, C_REPEAT = range(4, 8)
 NCOL = 8
 PREFETCH_AHEAD = 32  # events: the state of event i + this is prefetched while event i is read (prefetch.py)
 # the rule's parameter record (``SweepMask.params``): int64, by these indices
-W_BASE, W_SWEEP_US, W_HOLD_MAX_US, W_REPEATS = range(4)
-NWPARAM = 4
+W_BASE, W_SWEEP_US, W_HOLD_MAX_US, W_REPEATS, W_SPREAD_US = range(5)
+NWPARAM = 5
+SPREAD_US = 300  # µs: the sensor's latency jitter bound (config ``sweep_spread_us``; the simulator's jitter_max_us)
 
 
 @njit(cache=True, nogil=True)
-def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats) -> bool:
+def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats, spread_us) -> bool:
     """The rule for one kept event on pixel row ``k`` of ``rows`` (columns ``C_CHANGE`` ..
     ``C_REPEAT``) at ``ti`` (µs after the rule's base) of polarity ``pol`` (0/1), ``since_last`` µs
     after the pixel's previous kept event; updates the row and returns whether the event is on a
     swept pixel (clutter). The caller then sets the pixel's last kept event to this one."""
     c2 = np.int64(rows[k, C_CHANGE])
     if c2 == NEVER or (c2 & 1) != pol:  # a polarity change: the first event of a new run
-        if rows[k, C_PERIOD] < 0:  # the pixel was swept on repeats: it alternated, the evidence is gone
+        if rows[k, C_PERIOD] < -spread_us:  # swept on repeats farther apart than one transition spreads:
+            # two level changes the same way, and now the other way: it alternated, the evidence is gone
             rows[k, C_SWEEP] = NEVER
             rows[k, C_PERIOD] = 0
         if c2 != NEVER and ti - (c2 >> 1) < sweep_us:  # two changes closer than a LED makes: a sweep
@@ -126,6 +130,7 @@ def _sweep_kernel(x, y, t, p, keep, width, height, wprm, rows, flat, clutter):
     land on random pixels of a 29 MB table, as in ``filters._filter_band``); ``C_LAST`` holds the
     last kept event's time in the rule's base."""
     base, sweep_us, hold_max_us, repeats = wprm[W_BASE], wprm[W_SWEEP_US], wprm[W_HOLD_MAX_US], wprm[W_REPEATS] != 0
+    spread_us = wprm[W_SPREAD_US]
     n = t.size
     for i in range(n):
         j = i + PREFETCH_AHEAD
@@ -142,7 +147,7 @@ def _sweep_kernel(x, y, t, p, keep, width, height, wprm, rows, flat, clutter):
         k = yi * width + xi
         ti = np.int64(t[i] - base)
         clutter[i] = sweep_event(rows, k, ti, 1 if p[i] > 0 else 0, ti - np.int64(rows[k, C_LAST]), sweep_us,
-                                 hold_max_us, repeats)
+                                 hold_max_us, repeats, spread_us)
         rows[k, C_LAST] = ti
 
 
@@ -167,7 +172,8 @@ class SweepMask:
 
     ``sweep_us``: half the shortest ON/OFF interval (``Resolved.highpass_min_us``); ``hold_max_us``:
     the transmission-gap threshold t_off + (G + G_T) / 2 (the longest blade-pass interval taken as
-    periodic).
+    periodic); ``spread_us``: the sensor's latency jitter bound (config ``sweep_spread_us``): a
+    sweep of repeats farther apart than that ends at the pixel's next polarity change.
 
     ``rows`` None: the mask keeps a table of its own and ``run(ev, keep) -> clutter`` applies the
     rule. ``rows``: the filter's pixel state (``filters.PixelState(..., ncol=NCOL)``), whose
@@ -175,9 +181,10 @@ class SweepMask:
     (``filters.filter_events(..., sweep=mask)``, ``prepare`` before each call)."""
 
     def __init__(self, width: int, height: int, sweep_us: int, hold_max_us: int, repeats: bool = True,
-                 rows: np.ndarray | None = None):
+                 rows: np.ndarray | None = None, spread_us: int = SPREAD_US):
         self.width, self.height = width, height
         self.sweep_us, self.hold_max_us = int(sweep_us), int(hold_max_us)
+        self.spread_us = int(spread_us)
         self.repeats = bool(repeats)
         self.own = rows is None
         self.state = aligned_rows(width * height, NCOL) if self.own else rows
@@ -196,7 +203,7 @@ class SweepMask:
             self._rebase(int(t_first))
         prm = np.empty(NWPARAM, dtype=np.int64)
         prm[W_BASE], prm[W_SWEEP_US], prm[W_HOLD_MAX_US] = self.base, self.sweep_us, self.hold_max_us
-        prm[W_REPEATS] = int(self.repeats)
+        prm[W_REPEATS], prm[W_SPREAD_US] = int(self.repeats), self.spread_us
         return prm
 
     def _rebase(self, t_first: int) -> None:
