@@ -6,7 +6,8 @@ intensity), so its OFF tail runs through the whole inter-symbol gap B with pause
 for twice its period (~0.5 ms) past the tail's last event, into the next symbol's first pulse: that
 pulse was lost on the LED's brightest pixels and the symbol read one pulse short (indoor-dark seed
 2000 at 3.2 s, "dark interval 3276 µs outside its class band"; MAR 80 % on seeds 2000-2004). A
-polarity change now ends a sweep that repeats made; blades still are swept. Small synthetic arrays."""
+polarity change now ends a sweep of repeats farther apart than the sensor's latency spread
+(``sweep_spread_us``, 300 µs); blades still are swept. Small synthetic arrays."""
 
 from __future__ import annotations
 
@@ -92,7 +93,6 @@ def test_a_sweep_of_far_repeats_ends_at_the_pixels_next_change_and_near_repeats_
     blade pass's OFF split by latency jitter) keep their mark across the ON as the blade leaves. A
     sweep of two changes (OFF then ON 60 µs later, twice) keeps its mark across later changes."""
     m = _mask()
-    assert m.spread_us == 300
     far = events([1] * 6, [1] * 6, [0, 400, 800, 900, 910, 930], [0, 0, 0, 1, 1, 1])
     near = events([2] * 6, [2] * 6, [0, 150, 300, 400, 410, 430], [0, 0, 0, 1, 1, 1])
     chg = events([3] * 6, [3] * 6, [0, 60, 5_000, 5_060, 5_300, 5_500], [0, 1, 0, 1, 0, 1])
@@ -101,3 +101,4 @@ def test_a_sweep_of_far_repeats_ends_at_the_pixels_next_change_and_near_repeats_
     assert clutter[ev["x"] == 1].tolist() == [False, False, True, False, False, False]
     assert clutter[ev["x"] == 2].tolist() == [False, False, True, True, True, True]
     assert clutter[ev["x"] == 3].tolist() == [False, False, False, True, True, True]
+    assert m.spread_us == 300 == ReceiverConfig().sweep_spread_us
