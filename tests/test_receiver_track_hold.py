@@ -134,3 +134,74 @@ def test_a_leds_copies_stay_on_its_track_while_two_neighbours_pulse_with_jitter(
     msgs = [m for m in rx.feed(ev) + rx.flush() if m.kind == "led" and len(m.symbols) >= 3]
     ok = [m for m in msgs if m.status == "ok"]
     assert [(m.symbols, m.agree) for m in ok] == [(tr.per_led[0], 3)]
+
+
+def _mode1_with_blade_followers():
+    """Four LEDs 40 px apart send one mode-1 value (three copies, 30 ms copy gaps: all four are dark
+    together in each gap). Three clutter sources 50-90 px from them blink 1.4 ms ON / 1.4 ms OFF (not
+    a good pulse, t_on ± 25 %; every pixel's intervals in the detection band, no sweep) and each
+    shows one good pulse (t_on) 14-18 ms before copy 1 ends — locked clutter tracks, as a stray good
+    pulse makes beside the blades — then race off at 0.5 px/ms through the copy gap, their tracks
+    following their bursts."""
+    from npulse.protocol import messages
+    from npulse.protocol.generated import Paper90Codec
+    from npulse.protocol.timeline import build_timeline
+
+    from receiver_synth import render
+
+    cb = Paper90Codec.codebook()
+    L = cb.link
+    tr = messages.mode1_value(cb, "accelerometer", "x", 0.53)
+    e = build_timeline(cb, [tr]).edges[0] + 100_000
+    dark = e[2::2] - e[1:-1:2]
+    gap0 = int(e[1::2][np.flatnonzero(dark >= L.t_off + L.G - 2 * L.jitter_us)[0]])  # copy 1's last fall
+    leds = [(400.0, 300.0), (440.0, 300.0), (400.0, 340.0), (440.0, 340.0)]
+    parts = [render([e] * 4, leds, seed=0, noise_hz=0.0)]
+    v = (0.4e-3, 0.3e-3)  # px/µs
+    for k, (cx, cy) in enumerate([(360.0, 240.0), (480.0, 250.0), (350.0, 390.0)]):
+        good_at = gap0 - 18_000 + 2_000 * k  # apart: their one-pulse messages do not overlap (no vote)
+        t, i = gap0 - 60_000, 0
+        while t < gap0 + L.G:
+            if abs(t - good_at) < 1_400:
+                a, b, t = good_at, good_at + L.t_on, good_at + L.t_on + 1_400
+            else:
+                a, b, t = t, t + 1_400, t + 2_800
+            mv = max(0, a - gap0)
+            pos = (cx + v[0] * mv, cy + v[1] * mv)
+            parts.append(render([np.array([a, b], dtype=np.int64)], [pos], seed=1000 + 100 * k + i, noise_hz=0.0))
+            i += 1
+    parts.append(render([np.zeros(0, dtype=np.int64)], [(0, 0)], seed=0, t_end=int(e[-1]) + 100_000))
+    ev = np.concatenate(parts)
+    return cb, tr.per_led[0], ev[np.argsort(ev["t"], kind="stable")]
+
+
+def test_blade_followers_do_not_carry_the_dark_leds_off_in_a_mode1_copy_gap():
+    """uav-mode1-near-props tuning seed 1020 (0.62 and 1.80 s) from a small event array: in a mode-1
+    copy gap every LED is dark, so the only tracks whose bursts moved were clutter tracks locked by a
+    stray good pulse; their median (three of them, within ``kite_px``) carried the four dark LEDs'
+    tracks off, the next copies fell outside their discs and went to new tracks (each LED's copies
+    split: 1 of 3 agree on every track). A track's bursts measure its body's motion only while its
+    LED is pulsing — a good pulse within the longest dark inside a copy (``Receiver._pulsing_window``)
+    — so now every LED keeps its three copies on one track."""
+    from npulse.host.receiver import Receiver, ReceiverConfig
+
+    cb, want, ev = _mode1_with_blade_followers()
+    rx = Receiver(cb, ReceiverConfig())
+    L = rx.cb.link  # the receiver's link: its jitter tolerance J (config.LINK_RULES)
+    assert rx._within_tx == L.t_off + L.B + L.t_on + 4 * L.jitter_us  # 13.8 ms (J = 450 µs)
+    msgs = rx.feed(ev) + rx.flush()
+    led = [m for m in msgs if m.kind == "led" and len(m.symbols) >= 3]
+    assert sorted((m.symbols, m.status, m.agree) for m in led) == [(want, "ok", 3)] * 4
+    assert all(m.symbols == want for m in msgs if m.status == "ok" and len(m.symbols) >= 3)
+
+
+def test_the_pulsing_window_keeps_the_transmission_span_where_copies_hold_long_darks():
+    """Fixed frames and the ASCII baseline hold darks longer than a symbol gap inside a copy: their
+    window stays t_off + G + 2J; dynamic timing's is t_off + B + t_on + 4J."""
+    from npulse.host.receiver import Receiver
+    from npulse.protocol.generated import Paper90Codec
+
+    L = Paper90Codec.codebook().link
+    assert Receiver._pulsing_window(L, "dynamic") == L.t_off + L.B + L.t_on + 4 * L.jitter_us
+    for scheme in ("fixed", "ascii"):
+        assert Receiver._pulsing_window(L, scheme) == L.t_off + L.G + 2 * L.jitter_us

@@ -115,7 +115,7 @@ class Receiver:
         pc = cfg.pulses
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
                                                  res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
-        self._within_tx = res.link.t_off + res.link.G + 2 * res.link.jitter_us  # _move_tracks
+        self._within_tx = self._pulsing_window(res.link, cfg.scheme)  # _move_tracks
         # host/receiver/darkgate.py: its evidence (a good pulse lasts t_on) holds where every pulse lasts
         # t_on (dynamic, fixed); an ASCII frame's ON runs last 1..8 t_p, no t_on pulse opens the gate
         self.gate = DarkGate(res.link.t_on, res.good_us) if cfg.dark_gate and cfg.scheme != "ascii" else None
@@ -449,9 +449,9 @@ class Receiver:
             n = sn + osn
             if n >= 3:
                 px, py = tr.predict(mid)
-                # the LED's own pixels: a measure of the body's motion — from a track that is transmitting
-                # now (a good pulse within the longest dark inside a transmission, t_off + G + 2J), not
-                # one locked by a stray good pulse of clutter (issue 12: blade-following tracks dragged LEDs)
+                # the LED's own pixels: a measure of the body's motion — only from a track whose LED is
+                # pulsing now (a good pulse within ``_pulsing_window``), not one locked by a stray good
+                # pulse of clutter or one whose LED is dark in a copy gap (issue 12: blade-following tracks dragged LEDs)
                 if locked and sn >= 3 and mid - tr.last_good_us <= self._within_tx:
                     residuals.append((px, py, sx / sn - px, sy / sn - py, mid - tr.t_us, tr.vx, tr.vy))
                 self.tracker.follow(tr, (sx + osx) / n, (sy + osy) / n, mid)
@@ -464,6 +464,29 @@ class Receiver:
                 moved |= self.tracker.settle(tr, mid)
         self.tracker.share(residuals, still, cfg.kite_gain, cfg.kite_px, mid)
         self._moved = moved
+
+    @staticmethod
+    def _pulsing_window(link, scheme: str) -> int:
+        """How recent a track's last good pulse must be for its burst centroid to count as a measure
+        of its body's motion (``Tracker.share``), µs.
+
+        Rule (dynamic timing): the longest dark inside a copy is the symbol gap, t_off + B (+ 2J), so a
+        LED that is sending a copy shows a good pulse (recorded at its fall) at least every
+        t_off + B + t_on + 4J (13.8 ms at paper-90, the receiver's J 450 µs). A track whose last good pulse is older is not
+        pulsing now: its LED is dark in a copy or transmission gap, and the events that make bursts
+        on its pixels are clutter's (a blade, the frame's edge), or it is a clutter track locked by
+        one stray good pulse and since following a blade. Its centroid says nothing of the body.
+        Why not the transmission's span (t_off + G + 2J, the rule before): in a mode-1 copy gap every
+        LED of the body is dark, so every track within that window that made bursts was clutter,
+        and the median of three such tracks (blade followers 50-80 px from the LEDs) carried the dark
+        LEDs' tracks 4-11 px off in one gap (uav-mode1-near-props tuning seed 1020 at 0.62 and 1.80 s):
+        the first pulses of the next copy fell outside the disc, or a new track took the copy.
+        Fixed frames and the ASCII baseline hold longer darks inside a copy (empty slots, runs of
+        zero bits): they keep the transmission's span."""
+        J = link.jitter_us
+        if scheme == "dynamic":
+            return int(link.t_off + link.B + link.t_on + 4 * J)
+        return int(link.t_off + link.G + 2 * J)
 
     def _decode(self, rows: np.ndarray, times: np.ndarray, levels: np.ndarray, end: int) -> list[Message]:
         """Each track's new edges to its decoder; what every decoder completes by ``end``."""
