@@ -451,7 +451,8 @@ class Receiver:
                 px, py = tr.predict(mid)
                 # the LED's own pixels: a measure of the body's motion — only from a track whose LED is
                 # pulsing now (a good pulse within ``_pulsing_window``), not one locked by a stray good
-                # pulse of clutter or one whose LED is dark in a copy gap (issue 12: blade-following tracks dragged LEDs)
+                # pulse of clutter or one whose LED is dark in a copy gap (issue 12: blade-following
+                # tracks dragged LEDs)
                 if locked and sn >= 3 and mid - tr.last_good_us <= self._within_tx:
                     residuals.append((px, py, sx / sn - px, sy / sn - py, mid - tr.t_us, tr.vx, tr.vy))
                 self.tracker.follow(tr, (sx + osx) / n, (sy + osy) / n, mid)
@@ -472,9 +473,9 @@ class Receiver:
 
         Rule (dynamic timing): the longest dark inside a copy is the symbol gap, t_off + B (+ 2J), so a
         LED that is sending a copy shows a good pulse (recorded at its fall) at least every
-        t_off + B + t_on + 4J (13.8 ms at paper-90, the receiver's J 450 µs). A track whose last good pulse is older is not
-        pulsing now: its LED is dark in a copy or transmission gap, and the events that make bursts
-        on its pixels are clutter's (a blade, the frame's edge), or it is a clutter track locked by
+        t_off + B + t_on + 4J (13.8 ms at paper-90, the receiver's J 450 µs). A track whose last good
+        pulse is older is not pulsing now: its LED is dark in a copy or transmission gap, and the events
+        that make bursts on its pixels are clutter's (a blade, the frame's edge), or it is a clutter track locked by
         one stray good pulse and since following a blade. Its centroid says nothing of the body.
         Why not the transmission's span (t_off + G + 2J, the rule before): in a mode-1 copy gap every
         LED of the body is dark, so every track within that window that made bursts was clutter,
