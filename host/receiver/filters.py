@@ -341,19 +341,6 @@ def _census_kernel(rows, width, height, ratio, min_count, mask):
 
 
 @njit(cache=True, nogil=True)
-def _gather_rows(src, keep, out):
-    """Copy the rows ``i`` of ``src`` (uint8, one row per record) with ``keep[i]`` to the first rows
-    of ``out``, in order; returns how many."""
-    m = 0
-    for i in range(keep.size):
-        if keep[i]:
-            for b in range(src.shape[1]):
-                out[m, b] = src[i, b]
-            m += 1
-    return m
-
-
-@njit(cache=True, nogil=True)
 def _take_rows(src, idx, out):
     """Copy the rows ``idx[m]`` of ``src`` (uint8, one row per record) to row ``m`` of ``out``."""
     for m in range(idx.size):
@@ -364,24 +351,13 @@ def _take_rows(src, idx, out):
 
 def take(ev: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """``ev[idx]`` (a new array; ``idx``: int64 indices) by a numba loop over the records' bytes
-    (``compress``'s reason)."""
+    (numpy's fancy index copies an unaligned record with a generic per-item function: uav-mode2's
+    detection events cost ~7 ns per event of the step that way)."""
     if ev.ndim != 1 or not ev.flags.c_contiguous or idx.size == 0:
         return ev[idx]
     out = np.empty(idx.size, dtype=ev.dtype)
     size = ev.dtype.itemsize
     _take_rows(ev.view(np.uint8).reshape(ev.size, size), idx, out.view(np.uint8).reshape(out.size, size))
-    return out
-
-
-def compress(ev: np.ndarray, keep: np.ndarray) -> np.ndarray:
-    """``ev[keep]`` (a new array): for a contiguous 1-D structured array, by a numba loop over
-    its records' bytes (numpy's boolean index copies an unaligned record with a generic per-item
-    function: uav-mode2's detection events cost ~7 ns per event of the step that way)."""
-    if ev.ndim != 1 or not ev.flags.c_contiguous or ev.size == 0:
-        return ev[keep]
-    out = np.empty(int(np.count_nonzero(keep)), dtype=ev.dtype)
-    size = ev.dtype.itemsize
-    _gather_rows(ev.view(np.uint8).reshape(ev.size, size), keep, out.view(np.uint8).reshape(out.size, size))
     return out
 
 

@@ -5,7 +5,7 @@ write, high locality, data cache).
 The receiver's per-pixel kernels read state at the pixel of each event, and events of a dense
 scene land on random pixels of a ~15 MB table: each read misses the cache, and a data-dependent
 branch right after it keeps the CPU from overlapping the misses itself. Prefetching the state of
-the event some tens of events ahead overlaps them (``filters._filter_kernel``: ~2.5x on
+the event some tens of events ahead overlaps them (``filters._filter_band``: ~2.5x on
 ``bench-dense``, README's benchmark table).
 """
 
