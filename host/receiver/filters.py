@@ -368,7 +368,7 @@ class FilterStage:
     ``run(ev, k, t_start) -> (keep_raw, det, outside, keep_edges)``: the mask of events kept for
     decoding, the events for detection, the count of events outside the sensor, and the mask of
     events for the edges: those kept for decoding less the events on swept pixels when ``sweep``
-    (``(sweep_us, hold_max_us, repeats[, spread_us])``, ``sweeps.SweepMask``) is given (its rule runs in the
+    (``(sweep_us, hold_max_us, repeats, spread_us)``, ``sweeps.SweepMask``) is given (its rule runs in the
     filter's pass, on the filter's pixel rows: ``self.sweep``), else the mask kept for decoding."""
 
     BAND_MIN_EVENTS = 4096  # a step with fewer events is filtered in one band (threads cost more than they save)
@@ -376,8 +376,8 @@ class FilterStage:
     def __init__(self, cfg, width: int, height: int, workers: int = 1, pool=None, sweep: tuple | None = None):
         self.cfg = cfg  # a FilterConfig with the high-pass bounds resolved
         self.pixels = PixelState(width, height, NCOL if sweep is not None else 4)
-        self.sweep = (SweepMask(width, height, *sweep[:3], rows=self.pixels.rows,
-                                **({"spread_us": sweep[3]} if len(sweep) > 3 else {})) if sweep is not None else None)
+        self.sweep = (SweepMask(width, height, *sweep[:3], rows=self.pixels.rows, spread_us=sweep[3])
+                      if sweep is not None else None)
         self.hot = HotPixelCensus(self.pixels, cfg.hot_pixel_period_us, cfg.hot_pixel_ratio, cfg.hot_pixel_min)
         self.prm = filter_params(cfg, width, height)
         self.workers, self.pool = workers, pool  # bands of the sensor filtered at once (same result)

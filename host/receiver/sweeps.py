@@ -67,6 +67,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .config import ReceiverConfig
 from .prefetch import prefetch
 
 NEVER = -(2**30)  # int32 state: "no such event yet"
@@ -87,7 +88,7 @@ PREFETCH_AHEAD = 32  # events: the state of event i + this is prefetched while e
 # the rule's parameter record (``SweepMask.params``): int64, by these indices
 W_BASE, W_SWEEP_US, W_HOLD_MAX_US, W_REPEATS, W_SPREAD_US = range(5)
 NWPARAM = 5
-SPREAD_US = 300  # µs: the sensor's latency jitter bound (config ``sweep_spread_us``; the simulator's jitter_max_us)
+SPREAD_US = ReceiverConfig.sweep_spread_us  # µs: the sensor's latency jitter bound (the config's default)
 
 
 @njit(cache=True, nogil=True)
