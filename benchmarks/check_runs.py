@@ -1,6 +1,7 @@
 """Stressed simulate -> decode runs with the checked codebook (issue 13, "Numbers"): lies and pulse errors.
 
 Usage: python benchmarks/check_runs.py --seeds 1313000 --runs 8 --jobs 2 -o runs.json
+       python benchmarks/check_runs.py --dense --configs dark-lab-tp500-mode2,uav-60m-mode3 --seeds 1515000 --runs 40 -o d.jsonl
 
 Each run is ``npulse.host.evaluate.run_scenario`` (the simulator and the full receiver) on one of the
 stressed configurations below, with ``codebooks/paper-90-checked.yaml`` (for the dark lab: the same
@@ -23,6 +24,13 @@ on every track against what the matched LED sent:
   which pulse errors reach the check (the residual pulse error rate), and ``timed_undetected_copies``
   those among them that came out ok with a wrong count.
 
+``--dense`` packs the schedule (issue 13's count of messages): readings every ``DENSE_PERIOD_S`` of the
+configuration, offline slots half a period later, so the timeline's rule "the next transmission starts
+at the last copy's end + G_T" (SPEC.md Sect. 4) makes transmissions back to back; the offline slots
+carry predefined messages drawn from all of the codebook's (not only the paper's five), seeded by the
+run's seed. A scored message is a scoring unit (``score.py``): one LED's message of a transmission in
+modes 2 and 3, one transmission in mode 1 (all LEDs carry it).
+
 The receiver is observed through two wrappers (``Receiver._emit`` and ``StreamDecoder.poll``) that
 record and pass everything through unchanged.
 """
@@ -42,17 +50,25 @@ ROOT = Path(__file__).resolve().parent.parent
 GATE_PX = 20.0
 
 
+# --dense: the online period per configuration (s), about one packed transmission per slot
+DENSE_PERIOD_S = {"dark-lab-tp500": 0.3, "dark-lab-tp500-mode2": 0.3, "uav-60m-mode3": 0.4, "uav-60m-mode2": 1.0,
+                  "uav-yaw360-mode1": 1.0, "uav-yaw360-mode2": 1.0, "uav-yaw360-mode3": 0.4, "two-drones": 1.0}
+
+
 def configs():
     from npulse.host.sim.scenarios import SCENARIOS
     from npulse.protocol.codebook import load_codebook
 
     cb = load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml")
     fast = replace(cb, link=replace(cb.link, pulse_period_us=500, pulse_on_us=250))
+    yaw = dict(yaw_rate_dps=360.0, drift_m=2.0)
     return {
         "dark-lab-tp500": (SCENARIOS["indoor-dark"], fast, "fast", 8.0),
+        "dark-lab-tp500-mode2": (replace(SCENARIOS["indoor-dark"], name="indoor-dark-mode2", mode=2), fast, "fast", 8.0),
         "uav-60m-mode3": (replace(SCENARIOS["uav-mode3"], name="uav-mode3-60m", altitude_m=(60.0, 60.0)), cb, None, 9.0),
-        "uav-yaw360-mode1": (replace(SCENARIOS["uav-mode1"], name="uav-mode1-yaw360", yaw_rate_dps=360.0, drift_m=2.0),
-                             cb, None, 9.0),
+        "uav-yaw360-mode1": (replace(SCENARIOS["uav-mode1"], name="uav-mode1-yaw360", **yaw), cb, None, 9.0),
+        "uav-yaw360-mode2": (replace(SCENARIOS["uav-mode2"], name="uav-mode2-yaw360", **yaw), cb, None, 9.0),
+        "uav-yaw360-mode3": (replace(SCENARIOS["uav-mode3"], name="uav-mode3-yaw360", **yaw), cb, None, 9.0),
         "uav-60m-mode2": (replace(SCENARIOS["uav-mode2"], name="uav-mode2-60m", altitude_m=(60.0, 60.0)), cb, None, 9.0),
         # two drones in view: the checked framing (q = 29) with the transmitter-ID header (paper-90-drones)
         "two-drones": (SCENARIOS["uav-two-drones"], load_codebook(ROOT / "codebooks" / "paper-90-drones.yaml"), None,
@@ -214,12 +230,21 @@ def pulse_stats(cb, truth: dict, log: list) -> dict:
             "timed_undetected_detail": undetected_detail}
 
 
-def run_one(job: tuple[str, int, float | None]) -> dict:
-    name, seed, duration = job
+def densify(scn, cb, name: str, seed: int):
+    """The configuration's scenario with a packed schedule and predefined messages drawn by ``seed``."""
+    texts = [s.text for s in cb.symbols if s.kind == "message"]
+    pick = np.random.default_rng([seed, 13]).integers(len(texts), size=1000)
+    return replace(scn, online_period_s=DENSE_PERIOD_S[name], first_s=0.05, offline=tuple(texts[i] for i in pick))
+
+
+def run_one(job: tuple) -> dict:
+    name, seed, duration, dense = job
     from npulse.host import evaluate
 
     scn, cb, preset, dur = configs()[name]
     dur = duration or dur
+    if dense:
+        scn = densify(scn, cb, name, seed)
     log: list = []
     _install_taps(log)
     t0 = time.perf_counter()
@@ -231,12 +256,24 @@ def run_one(job: tuple[str, int, float | None]) -> dict:
     except Exception as exc:  # keep the run's score: the pulse statistics are an add-on
         stats = {"pulse_stats_error": f"{type(exc).__name__}: {exc}"}
     return {"config": name, "scenario": scn.name, "seed": seed, "duration_s": dur, "t_p_us": cb.link.t_p,
+            "dense": dense, "online_period_s": scn.online_period_s, "mode": scn.mode,
+            "commit": _commit(), "host_load": round(__import__("os").getloadavg()[0], 1),
             "codebook": cb.name, "fingerprint": cb.fingerprint, "sensor_preset": preset,
             "messages_sent": sc.messages_sent, "messages_ok": sc.messages_ok, "mar": sc.mar,
             "ok_messages_out": ok_msgs, "wrong_ok": sc.wrong_ok, "phantom_ok": sc.phantom_ok,
             "lies": sc.lies, "per_drone": {str(k): v for k, v in sorted(sc.per_drone.items())},
             "sim_s": round(res.sim_s, 1), "decode_s": round(res.decode_s, 1),
             "wall_s": round(time.perf_counter() - t0, 1), **stats}
+
+
+def _commit() -> str:
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def main() -> None:
@@ -247,10 +284,14 @@ def main() -> None:
     ap.add_argument("--configs", default=",".join(["dark-lab-tp500", "uav-60m-mode3", "uav-yaw360-mode1",
                                                    "uav-60m-mode2"]))
     ap.add_argument("--duration", type=float, default=None, help="seconds per run (default: per configuration)")
+    ap.add_argument("--dense", action="store_true", help="packed schedules, all predefined messages (docstring)")
     ap.add_argument("-o", "--output", required=True, help="JSON lines, one run per line (appended)")
     a = ap.parse_args()
     names = a.configs.split(",")
-    jobs = [(names[i % len(names)], a.seeds + i, a.duration) for i in range(a.runs)]
+    unknown = sorted(set(names) - set(configs()))
+    if unknown:
+        ap.error(f"unknown configuration(s) {', '.join(unknown)}; known: {', '.join(configs())}")
+    jobs = [(names[i % len(names)], a.seeds + i, a.duration, a.dense) for i in range(a.runs)]
     with ProcessPoolExecutor(a.jobs) as pool, open(a.output, "a") as out:
         for r in pool.map(run_one, jobs):
             out.write(json.dumps(r) + "\n")
