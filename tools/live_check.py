@@ -132,10 +132,15 @@ def main(argv=None) -> int:
         "counts_exact": lv.get("received_events") == (s["receiver"].get("events") or 0) + (lv.get("dropped_events") or 0),
         "published": s.get("published"), "values": s.get("values"), "texts": s.get("texts"),
         "messages": s["receiver"].get("messages"), "latency": s.get("latency"),
-        "receiver": {"wall_s": round(rx_wall, 2), **rx_use, "cpu_s_per_stream_s": round(rx_use["cpu_s"] / span, 3)},
-        "replay": {**{k: rsum.get(k) for k in ("events", "batches", "late_batches", "wall_s", "drained", "finished",
-                                                 "send_cpu_s", "preloaded")},
-                   **rp_use},
+        "receiver": {"wall_s": round(rx_wall, 2), **rx_use, "cpu_s_per_stream_s": round(rx_use["cpu_s"] / span, 3),
+                     # from the first chunk to the end of the stream (no imports, warm-up, connecting)
+                     "stream_cpu_s": lv.get("stream_cpu_s"), "warm_up": s.get("warm_up"),
+                     "stream_cpu_s_per_stream_s": round(lv["stream_cpu_s"] / span, 3) if lv.get("stream_cpu_s") else None,
+                     "dv_reader": s.get("dv_reader")},
+        "replay": {**{k: rsum.get(k) for k in ("events", "batches", "late_batches", "max_late_ms", "wall_s", "drained",
+                                                 "finished", "send_cpu_s", "preloaded", "writer", "compression")},
+                   **rp_use,
+                   "send_cpu_s_per_stream_s": round(rsum["send_cpu_s"] / span, 3) if rsum.get("send_cpu_s") else None},
     }
     if rp_use["rc"] != 0:
         res["replay"]["stderr"] = got["rp_err"][-500:]

@@ -61,6 +61,9 @@ def register(sub) -> None:
     p.add_argument("--topic", help="ROS 2 bag topic")
     p.add_argument("--max-buffer-events", type=int, default=DEFAULT_MAX_EVENTS,
                    help=f"live sources: events buffered before the oldest are dropped (default {DEFAULT_MAX_EVENTS})")
+    p.add_argument("--dv-reader", choices=("auto", "npulse", "dv-processing"), default="auto",
+                   help="dv:// sources: npulse's own reader for uncompressed streams and dv-processing's for "
+                        "compressed ones (auto, default), or always the one named (host/sources/dvnet.py)")
     p.add_argument("--realtime", action="store_true", help="pace the file at its own event time")
     p.add_argument("--json", action="store_true", help="JSON lines: one per published item, then a summary")
     p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
@@ -184,7 +187,8 @@ def _run(args) -> int:
             from npulse.host.sources.warmup import warm_up
 
             warm = warm_up(lambda meta: receiver_for(args, meta))
-        with open_source(args.file, topic=args.topic, fmt=args.fmt, max_events=args.max_buffer_events) as stream:
+        with open_source(args.file, topic=args.topic, fmt=args.fmt, max_events=args.max_buffer_events,
+                         dv_reader=getattr(args, "dv_reader", "auto")) as stream:
             rx = receiver_for(args, stream.meta)
             relay = Relay(rx.cb)
             if sink is not None:
@@ -251,6 +255,7 @@ def _run(args) -> int:
                "mavlink_out": args.mavlink_out, "mavlink": pub.summary() if pub else None,
                "sysid": pub.ident["sysid"] if pub else args.sysid, "interrupted": status == 130,
                "live": (stream.meta.get("live") if stream is not None else None),
+               "dv_reader": (stream.meta.get("dv_reader") if stream is not None else None),
                "latency": _latency_summary(latencies)}
     if warm is not None:
         summary["warm_up"] = warm

@@ -38,9 +38,10 @@ def source_kind(spec: str) -> str:
 
 
 def open_source(spec, topic: str | None = None, fmt: str | None = None, chunk_events: int | None = None,
-                max_events: int = DEFAULT_MAX_EVENTS, buffered: bool = True):
+                max_events: int = DEFAULT_MAX_EVENTS, buffered: bool = True, dv_reader: str = "auto"):
     """Open SPEC (see the module docstring). ``buffered=False`` reads a live source on the caller's
-    thread (no buffer, no drops: the source's own backpressure applies)."""
+    thread (no buffer, no drops: the source's own backpressure applies). ``dv_reader``: which reader
+    a ``dv://`` stream gets (dv.DvSource: ``auto``, ``npulse``, ``dv-processing``)."""
     kind = source_kind(spec)
     spec = str(spec)
     if topic is not None and kind != "rosbag":
@@ -62,7 +63,7 @@ def open_source(spec, topic: str | None = None, fmt: str | None = None, chunk_ev
         src = StdinSource(fmt)
     elif kind == "dv":
         from .dv import DvSource
-        src = DvSource(spec)
+        src = DvSource(spec, reader=dv_reader)
     else:
         from .metavision import MetavisionSource
         src = MetavisionSource(spec)

@@ -12,6 +12,11 @@ was acknowledged by the receivers and shuts the connections down for writing (``
 ``finished`` in the summary), so the last packet is not cut off; the receivers see the end of the
 stream at the FIN.
 
+``--writer npulse`` (default) serves the stream with npulse's own server (host/sources/dvnet.py:
+the AEDAT 4.0 network framing written by numpy, read by dv-processing's ``NetworkReader`` as by
+npulse's); ``--writer dv-processing`` uses dv-processing's ``NetworkWriter`` (``--compression``
+LZ4/ZSTD to try a compressed stream as a DV server may send it).
+
 ``--preload`` builds every packet before ``listening on`` (not timed; about 16 bytes per event), so
 the paced sends cost only the writer's work (``send_cpu_s`` in the summary: the process's CPU
 seconds, all threads, from the first client to the end), as a camera costs its host nothing.
@@ -56,6 +61,12 @@ def register(sub) -> None:
     r.add_argument("--preload", action="store_true",
                    help="build every packet before listening (about 16 bytes of memory per event), so the "
                         "paced sends cost only the writer's work, as a camera's would not cost the host")
+    r.add_argument("--writer", choices=("npulse", "dv-processing"), default="npulse",
+                   help="the stream's server: npulse's own (numpy framing, one sendall per packet, TCP "
+                        "backpressure instead of drops; default) or dv-processing's NetworkWriter")
+    r.add_argument("--compression", choices=("NONE", "LZ4", "LZ4_HIGH", "ZSTD", "ZSTD_HIGH"), default="NONE",
+                   help="packet compression, with --writer dv-processing (default NONE: on loopback "
+                        "compressing costs the sender and the reader CPU and saves nothing)")
     r.add_argument("--clients", type=int, default=1, help="receivers to wait for before sending (default 1)")
     r.add_argument("--clients-timeout", type=float, default=30.0, metavar="S")
     r.add_argument("--topic", help="ROS 2 bag topic, when SOURCE is a bag")
@@ -93,14 +104,17 @@ def run_export(args) -> int:
 
 
 def run_replay(args) -> int:
-    from .dv import DvServer, preload_stores, serve_events
+    from .dv import open_server, preload_stores, serve_events
 
+    if args.compression != "NONE" and args.writer != "dv-processing":
+        raise SourceError(f"--compression {args.compression}: npulse's dv writer sends uncompressed packets; "
+                          "use --writer dv-processing")
     geo = _geometry(args, args.topic)
+    server = open_server(args.to, geo, args.writer, args.compression)
     pre = None
     if args.preload:
         with open_source(args.file, topic=args.topic, fmt=args.fmt) as s:
-            pre = preload_stores(s, geo, args.batch_us)
-    server = DvServer(args.to, geo)
+            pre = preload_stores(s, geo, args.batch_us, server.packer())
     try:
         print(f"listening on {args.to}", flush=True)
         end = time.monotonic() + args.clients_timeout
@@ -116,6 +130,7 @@ def run_replay(args) -> int:
         drained = server.drain()
         finished = server.finish() if drained else False
         counts.update({"summary": True, "file": args.file, "to": args.to, "realtime": args.realtime,
+                       "writer": args.writer, "compression": args.compression,
                        "speed": args.speed if args.realtime else None,
                        "wall_s": round(time.monotonic() - wall0, 3), "drained": drained, "finished": finished,
                        "send_cpu_s": round(time.process_time() - cpu0, 3)})

@@ -1,20 +1,25 @@
 """``dv://HOST:PORT``: a dv-processing network event stream (what DV and dv-processing servers send),
-read with the ``dv-processing`` package (optional extra ``live``), and ``serve_events`` to send one.
+and ``serve_events`` to send one.
 
-Read: ``dv_processing.io.NetworkReader(HOST, PORT)``; each event batch becomes one chunk
-(timestamp µs -> t, polarity -> p); geometry from the stream's event resolution. The source is live:
-it ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``,
-which reads the batches as they come (``next_raw``: the dv ``EventStore``, not converted) and
-converts them on the consumer's side (``to_events``: several batches into one array), so a batch
-that the drop policy drops is never converted. The reader polls (dv-processing has no blocking
-read): ``poll_s`` after a batch, doubling while none comes, up to ``max_poll_s`` (1 ms).
+Read (``DvSource``): an uncompressed stream with npulse's own reader (dvnet.py: blocking reads,
+each packet a zero-copy view of the bytes received, no dv-processing needed); a compressed one
+(LZ4/ZSTD) with dv-processing's ``NetworkReader`` (optional extra ``live``), polled: ``poll_s``
+after a batch, doubling while none comes, up to ``max_poll_s`` (1 ms). Each event batch becomes one
+chunk (timestamp µs -> t, polarity -> p); geometry from the stream's header. The source is live: it
+ends when the server closes the stream. It is wrapped in a ``LiveBuffer`` by ``open_source``, which
+reads the batches as they come (``next_raw``: not converted) and converts them on the consumer's
+side (``to_events``: several batches into one array), so a batch that the drop policy drops is
+never converted.
 
-Send (``npulse replay FILE --to dv://HOST:PORT``): a ``NetworkWriter`` on HOST:PORT; events go out in
-batches of ``batch_us`` of event time, paced at their own time with ``realtime``. The writer's
-queue is bounded and silently drops packets when full, so a batch is queued only while fewer than
-``max_queued`` (8) wait. dv-processing 2.1 has no numpy-to-EventStore constructor (``push_back`` per
-event: ~1.2 µs each), so the stores are built by its own AEDAT 4.0 reader from segment files that
-numpy writes (``dvstore.StoreMaker``), on a prefetch thread ahead of the paced sends (README: speed).
+Send (``npulse replay FILE --to dv://HOST:PORT``): ``open_server`` gives npulse's own server
+(dvnet.NetServer, the default: each packet framed by numpy and sent with one ``sendall`` per
+receiver; TCP holds it back, nothing is dropped) or, with ``--writer dv-processing``, a
+``NetworkWriter`` (``--compression`` NONE/LZ4/ZSTD...). Events go out in batches of ``batch_us`` of
+event time, paced at their own time with ``realtime``. The writer's queue is bounded and silently
+drops packets when full, so a batch is queued only while fewer than ``max_queued`` (8) wait.
+dv-processing 2.1 has no numpy-to-EventStore constructor (``push_back`` per event: ~1.2 µs each),
+so its stores are built by its own AEDAT 4.0 reader from segment files that numpy writes
+(``dvstore.StoreMaker``), on a prefetch thread ahead of the paced sends (README: speed).
 """
 
 from __future__ import annotations
@@ -24,7 +29,6 @@ import time
 
 import numpy as np
 
-from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.events.meta import new_meta
 from npulse.host.events.readahead import read_ahead
 
@@ -48,23 +52,53 @@ def parse_dv_url(url: str) -> tuple[str, int]:
 
 
 class DvSource:
+    """``dv://HOST:PORT``: npulse's own reader (dvnet.NetReader: blocking, zero-copy, no silent
+    drops) for an uncompressed stream; a compressed one (LZ4/ZSTD, as a DV server may send) is read
+    with dv-processing's ``NetworkReader`` on a second connection. ``reader``: ``auto`` (that rule),
+    ``npulse`` (uncompressed only) or ``dv-processing`` (always its reader); ``meta['dv_reader']``
+    names the one used."""
+
     live = True
 
-    def __init__(self, url: str, poll_s: float = 0.0002, max_poll_s: float = 0.001):
-        dv = _dv()
+    def __init__(self, url: str, poll_s: float = 0.0002, max_poll_s: float = 0.001, reader: str = "auto"):
+        from .dvnet import CompressedStreamError, NetReader
+
+        if reader not in ("auto", "npulse", "dv-processing"):
+            raise SourceError(f"dv reader {reader!r}: expected auto, npulse or dv-processing")
         self.url = url
         host, port = parse_dv_url(url)
+        self.net = None
+        self.reader = None
+        compression = None
+        if reader != "dv-processing":
+            try:
+                self.net = NetReader(host, port)
+            except CompressedStreamError as exc:
+                if reader == "npulse":
+                    raise SourceError(f"{exc}: npulse's reader takes uncompressed streams only") from None
+                compression = exc.compression
+        self.poll_s, self.max_poll_s = poll_s, max(poll_s, max_poll_s)
+        self._closed = False
+        if self.net is not None:
+            h = self.net.header
+            self.meta = new_meta(url, "dv", f"dv network stream ({h['camera']})")
+            if h["geometry"]:
+                self.meta["geometry"], self.meta["geometry_source"] = h["geometry"], "header"
+            self.meta["dv_reader"], self.meta["dv_compression"] = "npulse", h["compression"]
+            return
+        dv = _dv()
         try:
             self.reader = dv.io.NetworkReader(host, port)
         except Exception as exc:
             raise SourceError(f"{url}: cannot connect: {exc}") from None
         if not self.reader.isEventStreamAvailable():
             raise SourceError(f"{url}: the server sends no event stream")
-        self.poll_s, self.max_poll_s = poll_s, max(poll_s, max_poll_s)
         self.meta = new_meta(url, "dv", f"dv-processing network stream ({self.reader.getCameraName()})")
         w, h = self.reader.getEventResolution()
         self.meta["geometry"], self.meta["geometry_source"] = [int(w), int(h)], "header"
-        self._closed = False
+        self.meta["dv_reader"] = "dv-processing"
+        if compression is not None:
+            self.meta["dv_compression"] = compression
 
     def __iter__(self):
         return self
@@ -72,6 +106,14 @@ class DvSource:
     def next_raw(self):
         """The next non-empty dv ``EventStore`` as it came (``raw_len`` events; ``to_events`` converts);
         StopIteration at the end of the stream."""
+        if self.net is not None:
+            try:
+                batch = self.net.next_packet()
+            except StopIteration:
+                self._end_net()
+                raise
+            self.meta["n_events"] += len(batch)
+            return batch
         wait = self.poll_s
         while not self._closed:
             try:
@@ -93,31 +135,36 @@ class DvSource:
         self.meta["complete"] = True
         raise StopIteration
 
+    def _end_net(self) -> None:
+        """The end of an npulse-read stream: counts of skipped packets and a cut-off tail."""
+        from npulse.host.events.meta import note_anomaly
+
+        if self.net.other_packets:
+            self.meta["dv_other_packets"] = self.net.other_packets
+        if self.net.tail_bytes:
+            note_anomaly(self.meta, "truncated_tail_bytes", self.net.offset, self.net.tail_bytes)
+        self.meta["complete"] = True
+
     @staticmethod
     def raw_len(batch) -> int:
-        return batch.size()
+        """Events in a batch: a ``dv::Event`` struct array (npulse's reader) or an ``EventStore``."""
+        return len(batch) if isinstance(batch, np.ndarray) else batch.size()
 
     @staticmethod
     def to_events(batches: list) -> np.ndarray:
-        """dv ``EventStore`` batches (in order) as one npulse event array (vectorised, one allocation)."""
-        arrays = [b.numpy() for b in batches]
-        ev = np.empty(sum(len(a) for a in arrays), dtype=EVENT_DTYPE)
-        at = 0
-        for a in arrays:
-            k = len(a)
-            part = ev[at:at + k]
-            part["x"] = a["x"]
-            part["y"] = a["y"]
-            part["t"] = a["timestamp"]
-            part["p"] = a["polarity"]
-            at += k
-        return ev
+        """Batches (in order; struct arrays or dv ``EventStore`` objects) as one npulse event array
+        (vectorised, one allocation)."""
+        from .dvnet import to_events
+
+        return to_events([b if isinstance(b, np.ndarray) else b.numpy() for b in batches])
 
     def __next__(self) -> np.ndarray:
         return self.to_events([self.next_raw()])
 
     def close(self) -> None:
         self._closed = True
+        if self.net is not None:
+            self.net.close()
         self.reader = None
 
     def __enter__(self):
@@ -130,11 +177,16 @@ class DvSource:
 class DvServer:
     """A dv-processing ``NetworkWriter`` on HOST:PORT sending npulse event chunks."""
 
-    def __init__(self, url: str, geometry: tuple[int, int], camera: str = "npulse"):
+    def __init__(self, url: str, geometry: tuple[int, int], camera: str = "npulse", compression: str = "NONE"):
         dv = _dv()
         self.dv = dv
         host, port = parse_dv_url(url)
         stream = dv.io.Stream.EventStream(0, "events", camera, (int(geometry[0]), int(geometry[1])))
+        try:
+            stream.setCompression(getattr(dv.CompressionType, compression))
+        except AttributeError:
+            raise SourceError(f"compression {compression!r}: expected one of "
+                              f"{', '.join(dv.CompressionType.__members__)}") from None
         try:
             self.writer = dv.io.NetworkWriter(host, port, stream)
         except Exception as exc:
@@ -147,6 +199,12 @@ class DvServer:
 
     def clients(self) -> int:
         return int(self.writer.getClientCount())
+
+    def packer(self):
+        """What turns packets into what ``write`` takes: dv ``EventStore`` objects (dvstore.py)."""
+        from .dvstore import StoreMaker
+
+        return StoreMaker(self.geometry)
 
     def write(self, store, n_events: int) -> None:
         """Queue one dv ``EventStore`` of ``n_events`` events, after waiting for room in the writer's
@@ -234,13 +292,32 @@ def _tcp_conns(port: int) -> dict[int, int] | None:
     return out if found else None
 
 
-def preload_stores(chunks, geometry: tuple[int, int], batch_us: int = 1000) -> tuple[list, int]:
-    """Every dv store of ``chunks`` built ahead (``replay --preload``): ([(t_first, t_last, n, store)],
-    segments). About 16 bytes of memory per event; the paced sends then cost only the writer's."""
+def open_server(url: str, geometry: tuple[int, int], writer: str = "npulse", compression: str = "NONE"):
+    """The server of ``npulse replay``: ``npulse`` (dvnet.NetServer, uncompressed, the default) or
+    ``dv-processing`` (its ``NetworkWriter``, ``compression`` NONE, LZ4, LZ4_HIGH, ZSTD, ZSTD_HIGH)."""
+    if writer == "dv-processing":
+        return DvServer(url, geometry, compression=compression)
+    if writer != "npulse":
+        raise SourceError(f"dv writer {writer!r}: expected npulse or dv-processing")
+    if compression != "NONE":
+        raise SourceError(f"--compression {compression}: npulse's dv writer sends uncompressed packets; "
+                          "use --writer dv-processing")
+    from .dvnet import NetServer
+
+    host, port = parse_dv_url(url)
+    srv = NetServer(host, port, geometry)
+    srv.url = url
+    return srv
+
+
+def preload_stores(chunks, geometry: tuple[int, int], batch_us: int = 1000, packer=None) -> tuple[list, int]:
+    """Every dv store (or framed packet, with ``packer`` = a server's ``packer()``) of ``chunks``
+    built ahead (``replay --preload``): ([(t_first, t_last, n, store)], segments). About 16 bytes
+    of memory per event; the paced sends then cost only the writer's."""
     from .dvstore import StoreMaker
     from .packets import packets as _packets
 
-    maker = StoreMaker(geometry)
+    maker = packer if packer is not None else StoreMaker(geometry)
     out = [(int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in maker.stores(_packets(chunks, batch_us))]
     return out, maker.segments
 
@@ -254,7 +331,6 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
     are built ``prefetch`` packets ahead on a thread, or taken from ``preloaded`` (``preload_stores``;
     ``chunks`` is then not read). Returns counts: ``late_batches`` (sent more than
     one batch late), ``max_late_ms``, the event-time ``span_s`` and the store ``segments``."""
-    from .dvstore import StoreMaker
     from .packets import packets as _packets
 
     if not speed > 0:
@@ -263,7 +339,7 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
         maker = None
         items, stop = iter(preloaded[0]), (lambda: None)
     else:
-        maker = StoreMaker(server.geometry)
+        maker = server.packer()
         built = read_ahead(maker.stores(_packets(chunks, batch_us)), prefetch)
         stop = built.close  # ends the builder thread (joined) before the maker is closed
         items = ((int(p["t"][0]), int(p["t"][-1]), len(p), st) for p, st in built)

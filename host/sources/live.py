@@ -15,6 +15,10 @@ a receiver that fell behind takes its backlog in few large steps instead of one 
 packet. Counts are per source chunk (``received_chunks``, ``dropped_chunks``); ``reads`` counts
 the arrays handed out.
 
+``stats['stream_cpu_s']``: the process's CPU seconds (all threads: reader, receiver, the rest)
+from the first chunk's arrival to the end of the stream handed out, so a live run's cost per stream
+second leaves out the start (imports, warm-up, connecting).
+
 Each chunk carries its arrival time (``time.monotonic()``) for latency reports: ``last_arrival``
 is the arrival of the newest chunk handed out, ``arrival_at(t_us)`` the arrival of the first chunk
 of the last read whose last event is at or after ``t_us`` (the chunk that brought the stream to
@@ -59,7 +63,8 @@ class LiveBuffer:
         self.last_arrival: float | None = None
         self._arrivals: list[tuple[int, float]] = []  # (last event time, arrival) per chunk of the last read
         self.stats = {"received_chunks": 0, "received_events": 0, "dropped_chunks": 0, "dropped_events": 0,
-                      "max_buffered_events": 0, "max_events": self.max_events, "reads": 0}
+                      "max_buffered_events": 0, "max_events": self.max_events, "reads": 0, "stream_cpu_s": None}
+        self._cpu0: float | None = None
         self.meta["live"] = self.stats
         self.thread = threading.Thread(target=self._pump, name="npulse-live-source", daemon=True)
         self.thread.start()
@@ -81,6 +86,8 @@ class LiveBuffer:
         """Add one chunk (the reader thread; public for tests of the policy)."""
         now = time.monotonic() if arrival is None else arrival
         n = self._len(chunk)
+        if self._cpu0 is None:
+            self._cpu0 = time.process_time()
         with self.cv:
             self.stats["received_chunks"] += 1
             self.stats["received_events"] += n
@@ -123,6 +130,8 @@ class LiveBuffer:
         if self.error is not None:
             err, self.error = self.error, None
             raise err
+        if self._cpu0 is not None and self.stats["stream_cpu_s"] is None:
+            self.stats["stream_cpu_s"] = round(time.process_time() - self._cpu0, 3)
         raise StopIteration
 
     def arrival_at(self, t_us: int) -> float | None:

@@ -170,8 +170,8 @@ def test_dv_network_stream_live_decode(scene):
     pytest.importorskip("dv_processing")
     tmp, ev, path, msgs = scene
     port = free_tcp_port()
-    # 20 ms packets paced at 10x: dv-processing's reader queue drops silently when a burst overruns it
-    p = _replay(path, port, "--batch-us", "20000", "--realtime", "--speed", "10")
+    # dv-processing's own NetworkWriter sends (npulse's reader reads); 20 ms packets paced at 10x
+    p = _replay(path, port, "--batch-us", "20000", "--realtime", "--speed", "10", "--writer", "dv-processing")
     try:
         got, summary = decode_json(["decode", f"dv://127.0.0.1:{port}", "--codebook", PAPER90_YAML, "--json"])
         out, err = p.communicate(timeout=120)
@@ -180,6 +180,7 @@ def test_dv_network_stream_live_decode(scene):
     assert p.returncode == 0, err
     sent = json.loads(out)
     assert sent["events"] == len(ev) and sent["drained"] and sent["finished"]  # every byte acked, then FIN
+    assert sent["writer"] == "dv-processing"
     assert summary["stats"]["events"] == len(ev)
     assert got == msgs
 
