@@ -11,9 +11,12 @@ Usage (from the repository root, with the venv's npulse)::
 
     python tools/live_check.py [--raw uav2.raw] [--reference] [--receive-arg=--max-buffer-events=...]
 
-``--replay-arg=--preload`` builds the sender's packets before it listens (the sender then costs
-~0.3 CPU-s per stream second instead of ~2 on this 2-core machine); ``--receive-arg=--workers=2``
-runs the receiver's filter on a second thread.
+``--replay-arg=--preload`` builds the sender's packets before it listens (npulse's own dv writer
+then costs ~0.06 CPU-s per stream second, ~0.5 without it, on this 2-core machine; dv-processing's
+``NetworkWriter``, ``--replay-arg=--writer=dv-processing``, ~0.3 and ~1.5);
+``--receive-arg=--dv-reader=dv-processing`` reads with dv-processing's ``NetworkReader`` instead of
+npulse's; ``--receive-arg=--workers=2`` runs the receiver's filter on a second thread. The receiver's
+``stream_cpu_s`` counts its process from the first chunk to the stream's end (no start-up).
 Without ``--raw`` (or when it does not exist) the recording is simulated first:
 ``npulse simulate uav-mode2 --seed 1 --duration 9 -o RAW`` (not timed).
 """
