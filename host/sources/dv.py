@@ -366,4 +366,5 @@ def serve_events(server: DvServer, chunks, batch_us: int = 1000, realtime: bool 
             maker.close()
     return {"events": server.sent_events, "batches": server.sent_batches, "late_batches": behind,
             "max_late_ms": round(max_late * 1e3, 3), "span_s": round((t_last - t0) / 1e6, 6) if t0 is not None else 0.0,
-            "segments": maker.segments if maker is not None else preloaded[1], "preloaded": preloaded is not None}
+            "segments": maker.segments if maker is not None else preloaded[1], "preloaded": preloaded is not None,
+            "lost_clients": getattr(server, "lost_clients", None)}

@@ -237,12 +237,15 @@ class NetServer:
     ``write`` sends one framed packet (``framed_packet``) to every connected receiver with a
     blocking ``sendall``: a slow receiver holds the sender back (TCP), nothing is dropped here.
     A receiver that connects later gets the header, then the packets from then on; one that
-    disconnects is dropped from the list (``lost_clients``)."""
+    disconnects, or takes none of a packet for ``send_timeout_s`` (a stalled receiver must not hang
+    the sender), is closed and dropped from the list (``lost_clients``)."""
 
-    def __init__(self, host: str, port: int, geometry: tuple[int, int], camera: str = "npulse"):
+    def __init__(self, host: str, port: int, geometry: tuple[int, int], camera: str = "npulse",
+                 send_timeout_s: float = 30.0):
         self.header = stream_header(geometry, camera)
         self.geometry = (int(geometry[0]), int(geometry[1]))
         self.port = int(port)
+        self.send_timeout_s = float(send_timeout_s)
         self.ls = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
         self.ls.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -266,6 +269,7 @@ class NetServer:
                 c, _ = self.ls.accept()
             except OSError:
                 return
+            c.settimeout(self.send_timeout_s)
             c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             c.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4 << 20)
             with self.lock:  # the header goes out before any packet reaches this receiver
@@ -289,7 +293,7 @@ class NetServer:
             for c in list(self.conns):
                 try:
                     c.sendall(packet)
-                except OSError:
+                except OSError:  # gone, reset, or stalled for send_timeout_s (socket.timeout)
                     self.conns.remove(c)
                     self.lost_clients += 1
                     c.close()

@@ -221,3 +221,27 @@ def test_header_and_packet_parsers_never_crash(data, cut):
             packet_events(fb, 8)
         except SourceError as exc:
             assert "byte 8" in str(exc)
+
+
+def test_a_stalled_receiver_is_dropped_not_waited_for_forever():
+    """A receiver that connects and never reads: once the socket buffers are full, the server gives
+    it up after send_timeout_s (counted in lost_clients) instead of hanging the replay."""
+    from npulse.host.sources.dvnet import NetServer
+
+    port = free_tcp_port()
+    srv = NetServer("127.0.0.1", port, (320, 240), send_timeout_s=0.2)
+    c = socket.socket()
+    c.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    c.connect(("127.0.0.1", port))
+    try:
+        while srv.clients() < 1 and srv.thread.is_alive():  # readiness: the server accepted it
+            srv.thread.join(0.01)
+        pk = framed_packet(_packets(1, 16_384)[0])  # 256 KiB
+        for _ in range(400):  # at most ~100 MiB: far beyond what the kernel buffers hold
+            srv.write(pk, 16_384)
+            if srv.lost_clients:
+                break
+        assert srv.lost_clients == 1 and srv.clients() == 0
+    finally:
+        c.close()
+        srv.close()
