@@ -138,7 +138,8 @@ def main(argv=None) -> int:
         "receiver": {"wall_s": round(rx_wall, 2), **rx_use, "cpu_s_per_stream_s": round(rx_use["cpu_s"] / span, 3),
                      # from the first chunk to the end of the stream (no imports, warm-up, connecting)
                      "stream_cpu_s": lv.get("stream_cpu_s"), "warm_up": s.get("warm_up"),
-                     "stream_cpu_s_per_stream_s": round(lv["stream_cpu_s"] / span, 3) if lv.get("stream_cpu_s") else None,
+                     "stream_cpu_s_per_stream_s": (round(lv["stream_cpu_s"] / span, 3) if lv.get("stream_cpu_s")
+                                                   else None),
                      "dv_reader": s.get("dv_reader")},
         "replay": {**{k: rsum.get(k) for k in ("events", "batches", "late_batches", "max_late_ms", "wall_s", "drained",
                                                  "finished", "send_cpu_s", "preloaded", "writer", "compression")},

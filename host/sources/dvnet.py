@@ -121,7 +121,8 @@ def parse_header(fb: bytes, where: int = 0) -> dict:
         attrs = {a.get("key"): a.text for a in node.findall("attr")}
         if attrs.get("typeIdentifier") != "EVTS" or not (node.get("name") or "").lstrip("-").isdigit():
             continue
-        info = {a.get("key"): a.text for n in node.findall("node") if n.get("name") == "info" for a in n.findall("attr")}
+        info = {a.get("key"): a.text for n in node.findall("node") if n.get("name") == "info"
+                for a in n.findall("attr")}
         try:
             geo = [int(info["sizeX"]), int(info["sizeY"])]
         except (KeyError, TypeError, ValueError):
