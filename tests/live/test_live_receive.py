@@ -75,8 +75,11 @@ def test_ctrl_c_prints_counters_and_exits_130(scene):
     ev, path, _, _ = scene
     port = free_tcp_port()
     rp = _replay(path, port, "--realtime")
+    # a buffer for the whole scene: under load a receiver that drops may publish its first item only
+    # at the stream's end and exit 0 before the signal lands; with no drops the backlog keeps it running
     p = subprocess.Popen([sys.executable, "-m", "npulse.host.cli", "receive", f"dv://127.0.0.1:{port}",
-                          "--codebook", str(PAPER90_YAML)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                          "--codebook", str(PAPER90_YAML), "--max-buffer-events", str(10 * len(ev))],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         first = p.stdout.readline()  # the first published item: it is running
         assert " s  " in first, p.stderr.read()
@@ -85,6 +88,6 @@ def test_ctrl_c_prints_counters_and_exits_130(scene):
     finally:
         p.kill()
         rp.kill()
-    assert p.returncode == 130, err
+    assert p.returncode == 130, (first, out[-500:], err)
     assert "npulse receive: interrupted" in err
     assert "summary:" in out and "live:" in out and "dropped" in out
