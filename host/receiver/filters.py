@@ -187,7 +187,7 @@ def _filter_band(ev, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_
             continue
         keep_raw[i] = True
         if sweep:  # before the pixel's last kept event becomes this one
-            keep_edge[i] = not sweep_event(rows, k, np.int64(tt - sbase), pi, np.int64(ti) - rows[k, 2], sweep_us,
+            keep_edge[i] = not sweep_event(flat, k * NCOL, np.int64(tt - sbase), pi, np.int64(ti) - rows[k, 2], sweep_us,
                                            hold_max_us, repeats, spread_us)
         since = ti - rows[k, 1 - pi]
         fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
@@ -196,6 +196,83 @@ def _filter_band(ev, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_
             det_idx[m] = i
             m += 1
         rows[k, 2] = ti
+    return outside, m
+
+
+@njit(cache=True, inline="never", nogil=True)
+def _near_whole(flat, xi, yi, ti, width, height, neighbour) -> bool:
+    """``_near`` for a pass over the whole sensor (no halo rows), on the ``NCOL``-column table as
+    1-D: whether one of the 8 neighbours of (xi, yi) kept an event within ``neighbour`` of ``ti``."""
+    for dy in range(-1, 2):
+        yy = yi + dy
+        if yy < 0 or yy >= height:
+            continue
+        for dx in range(-1, 2):
+            xx = xi + dx
+            if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
+                continue
+            if ti - flat[(yy * width + xx) * NCOL + 2] <= neighbour:
+                return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _filter_whole(ev, base, prm, hot, flat, keep_raw, det_idx, wprm, keep_edge):
+    """``_filter_band`` over the whole sensor in one band (``y0 = 0``, ``y1 = height``: no halo
+    rows) with the sweep rule, on the ``NCOL``-column table as 1-D (``flat``): the same rule, event
+    by event, and the same results (tests/test_receiver_filter_whole.py), with the column offsets,
+    the row length and the sweep flag constants of the code rather than values read per event
+    (the loop's work is mostly instructions, not cache misses: with the table in L1 the general
+    kernel still costs ~20 ns per event). What ``filter_step`` runs for one band with a sweep rule.
+    Returns (events outside the sensor, events kept for detection)."""
+    width, height = prm[F_WIDTH], prm[F_HEIGHT]
+    sbase = wprm[W_BASE]
+    sweep_us = wprm[W_SWEEP_US]
+    hold_max_us = wprm[W_HOLD_MAX_US]
+    repeats = wprm[W_REPEATS] != 0
+    spread_us = wprm[W_SPREAD_US]
+    refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
+    highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
+    outside = 0
+    m = 0
+    n = ev.size
+    for i in range(n):
+        j = i + PREFETCH_AHEAD
+        if j < n:
+            xj = np.int64(ev[j].x)
+            yj = np.int64(ev[j].y)
+            if xj < width and yj < height:
+                prefetch(flat, (yj * width + xj) * NCOL)
+        xi = np.int64(ev[i].x)
+        yi = np.int64(ev[i].y)
+        if xi >= width or yi >= height:  # off the sensor: never kept, no state
+            keep_raw[i] = False
+            keep_edge[i] = False
+            outside += 1
+            continue
+        tt = ev[i].t
+        ti = np.int32(tt - base)
+        pi = 1 if ev[i].p > 0 else 0
+        k = yi * width + xi
+        r = k * NCOL
+        flat[r + 3] += 1
+        last = max(flat[r], flat[r + 1])
+        if (hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory):
+            flat[r + pi] = ti
+            keep_raw[i] = False
+            keep_edge[i] = False
+            continue
+        keep_raw[i] = True
+        # before the pixel's last kept event becomes this one
+        keep_edge[i] = not sweep_event(flat, r, np.int64(tt - sbase), pi, np.int64(ti) - flat[r + 2], sweep_us,
+                                       hold_max_us, repeats, spread_us)
+        since = ti - flat[r + 1 - pi]
+        fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
+        flat[r + pi] = ti
+        if fast and _near_whole(flat, xi, yi, ti, width, height, neighbour):
+            det_idx[m] = i
+            m += 1
+        flat[r + 2] = ti
     return outside, m
 
 
@@ -259,7 +336,11 @@ def filter_step(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus", p
     wprm = sweep.prepare(int(t[0]), int(t[-1])) if sweep is not None else _NO_SWEEP
     rows, W, H = state.rows, state.width, state.height
     flat = rows.reshape(-1)
-    if bands <= 1 or pool is None:
+    if (bands <= 1 or pool is None) and wprm.size and rows.shape[1] == NCOL:
+        det_idx = np.empty(n, dtype=np.int64)
+        outside, m = _filter_whole(ev, state.base, prm, hot.bits, flat, keep_raw, det_idx, wprm, keep_edge)
+        det_idx = det_idx[:m]
+    elif bands <= 1 or pool is None:
         det_idx = np.empty(n, dtype=np.int64)
         outside, m = _filter_band(ev, state.base, prm, hot.bits, rows, flat, 0, H, _NO_HALO, _NO_HALO, keep_raw,
                                   det_idx, wprm, keep_edge)

@@ -91,36 +91,38 @@ NWPARAM = 5
 SPREAD_US = ReceiverConfig.sweep_spread_us  # µs: the sensor's latency jitter bound (the config's default)
 
 
-@njit(cache=True, nogil=True)
-def sweep_event(rows, k, ti, pol, since_last, sweep_us, hold_max_us, repeats, spread_us) -> bool:
-    """The rule for one kept event on pixel row ``k`` of ``rows`` (columns ``C_CHANGE`` ..
-    ``C_REPEAT``) at ``ti`` (µs after the rule's base) of polarity ``pol`` (0/1), ``since_last`` µs
-    after the pixel's previous kept event; updates the row and returns whether the event is on a
-    swept pixel (clutter). The caller then sets the pixel's last kept event to this one."""
-    c2 = np.int64(rows[k, C_CHANGE])
+@njit(cache=True, nogil=True, inline="always")
+def sweep_event(flat, r, ti, pol, since_last, sweep_us, hold_max_us, repeats, spread_us) -> bool:
+    """The rule for one kept event on the pixel row that starts at ``flat[r]`` (``flat``: the
+    table as 1-D, ``r``: the pixel's index times ``NCOL``; columns ``C_CHANGE`` .. ``C_REPEAT``, at
+    constant offsets from ``r``) at ``ti`` (µs after the rule's base) of polarity ``pol`` (0/1),
+    ``since_last`` µs after the pixel's previous kept event; updates the row and returns whether
+    the event is on a swept pixel (clutter). The caller then sets the pixel's last kept event to
+    this one."""
+    c2 = np.int64(flat[r + C_CHANGE])
     if c2 == NEVER or (c2 & 1) != pol:  # a polarity change: the first event of a new run
-        if rows[k, C_PERIOD] < -spread_us:  # swept on repeats farther apart than one transition spreads:
+        if flat[r + C_PERIOD] < -spread_us:  # swept on repeats farther apart than one transition spreads:
             # two level changes the same way, and now the other way: it alternated, the evidence is gone
-            rows[k, C_SWEEP] = NEVER
-            rows[k, C_PERIOD] = 0
+            flat[r + C_SWEEP] = NEVER
+            flat[r + C_PERIOD] = 0
         if c2 != NEVER and ti - (c2 >> 1) < sweep_us:  # two changes closer than a LED makes: a sweep
-            last = np.int64(rows[k, C_SWEEP])
+            last = np.int64(flat[r + C_SWEEP])
             if last > NEVER:
-                rows[k, C_PERIOD] = ti - last
-            rows[k, C_SWEEP] = ti
-        rows[k, C_CHANGE] = 2 * ti + pol
-        rows[k, C_REPEAT] = NEVER  # the pixel alternated, as a LED does: an earlier repeat is no longer "again"
+                flat[r + C_PERIOD] = ti - last
+            flat[r + C_SWEEP] = ti
+        flat[r + C_CHANGE] = 2 * ti + pol
+        flat[r + C_REPEAT] = NEVER  # the pixel alternated, as a LED does: an earlier repeat is no longer "again"
     elif repeats and since_last >= sweep_us:  # a new run of the same polarity: a repeat
-        prev = np.int64(rows[k, C_REPEAT])
+        prev = np.int64(flat[r + C_REPEAT])
         if prev > NEVER and (prev & 1) == pol:  # the same polarity repeats again: a sweep
-            last = np.int64(rows[k, C_SWEEP])
-            rows[k, C_PERIOD] = -(ti - (last if last > prev >> 1 else prev >> 1))  # < 0: a repeat's sweep
-            rows[k, C_SWEEP] = ti
-        rows[k, C_REPEAT] = 2 * ti + pol
-        rows[k, C_CHANGE] = 2 * ti + pol
-    last = np.int64(rows[k, C_SWEEP])
+            last = np.int64(flat[r + C_SWEEP])
+            flat[r + C_PERIOD] = -(ti - (last if last > prev >> 1 else prev >> 1))  # < 0: a repeat's sweep
+            flat[r + C_SWEEP] = ti
+        flat[r + C_REPEAT] = 2 * ti + pol
+        flat[r + C_CHANGE] = 2 * ti + pol
+    last = np.int64(flat[r + C_SWEEP])
     if last > NEVER:
-        period = abs(np.int64(rows[k, C_PERIOD]))
+        period = abs(np.int64(flat[r + C_PERIOD]))
         return 0 < period <= hold_max_us and ti - last <= 2 * period
     return False
 
@@ -147,7 +149,7 @@ def _sweep_kernel(x, y, t, p, keep, width, height, wprm, rows, flat, clutter):
             continue
         k = yi * width + xi
         ti = np.int64(t[i] - base)
-        clutter[i] = sweep_event(rows, k, ti, 1 if p[i] > 0 else 0, ti - np.int64(rows[k, C_LAST]), sweep_us,
+        clutter[i] = sweep_event(flat, k * NCOL, ti, 1 if p[i] > 0 else 0, ti - np.int64(rows[k, C_LAST]), sweep_us,
                                  hold_max_us, repeats, spread_us)
         rows[k, C_LAST] = ti
 
