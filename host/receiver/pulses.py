@@ -87,23 +87,25 @@ def new_state(n_tracks: int) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_track, out_t, out_level):
+def _extract(ev, keep, coarse, label, state, cx, cy, offset2, prm, out_track, out_t, out_level):
+    """``extract_edges``' loop over the events ``ev`` (records with fields x, y, t, p, e.g.
+    ``EVENT_DTYPE``: one base pointer and fixed field offsets, not four strided columns)."""
     width, coarse_w = prm[P_WIDTH], prm[P_COARSE_W]
     burst_us, burst_min, strong_min = prm[P_BURST_US], prm[P_BURST_MIN], prm[P_STRONG_MIN]
     t_on, t_p, guard_us, good_us = prm[P_T_ON], prm[P_T_P], prm[P_GUARD_US], prm[P_GOOD_US]
     n_out = 0
-    for i in range(t.size):
+    for i in range(ev.size):
         if not keep[i]:
             continue
-        xi = np.int64(x[i])
-        yi = np.int64(y[i])
+        xi = np.int64(ev[i].x)
+        yi = np.int64(ev[i].y)
         if not coarse[(yi >> BLOCK_SHIFT) * coarse_w + (xi >> BLOCK_SHIFT)]:
             continue  # no track disc in this block of BLOCK_PX x BLOCK_PX (a small table that stays in cache)
         k = label[yi * width + xi]
         if k < 0:
             continue
-        ti = t[i]
-        pol = 1 if p[i] > 0 else 0
+        ti = np.int64(ev[i].t)
+        pol = 1 if ev[i].p > 0 else 0
         since = ti - state[k, S_LAST_EDGE]
         centred = (xi - cx[k]) ** 2 + (yi - cy[k]) ** 2 <= offset2[k]  # on the LED's own pixels
         if pol == state[k, S_LEVEL] and since < t_p - guard_us:
@@ -219,7 +221,7 @@ def extract_edges(ev: np.ndarray, keep: np.ndarray, coarse: np.ndarray, label: n
     out_track = np.empty(cap, dtype=np.int64)
     out_t = np.empty(cap, dtype=np.int64)
     out_level = np.empty(cap, dtype=np.int8)
-    n = _extract(ev["x"], ev["y"], ev["t"], ev["p"], keep, coarse, label, state, cx, cy, offset_px * offset_px, prm,
+    n = _extract(ev, keep, coarse, label, state, cx, cy, offset_px * offset_px, prm,
                  out_track, out_t, out_level)
     return out_track[:n], out_t[:n], out_level[:n]
 
