@@ -45,6 +45,21 @@ def make_events(x, y, t, p) -> np.ndarray:
     return ev
 
 
+def concat_events(parts) -> np.ndarray:
+    """``np.concatenate(parts)`` for event arrays (1-D, one structured dtype), copied as their
+    bytes: numpy concatenates a packed (unaligned) structured dtype item by item with a generic
+    copy, ~30x slower than the same bytes as uint8 (1.6 ms against 53 µs for 86,000 events: the
+    receiver joins a step's events across two reader chunks, ``Receiver._take_step_events``).
+    The same array as ``np.concatenate`` (dtype, values); anything else goes to ``np.concatenate``."""
+    parts = list(parts)
+    if len(parts) < 2:
+        return np.concatenate(parts)
+    dt = parts[0].dtype
+    if dt.names is None or any(a.ndim != 1 or a.dtype != dt or not a.flags.c_contiguous for a in parts):
+        return np.concatenate(parts)
+    return np.concatenate([a.view(np.uint8) for a in parts]).view(dt)
+
+
 class ConversionError(ValueError):
     """A structured array cannot be converted; ``index`` is the first offending element or -1."""
 

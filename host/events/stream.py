@@ -16,7 +16,7 @@ from typing import Callable, Iterator
 import numpy as np
 from numba import njit
 
-from .dtype import EVENT_DTYPE
+from .dtype import EVENT_DTYPE, concat_events
 from .errors import CorruptFileError
 
 DEFAULT_CHUNK_EVENTS = 1 << 20
@@ -162,7 +162,7 @@ class EventStream:
         parts = list(self)
         if not parts:
             return np.empty(0, dtype=EVENT_DTYPE)
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return parts[0] if len(parts) == 1 else concat_events(parts)
 
 
 def finish_whole(meta: dict, events: np.ndarray, strict: bool) -> tuple[np.ndarray, dict]:

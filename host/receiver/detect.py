@@ -10,6 +10,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
+from npulse.host.events.dtype import concat_events
+
 
 @dataclass(frozen=True)
 class Cluster:
@@ -395,7 +397,7 @@ class DetectStage:
             self.window.append(det)
             if len(self.window) > self.n_hist:
                 self.window.popleft()
-            win = np.concatenate(self.window)
+            win = concat_events(self.window)
         clusters = self.detector.detect(self.hist, live, win)
         over = len(clusters) > cfg.leds
         clusters = led_sized(clusters, cfg.max_cluster_radius_px)

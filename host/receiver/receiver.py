@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from npulse.host.events.dtype import EVENT_DTYPE
+from npulse.host.events.dtype import EVENT_DTYPE, concat_events
 from npulse.protocol.codebook import Codebook
 from npulse.protocol import auth as _auth
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage
@@ -199,7 +199,7 @@ class Receiver:
             if events.size == 0:
                 return []
         if self.chunks and t[0] < self.chunks[-1][1][-1]:
-            merged = np.concatenate([c for c, _ in self.chunks] + [events])
+            merged = concat_events([c for c, _ in self.chunks] + [events])
             order = np.argsort(merged["t"], kind="stable")
             merged = merged[order]
             self.chunks = deque([(merged, np.ascontiguousarray(merged["t"]))])
@@ -301,7 +301,7 @@ class Receiver:
             break
         if not parts:
             return np.zeros(0, dtype=EVENT_DTYPE)
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return parts[0] if len(parts) == 1 else concat_events(parts)
 
     def _peek_step_events(self, k: int) -> np.ndarray:
         """The buffered events of step ``k`` when they lead the buffer, left there (what
@@ -313,7 +313,7 @@ class Receiver:
             parts.append(ev[:i])
             if i < t.size:
                 break
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return parts[0] if len(parts) == 1 else concat_events(parts)
 
     def _filter(self, ev: np.ndarray, k: int):
         """The filter stage of step ``k`` (and the sweep rule): (keep_raw, det, outside, hot pixels
