@@ -3,7 +3,10 @@ pass over its records (``Receiver.feed``: the receiver keeps the contiguous time
 chunk for its step cuts; numpy's strided copy of the ``t`` field and a comparison of the whole
 copy with itself shifted took two passes and a temporary array of the chunk's length). The times
 go to buffers reused once nothing refers to them any more (``TimesPool``), which saves the page
-faults of a fresh 8 MB array per 1 M-event chunk (the reader's ``rawwords._ChunkPool`` does the same)."""
+faults of a fresh 8 MB array per 1 M-event chunk (the reader's ``rawwords._ChunkPool`` does the same).
+
+``chunk_view`` and ``first_at`` (what the receiver uses now): the times left in the records, a
+read-only order check, and step cuts by a binary search at any stride (no copy at all)."""
 
 from __future__ import annotations
 
@@ -57,3 +60,45 @@ def chunk_times(ev: np.ndarray, pool: TimesPool | None = None) -> tuple[np.ndarr
         t[:] = ev["t"]
         return t, bool(ev.size < 2 or not np.any(t[1:] < t[:-1]))
     return t, bool(_times(ev, t))
+
+
+@njit(cache=True, nogil=True)
+def _in_order(ev):
+    """Whether no ``ev[i].t`` is smaller than the one before it (one read-only pass)."""
+    in_order = True
+    prev = ev[0].t if ev.size else 0
+    for i in range(ev.size):
+        ti = ev[i].t
+        in_order &= ti >= prev
+        prev = ti
+    return in_order
+
+
+@njit(cache=True, nogil=True)
+def _first_at(t, value):
+    """``np.searchsorted(t, value, side="left")`` for ascending ``t`` of any stride: the first index
+    whose time is at or after ``value`` (``t.size`` when none)."""
+    lo, hi = 0, t.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if t[mid] < value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+def chunk_view(ev: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(``ev["t"]``, whether those times never decrease): the times as a view of the records (no
+    copy; ``first_at`` cuts them at any stride, where ``np.searchsorted`` would copy a strided
+    array whole on every call), the order checked in one read-only pass. ``Receiver.feed`` uses
+    it: no 8-byte write per event and no buffer pool (``chunk_times`` wrote a contiguous copy,
+    ~2.4 ns per event on bench-dense). Other dtypes: ``chunk_times``' contiguous int64 copy."""
+    if ev.ndim != 1 or ev.dtype.fields is None or ev.dtype.fields["t"][0] != np.int64:
+        return chunk_times(ev)
+    return ev["t"], bool(_in_order(ev))
+
+
+def first_at(t: np.ndarray, value: int) -> int:
+    """The first index of ascending ``t`` (int64, any stride) whose time is at or after ``value``."""
+    return int(_first_at(t, value))

@@ -29,7 +29,7 @@ from npulse.protocol import auth as _auth
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage
 from npulse.protocol.errors import NpulseError
 
-from .chunktimes import TimesPool, chunk_times
+from .chunktimes import chunk_view, first_at
 from .config import ReceiverConfig
 from .darkgate import DarkGate
 from .detect import DetectorError, DetectStage
@@ -125,8 +125,7 @@ class Receiver:
         self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement, min_agree=cfg.min_agree)
         # mode 3: an LED ID is ok only beside another LED's ID of the same transmission (ledids.py)
         self.ledids = LedIdStage(self.cb, cfg.scheme, margin_us=res.hold_us + cfg.step_us)
-        self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, contiguous t)
-        self._times = TimesPool()  # the buffers of those t (chunktimes.py)
+        self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, their t: chunktimes.chunk_view)
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
@@ -182,7 +181,7 @@ class Receiver:
         if events.size == 0:
             return []
         self.stats["events"] += int(events.size)
-        t, in_order = chunk_times(events, self._times)  # contiguous times (for the step cuts), in one pass
+        t, in_order = chunk_view(events)  # the times (a view, for the step cuts) and their order, in one pass
         if not in_order:
             self.stats["unsorted_chunks"] += 1
             self._warn("unsorted", "events out of time order were sorted (within what was buffered)")
@@ -192,7 +191,7 @@ class Receiver:
             self.step = int(t[0]) // self.cfg.step_us
         start = self.step * self.cfg.step_us
         if t[0] < start:
-            n_late = int(np.searchsorted(t, start, side="left"))
+            n_late = first_at(t, start)
             self.stats["late_events"] += n_late
             self._warn("late", "events older than the step being processed were dropped (late events)")
             events, t = events[n_late:], t[n_late:]
@@ -291,7 +290,7 @@ class Receiver:
         parts = []
         while self.chunks:
             ev, t = self.chunks[0]
-            i = int(np.searchsorted(t, end, side="left"))
+            i = first_at(t, end)
             if i == t.size:
                 parts.append(ev)
                 self.chunks.popleft()
@@ -309,7 +308,7 @@ class Receiver:
         end = (k + 1) * self.cfg.step_us
         parts = []
         for ev, t in self.chunks:
-            i = int(np.searchsorted(t, end, side="left"))
+            i = first_at(t, end)
             parts.append(ev[:i])
             if i < t.size:
                 break
