@@ -254,7 +254,7 @@ def test_kernels_on_worker_threads_release_the_gil():
     from npulse.host.events import evt2, evt3, stream
     from npulse.host.receiver import chunktimes, detect, filters, pulses
 
-    for k in (evt3.decode_evt3, evt2.EVT2.kernel, chunktimes._times, filters._take_rows,
+    for k in (evt3.decode_evt3, evt2.EVT2.kernel, chunktimes._times, chunktimes._in_order, filters._take_rows,
               stream._outside, filters._filter_band, filters._filter_whole, filters._census_kernel, pulses._extract,
               pulses._paint_discs,
               pulses._disc_radii, detect._grid_moments):
