@@ -1,5 +1,5 @@
 """``chunktimes``: the receiver's one-pass copy of a chunk's times and its order check give what
-numpy's two passes gave, and a pooled buffer is never written while an array still refers to it."""
+numpy's two passes gave; the view and the binary search the receiver uses give numpy's copy and searchsorted."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from npulse.host.events.dtype import EVENT_DTYPE
-from npulse.host.receiver.chunktimes import TimesPool, chunk_times
+from npulse.host.receiver.chunktimes import chunk_times
 
 
 def _ev(times):
@@ -24,22 +24,10 @@ def test_times_and_order_as_numpy(times, sort, strided):
     ev = _ev(times)
     if strided:
         ev = ev[::2]
-    t, in_order = chunk_times(ev, TimesPool())
+    t, in_order = chunk_times(ev)
     want = np.ascontiguousarray(ev["t"])
     assert t.dtype == np.int64 and t.flags.c_contiguous and np.array_equal(t, want)
     assert in_order == (want.size < 2 or not np.any(want[1:] < want[:-1]))
-
-
-def test_a_buffer_still_referred_to_is_not_written_again():
-    pool = TimesPool(most=2)
-    a, _ = chunk_times(_ev([1, 2, 3]), pool)
-    tail = a[1:]  # a view of the buffer, as the receiver keeps one
-    del a
-    b, _ = chunk_times(_ev([7, 8, 9]), pool)
-    assert tail.tolist() == [2, 3] and b.tolist() == [7, 8, 9]
-    del tail, b
-    c, _ = chunk_times(_ev([4, 5]), pool)  # both buffers free again: one is reused
-    assert c.tolist() == [4, 5] and len(pool.bufs) == 2 and any(np.shares_memory(c, x) for x in pool.bufs)
 
 
 def test_other_time_types_and_aligned_records():

@@ -1,22 +1,15 @@
-"""A chunk's event times as a contiguous int64 array (µs) and whether they are in time order, in one
-pass over its records (``Receiver.feed``: the receiver keeps the contiguous times beside each
-chunk for its step cuts; numpy's strided copy of the ``t`` field and a comparison of the whole
-copy with itself shifted took two passes and a temporary array of the chunk's length). The times
-go to buffers reused once nothing refers to them any more (``TimesPool``), which saves the page
-faults of a fresh 8 MB array per 1 M-event chunk (the reader's ``rawwords._ChunkPool`` does the same).
+"""A chunk's event times (µs) and whether they are in time order, for ``Receiver.feed``'s step cuts.
 
-``chunk_view`` and ``first_at`` (what the receiver uses now): the times left in the records, a
-read-only order check, and step cuts by a binary search at any stride (no copy at all)."""
+``chunk_view`` and ``first_at`` (what the receiver uses): the times left in the records as a view,
+a read-only order check in one pass, and step cuts by a binary search at any stride (no copy at
+all). ``chunk_times``: a contiguous int64 copy and the order in one pass over the records (numpy's
+strided copy of the ``t`` field and a comparison of the copy with itself shifted take two passes
+and a temporary array), for time fields other than the project's int64."""
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 from numba import njit
-
-_FREE_REFS = 3  # sys.getrefcount of a pool buffer that nothing outside the pool refers to
-
 
 @njit(cache=True, nogil=True)
 def _times(ev, t):
@@ -31,31 +24,9 @@ def _times(ev, t):
     return in_order
 
 
-class TimesPool:
-    """int64 buffers for the times of the chunks one receiver holds; a buffer is written again only
-    when no array refers to it (the receiver dropped every view of it)."""
-
-    def __init__(self, most: int = 2):
-        self.most = most
-        self.bufs: list[np.ndarray] = []
-
-    def take(self, n: int) -> np.ndarray:
-        for b in self.bufs:
-            if b.size >= n and sys.getrefcount(b) <= _FREE_REFS:  # the list's reference, the loop's, the call's
-                return b[:n]
-        b = np.empty(max(n, 1024), dtype=np.int64)
-        if len(self.bufs) < self.most:
-            self.bufs.append(b)
-        elif self.bufs:  # keep the largest ones
-            small = min(range(len(self.bufs)), key=lambda i: self.bufs[i].size)
-            if self.bufs[small].size < b.size:
-                self.bufs[small] = b
-        return b[:n]
-
-
-def chunk_times(ev: np.ndarray, pool: TimesPool | None = None) -> tuple[np.ndarray, bool]:
+def chunk_times(ev: np.ndarray) -> tuple[np.ndarray, bool]:
     """(``ev["t"]`` as a contiguous int64 array, whether those times never decrease)."""
-    t = pool.take(ev.size) if pool is not None else np.empty(ev.size, dtype=np.int64)
+    t = np.empty(ev.size, dtype=np.int64)
     if ev.ndim != 1 or ev.dtype.fields is None or ev.dtype.fields["t"][0] != np.int64:
         t[:] = ev["t"]
         return t, bool(ev.size < 2 or not np.any(t[1:] < t[:-1]))
