@@ -154,3 +154,109 @@ def undetected_probability_gl(data_counts: Sequence[int], q: int, eps_loss: floa
                     new[(r + w * d) % q] += pr * p
         dist = new
     return dist[0] - p_none
+
+
+# -- per message: copies that pass the check and agree (SPEC.md Sect. 1, "Per message") ----------
+
+
+def _symbol_errors(x: int, eps_loss: float, eps_gain: float, max_gain: int | None = None) -> dict[int, float]:
+    """P(D = d and x + d >= 1) for one symbol of x sent pulses: D = G - L, G ~ Binomial(x, eps_gain)
+    (at most ``max_gain``), L ~ Binomial(x, eps_loss), independent; a symbol that keeps no pulse
+    (x + d = 0, a structure error) is left out."""
+    from math import comb
+
+    top = x if max_gain is None else min(x, max_gain)
+    pl = [comb(x, l) * eps_loss ** l * (1 - eps_loss) ** (x - l) for l in range(x + 1)]
+    pg = [comb(x, g) * eps_gain ** g * (1 - eps_gain) ** (x - g) for g in range(top + 1)]
+    pd: dict[int, float] = {}
+    for g, a in enumerate(pg):
+        for l, b in enumerate(pl):
+            if l < x + g:
+                pd[g - l] = pd.get(g - l, 0.0) + a * b
+    return pd
+
+
+def undetected_power_sum(data_counts: Sequence[int], rule: CheckRule, eps_loss: float, eps_gain: float,
+                         power: int = 1, max_gain: int | None = None) -> float:
+    """S_j = sum over error vectors e != 0 that pass ``rule.verify`` of P(e)^j (j = ``power``).
+
+    The copy sent is ``data_counts`` (pulse counts, a drone header included) and the check
+    ``rule.check_count(data_counts)``; the copy received has counts x_i + e_i, and e passes when
+    every symbol keeps a pulse (x_i + e_i >= 1: the copy's structure stays) and ``rule.verify``
+    accepts the received counts: the modulus chosen from the *received* data counts (``q_digit``
+    when one of them is a digit's count, else ``q``; so a switch of modulus is counted exactly),
+    n <= modulus - 2, the received check count in 1..modulus and the weighted sum 0 mod modulus.
+    Model: every pulse is lost independently with probability ``eps_loss`` and brings an extra
+    pulse with probability ``eps_gain`` (``_symbol_errors``), so P(e) = prod_i P(D_i = e_i).
+
+    S_1 is the per-copy undetected-error probability. S_j for j >= 2 is the probability that j
+    independent copies carry the *same* undetected error. P(e)^j factorises over the symbols like
+    P(e), so one dynamic programme over the symbols computes every S_j exactly: its state is (any
+    received data count a digit's, weighted sum mod q, weighted sum mod q_digit), each symbol's
+    error distribution raised to the power j; e = 0 (the copy sent, which passes) is subtracted.
+    """
+    import numpy as np
+
+    data = [int(x) for x in data_counts]
+    n, q = len(data), rule.q
+    qd = rule.q_digit if rule.q_digit is not None else 1
+    k = rule.check_count(data)
+    A = np.zeros((2, q, qd))
+    A[0, 0, 0] = 1.0
+    p_zero = 1.0
+    for i, x in enumerate(data):
+        w = i + 2
+        pd = _symbol_errors(x, eps_loss, eps_gain, max_gain)
+        p_zero *= pd.get(0, 0.0) ** power
+        new = np.zeros_like(A)
+        for d, p in pd.items():
+            c = x + d
+            moved = np.roll(A, ((w * c) % q, (w * c) % qd), axis=(1, 2)) * p ** power
+            if rule.q_digit is not None and c in rule.digit_counts:
+                new[1] += moved[0] + moved[1]
+            else:
+                new += moved
+        A = new
+    total = 0.0
+    for d, p in _symbol_errors(k, eps_loss, eps_gain, max_gain).items():
+        kk = k + d
+        s = 0.0
+        if rule.q_digit is not None and 1 <= kk <= rule.q_digit and n <= max_data_symbols(rule.q_digit):
+            s += A[1, :, (-kk) % qd].sum()
+        if 1 <= kk <= q and n <= max_data_symbols(q):
+            s += A[0, (-kk) % q, :].sum()
+        total += s * p ** power
+        if d == 0:
+            p_zero *= p ** power
+    return max(total - p_zero, 0.0)
+
+
+def wrong_message_probability(data_counts: Sequence[int], rule: CheckRule, eps_loss: float, eps_gain: float,
+                              copies: int, max_gain: int | None = None) -> float:
+    """Upper bound on P(a wrong message is reported ok) when ``copies`` copies of the same sent
+    counts are voted and two copies that passed the check must agree (SPEC.md Sect. 1, "Per message").
+
+    The copies are independent under the per-pulse model of ``undetected_power_sum``. Two copies
+    agree on a wrong content only when both carry the *same* error vector e (same received data
+    counts, hence the same check count), so a wrong ok message needs some e != 0 that passes the
+    check in at least two copies: P <= sum over e of P(N_e >= 2), N_e ~ Binomial(copies, P(e)),
+    and since 1 - (1-p)^N - N p (1-p)^(N-1) = sum_{j=2..N} (-1)^j (j-1) C(N, j) p^j,
+
+        P_wrong <= sum_{j=2..N} (-1)^j (j - 1) C(N, j) S_j   <=   C(N, 2) S_2.
+
+    For N = 3 (one LED's R = 3 copies) the events "N_e >= 2" for different e are disjoint and a
+    content with two of three copies is the vote's winner, so 3 S_2 - 2 S_3 is then exactly the
+    probability that the check and the agreement rule let a wrong message through (what the
+    decoder's interpretation of the symbols rejects on top is not credited). Use N = R for a
+    per-LED message, N = R x P for the mode-1 vote across P LEDs (every LED sends the same counts).
+    """
+    from math import comb
+
+    total = 0.0
+    for j in range(2, copies + 1):
+        s = undetected_power_sum(data_counts, rule, eps_loss, eps_gain, j, max_gain)
+        total += (-1) ** j * (j - 1) * comb(copies, j) * s
+        if s < 1e-300:
+            break
+    return min(max(total, 0.0), comb(copies, 2) * undetected_power_sum(data_counts, rule, eps_loss, eps_gain, 2,
+                                                                           max_gain))
