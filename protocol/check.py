@@ -193,7 +193,8 @@ def undetected_power_sum(data_counts: Sequence[int], rule: CheckRule, eps_loss: 
     independent copies carry the *same* undetected error. P(e)^j factorises over the symbols like
     P(e), so one dynamic programme over the symbols computes every S_j exactly: its state is (any
     received data count a digit's, weighted sum mod q, weighted sum mod q_digit), each symbol's
-    error distribution raised to the power j; e = 0 (the copy sent, which passes) is subtracted.
+    error distribution raised to the power j, and whether any symbol has an error yet (e = 0, the
+    copy sent, is never counted; subtracting it would cancel every digit of a small S_j).
     """
     import numpy as np
 
@@ -201,34 +202,34 @@ def undetected_power_sum(data_counts: Sequence[int], rule: CheckRule, eps_loss: 
     n, q = len(data), rule.q
     qd = rule.q_digit if rule.q_digit is not None else 1
     k = rule.check_count(data)
-    A = np.zeros((2, q, qd))
-    A[0, 0, 0] = 1.0
-    p_zero = 1.0
+    # A[z, f, a, b]: z = 1 when some symbol so far has an error (so e = 0 is never formed and then
+    # subtracted, which would lose every digit of a small S_j), f = 1 when some received data count
+    # is a digit's, a and b the weighted sums of the received counts mod q and mod q_digit
+    A = np.zeros((2, 2, q, qd))
+    A[0, 0, 0, 0] = 1.0
     for i, x in enumerate(data):
         w = i + 2
-        pd = _symbol_errors(x, eps_loss, eps_gain, max_gain)
-        p_zero *= pd.get(0, 0.0) ** power
         new = np.zeros_like(A)
-        for d, p in pd.items():
+        for d, p in _symbol_errors(x, eps_loss, eps_gain, max_gain).items():
             c = x + d
-            moved = np.roll(A, ((w * c) % q, (w * c) % qd), axis=(1, 2)) * p ** power
+            moved = np.roll(A, ((w * c) % q, (w * c) % qd), axis=(2, 3)) * p ** power
+            if d:
+                moved = np.stack([np.zeros_like(moved[0]), moved[0] + moved[1]])
             if rule.q_digit is not None and c in rule.digit_counts:
-                new[1] += moved[0] + moved[1]
-            else:
-                new += moved
+                moved = np.stack([np.zeros_like(moved[:, 0]), moved[:, 0] + moved[:, 1]], axis=1)
+            new += moved
         A = new
     total = 0.0
     for d, p in _symbol_errors(k, eps_loss, eps_gain, max_gain).items():
         kk = k + d
+        B = A[1] if d == 0 else A[0] + A[1]  # e != 0: an error in the data, or in the check
         s = 0.0
         if rule.q_digit is not None and 1 <= kk <= rule.q_digit and n <= max_data_symbols(rule.q_digit):
-            s += A[1, :, (-kk) % qd].sum()
+            s += B[1, :, (-kk) % qd].sum()
         if 1 <= kk <= q and n <= max_data_symbols(q):
-            s += A[0, (-kk) % q, :].sum()
+            s += B[0, (-kk) % q, :].sum()
         total += s * p ** power
-        if d == 0:
-            p_zero *= p ** power
-    return max(total - p_zero, 0.0)
+    return float(total)
 
 
 def wrong_message_probability(data_counts: Sequence[int], rule: CheckRule, eps_loss: float, eps_gain: float,

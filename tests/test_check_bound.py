@@ -1,0 +1,118 @@
+"""The per-message undetected-error probability (SPEC.md Sect. 1, "Per message"; issue 13).
+
+``check.undetected_power_sum`` (S_j = sum over undetected error vectors e of P(e)^j, by a dynamic
+programme over residues) equals brute-force enumeration over every (gain, loss) pattern of every
+symbol, judged by ``CheckRule.verify`` itself, for small codes and rates (hypothesis);
+``check.wrong_message_probability`` equals sum_e P(N_e >= 2) from the same enumeration; and a
+seeded Monte-Carlo run of the per-pulse model through the decoder's check, agreement and vote
+(``benchmarks/check_bound.py``) lands within a 99.9 % binomial interval of the formula, where the
+old bound C(N, 2) P_u^2 does not.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from itertools import product
+from math import comb
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from npulse.protocol import check
+
+from protocol_fixtures import ROOT
+
+
+def _bound_module():
+    spec = importlib.util.spec_from_file_location("check_bound", ROOT / "benchmarks" / "check_bound.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("check_bound", mod)  # dataclasses look their module up there
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def brute_force(data, rule, eps_loss, eps_gain):
+    """[(P(e), received counts)] of every error vector e != 0 with every symbol kept, from every
+    (gain, loss) pattern per symbol, whose received counts pass ``rule.verify``."""
+    sent = list(data) + [rule.check_count(data)]
+    per = []
+    for x in sent:
+        pats = []
+        for g in range(x + 1):
+            for l in range(x + 1):
+                p = comb(x, g) * eps_gain ** g * (1 - eps_gain) ** (x - g) * comb(x, l) * eps_loss ** l * (1 - eps_loss) ** (x - l)
+                pats.append((g - l, p))
+        per.append(pats)
+    out: dict[tuple, float] = {}
+    for combo in product(*per):
+        recv = tuple(x + d for x, (d, _) in zip(sent, combo))
+        if recv == tuple(sent) or min(recv) < 1 or rule.verify(list(recv)) is not None:
+            continue
+        p = 1.0
+        for _, pp in combo:
+            p *= pp
+        out[recv] = out.get(recv, 0.0) + p
+    return list(out.values())
+
+
+@st.composite
+def small_codes(draw):
+    q = draw(st.sampled_from([3, 5, 7]))
+    q_digit = draw(st.sampled_from([None, 3, 5]))
+    digits = frozenset(draw(st.sets(st.integers(1, 3), max_size=2))) if q_digit else frozenset()
+    rule = check.CheckRule(q, q_digit, digits)
+    n = draw(st.integers(1, 2))
+    data = draw(st.lists(st.integers(1, 3), min_size=n, max_size=n))
+    if n > check.max_data_symbols(rule.modulus(data)):
+        data = data[:1]
+    rate = st.sampled_from([0.0, 0.01, 0.1, 0.3, 0.5])
+    return rule, data, draw(rate), draw(rate)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_codes(), st.integers(1, 3))
+def test_power_sum_equals_brute_force(code, power):
+    rule, data, el, eg = code
+    ps = brute_force(data, rule, el, eg)
+    want = sum(p ** power for p in ps)
+    assert check.undetected_power_sum(data, rule, el, eg, power) == pytest.approx(want, rel=1e-9, abs=1e-15)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_codes(), st.integers(2, 5))
+def test_message_probability_is_sum_of_pair_events(code, copies):
+    rule, data, el, eg = code
+    ps = brute_force(data, rule, el, eg)
+    want = sum(1 - (1 - p) ** copies - copies * p * (1 - p) ** (copies - 1) for p in ps)
+    got = check.wrong_message_probability(data, rule, el, eg, copies)
+    assert got == pytest.approx(want, rel=1e-7, abs=1e-15)
+    assert got <= comb(copies, 2) * sum(p * p for p in ps) * (1 + 1e-9) + 1e-18
+
+
+def test_modulus_switch_is_counted():
+    """LED_4 = [4, 21] (mod 29) with 1 pulse gained and 14 of the check's lost reads [5, 7], which
+    passes mod 17 (5 is the digit 0's count): the DP follows the received modulus."""
+    from npulse.protocol.codebook import load_codebook
+
+    rule = check.rule_of(load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml"))
+    assert rule.check_count([4]) == 21 and rule.verify([5, 7]) is None
+    with_switch = check.undetected_power_sum([4], rule, 0.5, 0.5, 1)
+    without = check.undetected_power_sum([4], check.CheckRule(rule.q), 0.5, 0.5, 1)
+    assert with_switch != pytest.approx(without, rel=1e-6)
+
+
+@pytest.mark.parametrize("index,trials", [(0, 20000), (7, 4000)])
+def test_monte_carlo_matches_formula(index, trials):
+    """LED_2 on one LED at eps 0.2 / 0.2 and a predefined message voted over 4 LEDs at 0.1 / 0.1
+    (seed 13): the count of transmissions with two passing copies carrying the same wrong counts
+    brackets the formula (99.9 % Clopper-Pearson), the reference decoder's wrong ok messages do not
+    exceed it and come only from such pairs, and the old bound C(N, 2) P_u^2 is rejected."""
+    B = _bound_module()
+    r = B.run_case(B.CASES[index], trials, 13, index, single=60, control=20)
+    assert r["wrong_pairs"] >= 20, r
+    assert r["formula_in_ci"], r
+    assert not r["ci"][0] <= r["naive_pairs_bound"] <= r["ci"][1], r
+    assert r["decoder_within_formula"] and r["decoder_wrong_ok_not_pair"] == 0, r
+    assert 0 < r["decoder_wrong_ok"] <= r["wrong_pairs"], r
