@@ -253,11 +253,12 @@ def wrong_message_probability(data_counts: Sequence[int], rule: CheckRule, eps_l
     """
     from math import comb
 
-    total = 0.0
-    for j in range(2, copies + 1):
-        s = undetected_power_sum(data_counts, rule, eps_loss, eps_gain, j, max_gain)
-        total += (-1) ** j * (j - 1) * comb(copies, j) * s
-        if s < 1e-300:
+    s2 = undetected_power_sum(data_counts, rule, eps_loss, eps_gain, 2, max_gain)
+    total = comb(copies, 2) * s2
+    for j in range(3, copies + 1):  # |terms| fall fast (S_j <= S_2^(j/2)): stop once they are negligible
+        term = (-1) ** j * (j - 1) * comb(copies, j) * undetected_power_sum(data_counts, rule, eps_loss, eps_gain, j,
+                                                                              max_gain)
+        total += term
+        if abs(term) <= 1e-12 * total:
             break
-    return min(max(total, 0.0), comb(copies, 2) * undetected_power_sum(data_counts, rule, eps_loss, eps_gain, 2,
-                                                                           max_gain))
+    return min(max(total, 0.0), comb(copies, 2) * s2)
