@@ -12,6 +12,24 @@ per pulse of the *timed* copies (check_runs.py docstring), with the rule-of-thre
 0.258; with the drone header 1 for paper-90-drones), per per-LED message needing 2 agreeing copies
 (<= 3 P^2) and the union bound over a mode-1 transmission's R x P copies. Two-drone runs also sum
 ``per_drone``: transmissions, decoded (an ok message carried the content) and attributed right.
+
+Per message (``per_message``, SPEC.md Sect. 1 "Per message"): ``check.wrong_message_probability``
+for the message kinds the configuration sends, with N the copies that are voted together: mode 1
+(dark lab, yaw mode 1, two drones): a value and a predefined message on all P LEDs, N = R x P (the
+vote across LEDs; it covers the per-LED messages too), with the drone header for two drones; mode 2:
+a mode-2 value, the sensor digit and a predefined message, one per LED, N = R; mode 3: the LED IDs,
+N = R (the confirmation by another LED only lowers it). Per kind the worst content: every LED ID,
+predefined message, sensor code and drone ID is evaluated; values (10^5-10^7 of them) by a search
+(the reference value 0.258, 60 seeded random ones, then coordinate ascent on S_2 over every digit
+position), so the value's maximum is the largest one found, not a proven maximum. Rates: the timed
+count errors per pulse, the 95 % upper bound (Clopper-Pearson, 1 - 0.05^(1/n) for a count of 0)
+where a count is 0 (``at_rate``); ``at_upper`` uses the 95 % upper bounds of both rates.
+
+Correlation (``same_wrong``): among the runs' ``timed_undetected_detail`` (the timed copies that
+passed the check with wrong counts), pairs of copies of one message (same run, same sent counts,
+starts within one transmission's span; in mode 1 across LEDs too) and how many of those carried the
+same received counts (the event the bound squares), against the pairs expected if copies failed
+independently at the observed per-copy rate.
 """
 
 from __future__ import annotations
@@ -43,6 +61,120 @@ def reference_counts(cb) -> tuple[list[int], int]:
     return data, check.rule_of(cb).modulus(data)
 
 
+def mode_of(name: str, rows: list[dict]) -> int:
+    """The configuration's mode: the runs' ``mode`` field (dense runs), else from its name."""
+    if rows and rows[0].get("mode"):
+        return int(rows[0]["mode"])
+    return 3 if name.endswith("mode3") else 2 if name.endswith("mode2") else 1
+
+
+def upper95(k: int, n: int) -> float:
+    """One-sided 95 % upper bound on a binomial rate k / n (Clopper-Pearson; 1 - 0.05^(1/n) at k = 0)."""
+    from scipy.stats import beta
+
+    return 1.0 - 0.05 ** (1.0 / n) if k == 0 else float(beta.ppf(0.95, k + 1, n - k))
+
+
+def _positions(cb, kind: str) -> list[list[int]]:
+    """Allowed data counts per position of a value (header first with drone IDs)."""
+    digit = lambda d: cb.digit(d).pulses  # noqa: E731
+    head = [list(range(1, cb.link.drone_ids + 1))] if cb.link.drone_ids is not None else []
+    sensors = [digit(x.code) for x in cb.sensors]
+    axes = [digit(code) for code, _ in cb.axes]
+    body = [axes] + [[digit(d) for d in range(10)] for _ in range(5)]
+    return head + ([sensors] if kind == "value1" else []) + body
+
+
+def worst_value(cb, kind: str, el: float, eg: float, seed: int = 13) -> tuple[list[int], list[int]]:
+    """(reference counts, counts with the largest S_2 found) of a ``kind`` value (module doc)."""
+    import numpy as np
+
+    from npulse.protocol import check, messages
+
+    rule = check.rule_of(cb)
+    head = [1] if cb.link.drone_ids is not None else []
+    if kind == "value1":
+        names = messages.mode1_value(cb, "gyroscope", "x", 0.258).per_led[0]
+    else:
+        names = messages.mode2_values(cb, "gyroscope", (0.258, 0.0, 0.0)).per_led[0]
+    ref = head + [cb.symbol(x).pulses for x in names]
+    pos = _positions(cb, kind)
+    s2 = lambda c: check.undetected_power_sum(c, rule, el, eg, 2)  # noqa: E731
+    rng = np.random.default_rng([seed, len(pos)])
+    starts = [ref] + [[int(rng.choice(p)) for p in pos] for _ in range(60)]
+    best = max(starts, key=s2)
+    val = s2(best)
+    for _ in range(2):
+        for i, p in enumerate(pos):
+            for c in p:
+                cand = best[:i] + [c] + best[i + 1:]
+                v = s2(cand)
+                if v > val:
+                    best, val = cand, v
+    return ref, best
+
+
+def per_message(cb, mode: int, lost: int, gained: int, n: int) -> dict:
+    """Per message kind of ``mode``: the worst content's ``wrong_message_probability`` at the
+    measured rates (``at_rate``: k / n, or the 95 % upper bound where k = 0) and at both 95 % upper
+    bounds (``at_upper``), N copies voted together (module doc)."""
+    from npulse.protocol import check
+
+    rule = check.rule_of(cb)
+    R, P = cb.link.redundancy, cb.link.leds
+    rates = {"at_rate": (lost / n if lost else upper95(0, n), gained / n if gained else upper95(0, n)),
+             "at_upper": (upper95(lost, n), upper95(gained, n))}
+    heads = [[d] for d in range(1, cb.link.drone_ids + 1)] if cb.link.drone_ids is not None else [[]]
+    kinds = {1: [("value1", R * P), ("predefined", R * P)], 2: [("value2", R), ("sensor", R), ("predefined", R)],
+             3: [("led_id", R)]}[mode]
+    out = {"mode": mode, "rates": {k: {"loss": v[0], "gain": v[1]} for k, v in rates.items()}, "kinds": {}}
+    for kind, copies in kinds:
+        row = {"copies": copies}
+        for label, (el, eg) in rates.items():
+            if kind in ("value1", "value2"):
+                ref, worst = worst_value(cb, kind, el, eg)
+                contents = {"reference 0.258": ref, "worst found": worst}
+            else:
+                base = {"led_id": [[s.pulses] for s in cb.symbols if s.kind == "led_id"],
+                        "predefined": [[s.pulses] for s in cb.symbols if s.kind == "message"],
+                        "sensor": [[cb.digit(x.code).pulses] for x in cb.sensors]}[kind]
+                contents = {f"{h + b}": h + b for h in heads for b in base}
+            probs = {k: check.wrong_message_probability(c, rule, el, eg, copies) for k, c in contents.items()}
+            worst_key = max(probs, key=probs.get)
+            row[label] = {"worst": probs[worst_key], "worst_counts": contents[worst_key],
+                          "per_copy": check.undetected_power_sum(contents[worst_key], rule, el, eg, 1)}
+            if kind in ("value1", "value2"):
+                row[label]["reference"] = probs["reference 0.258"]
+                row[label]["reference_counts"] = contents["reference 0.258"]
+        row["meets_1e-6"] = row["at_rate"]["worst"] <= 1e-6
+        out["kinds"][kind] = row
+    return out
+
+
+def same_wrong(rows: list[dict], mode: int, timed_copies: int, undetected: int) -> dict:
+    """Pairs of undetected wrong copies of one message in the runs, and how many carried the same
+    received counts (module doc); ``expected_pairs``: if copies failed independently at the
+    observed per-copy rate."""
+    pairs = same = 0
+    have = sum(1 for r in rows if "timed_undetected_detail" in r)
+    for r in rows:
+        det = r.get("timed_undetected_detail") or []
+        span = 2_000_000  # µs: longer than any transmission of R copies here
+        for i, a in enumerate(det):
+            for b in det[i + 1:]:
+                if a["sent"] != b["sent"] or abs(a["start_us"] - b["start_us"]) > span:
+                    continue
+                if mode != 1 and a["led"] != b["led"]:
+                    continue
+                pairs += 1
+                same += a["counts"] == b["counts"]
+    group = 3 * 4 if mode == 1 else 3
+    p = undetected / timed_copies if timed_copies else 0.0
+    return {"runs_with_detail": have, "undetected_copies": undetected, "pairs_in_one_message": pairs,
+            "pairs_same_counts": same, "copies_per_message": group,
+            "expected_pairs_if_independent": timed_copies * (group - 1) / 2 * p * p}
+
+
 def summarize(rows: list[dict]) -> dict:
     from npulse.protocol import check
     from npulse.protocol.codebook import load_codebook
@@ -68,7 +200,13 @@ def summarize(rows: list[dict]) -> dict:
                  timed_undetected_copies=sum(r.get("timed_undetected_copies", 0) for r in rs),
                  pulses_seen=sum(r.get("pulses_seen", 0) for r in rs), pulses_lost=sum(r.get("pulses_lost", 0) for r in rs),
                  pulses_extra=sum(r.get("pulses_extra", 0) for r in rs))
+        structure = sum(r.get("timed_structure_errors", 0) for r in rs)
+        s["timed_structure_errors"] = structure
+        s["timed_structure_rate"] = structure / s["timed_copies"] if s["timed_copies"] else None
         if n:
+            s["per_message"] = per_message(load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml"),
+                                           mode_of(name, rs), lost, gained, n)
+            s["same_wrong"] = same_wrong(rs, mode_of(name, rs), s["timed_copies"], s["timed_undetected_copies"])
             el = lost / n if lost else 3.0 / n
             eg = gained / n if gained else 3.0 / n
             cb = load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml")
@@ -113,6 +251,21 @@ def main() -> None:
                   f"{'<=' if r['upper_bound_gain'] else ''}{r['gain']:.2g} gained), undetected copies "
                   f"{s['timed_undetected_copies']}; P_u per copy {an['per_copy']:.2g} (q {an['q']}), per message "
                   f"{an['per_message_2_agree']:.2g}, mode-1 union {an['mode1_union']:.2g}")
+        if "per_message" in s:
+            pm = s["per_message"]
+            ra, ru = pm["rates"]["at_rate"], pm["rates"]["at_upper"]
+            print(f"  per message (mode {pm['mode']}; rates {ra['loss']:.2g} lost, {ra['gain']:.2g} gained; 95 % upper "
+                  f"{ru['loss']:.2g}, {ru['gain']:.2g}); structure errors {s['timed_structure_errors']} of "
+                  f"{s['timed_copies']} timed copies:")
+            for kind, row in pm["kinds"].items():
+                a, u = row["at_rate"], row["at_upper"]
+                ref = f", reference 0.258 {a['reference']:.2g}" if "reference" in a else ""
+                print(f"    {kind} (N = {row['copies']} copies): worst {a['worst']:.2g} {a['worst_counts']}{ref}; "
+                      f"at the 95 % upper rates {u['worst']:.2g}; <= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+            sw = s["same_wrong"]
+            print(f"  same wrong content: {sw['pairs_in_one_message']} pairs of undetected copies in one message "
+                  f"({sw['pairs_same_counts']} with the same counts; {sw['expected_pairs_if_independent']:.2g} pairs "
+                  f"expected if independent; detail in {sw['runs_with_detail']} of {s['runs']} runs)")
         if "drones_total" in s:
             t = s["drones_total"]
             print(f"  drones: {t['messages_sent']} transmissions, {t['messages_ok']} received, {t['decoded']} decoded, "
