@@ -151,11 +151,42 @@ def per_message(cb, mode: int, lost: int, gained: int, n: int) -> dict:
     return out
 
 
-def same_wrong(rows: list[dict], mode: int, timed_copies: int, undetected: int) -> dict:
+def cross_copies(cb, mode: int, rows: list[dict]) -> dict:
+    """Undetected timed copies that are another source's correct copy, not count errors: in mode 3
+    another LED's ID copy (LED_k and its check, with the same header), and with drone IDs the same
+    data and check under another drone's header. Their pulses and count differences, so the rates
+    can be taken without them."""
+    from npulse.protocol import check
+
+    rule = check.rule_of(cb)
+    out = {"copies": 0, "pulses": 0, "lost": 0, "gained": 0, "rows": []}
+    D = cb.link.drone_ids
+    for r in rows:
+        for d in r.get("timed_undetected_detail") or []:
+            sent, got = list(d["sent"]), list(d["counts"])
+            head = sent[:1] if D is not None else []
+            others = []
+            if mode == 3:
+                others += [head + [k] for k in range(1, cb.link.leds + 1) if head + [k] != sent[:-1]]
+            if D is not None:
+                others += [[h] + sent[1:-1] for h in range(1, D + 1) if h != sent[0]]
+            if len(got) == len(sent) and any(got == o + [rule.check_count(o)] for o in others):
+                diff = [g - x for g, x in zip(got, sent)]
+                out["copies"] += 1
+                out["pulses"] += sum(sent)
+                out["lost"] += -sum(v for v in diff if v < 0)
+                out["gained"] += sum(v for v in diff if v > 0)
+                out["rows"].append(d)
+    return out
+
+
+def same_wrong(rows: list[dict], mode: int, timed_copies: int, undetected: int, cross: list[dict] = ()) -> dict:
     """Pairs of undetected wrong copies of one message in the runs, and how many carried the same
     received counts (module doc); ``expected_pairs``: if copies failed independently at the
-    observed per-copy rate."""
-    pairs = same = 0
+    observed per-copy rate; ``pairs_same_counts_not_cross``: those where neither copy is another
+    source's correct copy (``cross_copies``)."""
+    pairs = same = same_count_errors = 0
+    crossed = {id(d) for d in cross}
     have = sum(1 for r in rows if "timed_undetected_detail" in r)
     for r in rows:
         det = r.get("timed_undetected_detail") or []
@@ -168,10 +199,11 @@ def same_wrong(rows: list[dict], mode: int, timed_copies: int, undetected: int) 
                     continue
                 pairs += 1
                 same += a["counts"] == b["counts"]
+                same_count_errors += a["counts"] == b["counts"] and id(a) not in crossed and id(b) not in crossed
     group = 3 * 4 if mode == 1 else 3
     p = undetected / timed_copies if timed_copies else 0.0
     return {"runs_with_detail": have, "undetected_copies": undetected, "pairs_in_one_message": pairs,
-            "pairs_same_counts": same, "copies_per_message": group,
+            "pairs_same_counts": same, "pairs_same_counts_not_cross": same_count_errors, "copies_per_message": group,
             "expected_pairs_if_independent": timed_copies * (group - 1) / 2 * p * p}
 
 
@@ -204,9 +236,15 @@ def summarize(rows: list[dict]) -> dict:
         s["timed_structure_errors"] = structure
         s["timed_structure_rate"] = structure / s["timed_copies"] if s["timed_copies"] else None
         if n:
-            s["per_message"] = per_message(load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml"),
-                                           mode_of(name, rs), lost, gained, n)
-            s["same_wrong"] = same_wrong(rs, mode_of(name, rs), s["timed_copies"], s["timed_undetected_copies"])
+            cbk = load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml")
+            s["per_message"] = per_message(cbk, mode_of(name, rs), lost, gained, n)
+            x = cross_copies(cbk, mode_of(name, rs), rs)
+            s["same_wrong"] = same_wrong(rs, mode_of(name, rs), s["timed_copies"], s["timed_undetected_copies"],
+                                         x["rows"])
+            s["cross_copies"] = {k: v for k, v in x.items() if k != "rows"}
+            if x["copies"]:  # the count errors alone: another LED's or drone's whole copy is no pulse error
+                s["per_message_count_errors_only"] = per_message(cbk, mode_of(name, rs), lost - x["lost"],
+                                                                 gained - x["gained"], n - x["pulses"])
             el = lost / n if lost else 3.0 / n
             eg = gained / n if gained else 3.0 / n
             cb = load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml")
@@ -262,9 +300,18 @@ def main() -> None:
                 ref = f", reference 0.258 {a['reference']:.2g}" if "reference" in a else ""
                 print(f"    {kind} (N = {row['copies']} copies): worst {a['worst']:.2g} {a['worst_counts']}{ref}; "
                       f"at the 95 % upper rates {u['worst']:.2g}; <= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+            if "per_message_count_errors_only" in s:
+                xc = s["cross_copies"]
+                print(f"  of the undetected copies {xc['copies']} are another LED's or drone's correct copy "
+                      f"({xc['lost']} lost, {xc['gained']} gained of the timed totals); without them:")
+                for kind, row in s["per_message_count_errors_only"]["kinds"].items():
+                    a = row["at_rate"]
+                    print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "
+                          f"<= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
             sw = s["same_wrong"]
             print(f"  same wrong content: {sw['pairs_in_one_message']} pairs of undetected copies in one message "
-                  f"({sw['pairs_same_counts']} with the same counts; {sw['expected_pairs_if_independent']:.2g} pairs "
+                  f"({sw['pairs_same_counts']} with the same counts, {sw['pairs_same_counts_not_cross']} of them not another "
+                  f"source's copy; {sw['expected_pairs_if_independent']:.2g} pairs "
                   f"expected if independent; detail in {sw['runs_with_detail']} of {s['runs']} runs)")
         if "drones_total" in s:
             t = s["drones_total"]
