@@ -27,7 +27,7 @@ where a count is 0 (``at_rate``); ``at_upper`` uses the 95 % upper bounds of bot
 
 Correlation (``same_wrong``): among the runs' ``timed_undetected_detail`` (the timed copies that
 passed the check with wrong counts), pairs of copies of one message (same run, same sent counts,
-starts within one transmission's span; in mode 1 across LEDs too) and how many of those carried the
+starts less than one transmission's span apart, R (copy + G); in mode 1 across LEDs too) and how many of those carried the
 same received counts (the event the bound squares), against the pairs expected if copies failed
 independently at the observed per-copy rate.
 """
@@ -180,7 +180,7 @@ def cross_copies(cb, mode: int, rows: list[dict]) -> dict:
     return out
 
 
-def same_wrong(rows: list[dict], mode: int, timed_copies: int, undetected: int, cross: list[dict] = ()) -> dict:
+def same_wrong(cb, rows: list[dict], mode: int, timed_copies: int, undetected: int, cross: list[dict] = ()) -> dict:
     """Pairs of undetected wrong copies of one message in the runs, and how many carried the same
     received counts (module doc); ``expected_pairs``: if copies failed independently at the
     observed per-copy rate; ``pairs_same_counts_not_cross``: those where neither copy is another
@@ -190,10 +190,14 @@ def same_wrong(rows: list[dict], mode: int, timed_copies: int, undetected: int, 
     have = sum(1 for r in rows if "timed_undetected_detail" in r)
     for r in rows:
         det = r.get("timed_undetected_detail") or []
-        span = 2_000_000  # µs: longer than any transmission of R copies here
+        t_p = int(r.get("t_p_us") or cb.link.t_p)
+        L = cb.link
         for i, a in enumerate(det):
+            # one transmission: R copies of (pulses t_p + a symbol gap per symbol) and the copy gaps
+            span = L.redundancy * (sum(a["sent"]) * t_p + len(a["sent"]) * L.symbol_off_periods * t_p
+                                   + L.message_gap_periods * t_p)
             for b in det[i + 1:]:
-                if a["sent"] != b["sent"] or abs(a["start_us"] - b["start_us"]) > span:
+                if a["sent"] != b["sent"] or abs(a["start_us"] - b["start_us"]) >= span:
                     continue
                 if mode != 1 and a["led"] != b["led"]:
                     continue
@@ -239,7 +243,7 @@ def summarize(rows: list[dict]) -> dict:
             cbk = load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml")
             s["per_message"] = per_message(cbk, mode_of(name, rs), lost, gained, n)
             x = cross_copies(cbk, mode_of(name, rs), rs)
-            s["same_wrong"] = same_wrong(rs, mode_of(name, rs), s["timed_copies"], s["timed_undetected_copies"],
+            s["same_wrong"] = same_wrong(cbk, rs, mode_of(name, rs), s["timed_copies"], s["timed_undetected_copies"],
                                          x["rows"])
             s["cross_copies"] = {k: v for k, v in x.items() if k != "rows"}
             if x["copies"]:  # the count errors alone: another LED's or drone's whole copy is no pulse error
