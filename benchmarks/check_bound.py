@@ -114,11 +114,11 @@ def decoder_wrong_ok(cb, copies: np.ndarray, leds: int, sent_symbols: tuple, dro
 
 def ci(k: int, n: int, confidence: float) -> tuple[float, float]:
     """Clopper-Pearson interval of a binomial proportion k / n."""
-    from scipy.stats import beta
+    from scipy.special import betaincinv  # the beta quantile (scipy.stats takes seconds to import)
 
     a = 1 - confidence
-    lo = 0.0 if k == 0 else float(beta.ppf(a / 2, k, n - k + 1))
-    hi = 1.0 if k == n else float(beta.ppf(1 - a / 2, k + 1, n - k))
+    lo = 0.0 if k == 0 else float(betaincinv(k, n - k + 1, a / 2))
+    hi = 1.0 if k == n else float(betaincinv(k + 1, n - k, 1 - a / 2))
     return lo, hi
 
 

@@ -70,9 +70,9 @@ def mode_of(name: str, rows: list[dict]) -> int:
 
 def upper95(k: int, n: int) -> float:
     """One-sided 95 % upper bound on a binomial rate k / n (Clopper-Pearson; 1 - 0.05^(1/n) at k = 0)."""
-    from scipy.stats import beta
+    from scipy.special import betaincinv  # the beta quantile (scipy.stats takes seconds to import)
 
-    return 1.0 - 0.05 ** (1.0 / n) if k == 0 else float(beta.ppf(0.95, k + 1, n - k))
+    return 1.0 - 0.05 ** (1.0 / n) if k == 0 else float(betaincinv(k + 1, n - k, 0.95))
 
 
 def _positions(cb, kind: str) -> list[list[int]]:

@@ -116,3 +116,41 @@ def test_monte_carlo_matches_formula(index, trials):
     assert not r["ci"][0] <= r["naive_pairs_bound"] <= r["ci"][1], r
     assert r["decoder_within_formula"] and r["decoder_wrong_ok_not_pair"] == 0, r
     assert 0 < r["decoder_wrong_ok"] <= r["wrong_pairs"], r
+
+
+def _summary_module():
+    spec = importlib.util.spec_from_file_location("check_summary", ROOT / "benchmarks" / "check_summary.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("check_summary", mod)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_summary_separates_another_leds_copy_and_counts_same_content_pairs():
+    """check_summary on a synthetic mode-3 run: two copies of LED_4 read as LED_3's correct copy
+    [3, 23] (another LED's codeword, not a count error) and one real count error; the pair of equal
+    wrong copies is found, the other LED's copies are taken out of the rates, and the LED-ID bound
+    is the worst over the four IDs at the measured rate."""
+    S = _summary_module()
+    det = [{"led": 3, "start_us": 1000, "sent": [4, 21], "counts": [3, 23], "track": 1, "px_to_leds": []},
+           {"led": 3, "start_us": 93000, "sent": [4, 21], "counts": [3, 23], "track": 1, "px_to_leds": []},
+           {"led": 0, "start_us": 5000000, "sent": [1, 27], "counts": [1, 56], "track": 2, "px_to_leds": []}]
+    row = {"config": "uav-60m-mode3", "mode": 3, "codebook": "paper-90-checked", "seed": 1, "duration_s": 1.0,
+           "t_p_us": 2000, "messages_sent": 4, "messages_ok": 4, "ok_messages_out": 4, "wrong_ok": 0, "phantom_ok": 0,
+           "wall_s": 1.0, "timed_copies": 100, "timed_pulses": 2500, "timed_pulses_lost": 5, "timed_pulses_gained": 33,
+           "timed_structure_errors": 1, "timed_undetected_copies": 3, "timed_undetected_detail": det}
+    s = S.summarize([row])["uav-60m-mode3"]
+    assert s["cross_copies"] == {"copies": 2, "pulses": 50, "lost": 2, "gained": 4}
+    sw = s["same_wrong"]
+    assert (sw["pairs_in_one_message"], sw["pairs_same_counts"], sw["pairs_same_counts_not_cross"]) == (1, 1, 0)
+    from npulse.protocol import check
+    from npulse.protocol.codebook import load_codebook
+
+    rule = check.rule_of(load_codebook(ROOT / "codebooks" / "paper-90-checked.yaml"))
+    kinds = s["per_message"]["kinds"]
+    assert list(kinds) == ["led_id"] and kinds["led_id"]["copies"] == 3
+    want = max(check.wrong_message_probability([k], rule, 5 / 2500, 33 / 2500, 3) for k in range(1, 5))
+    assert kinds["led_id"]["at_rate"]["worst"] == pytest.approx(want)
+    only = s["per_message_count_errors_only"]["kinds"]["led_id"]["at_rate"]["worst"]
+    assert only == pytest.approx(max(check.wrong_message_probability([k], rule, 3 / 2450, 29 / 2450, 3)
+                                     for k in range(1, 5)))
