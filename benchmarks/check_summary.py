@@ -23,7 +23,8 @@ predefined message, sensor code and drone ID is evaluated; values (10^5-10^7 of 
 (the reference value 0.258, 60 seeded random ones, then coordinate ascent on S_2 over every digit
 position), so the value's maximum is the largest one found, not a proven maximum. Rates: the timed
 count errors per pulse, the 95 % upper bound (Clopper-Pearson, 1 - 0.05^(1/n) for a count of 0)
-where a count is 0 (``at_rate``); ``at_upper`` uses the 95 % upper bounds of both rates.
+where a count is 0 (``at_rate``); ``at_upper``: the largest value over the rates' 95 % box
+(``per_message``).
 
 Correlation (``same_wrong``): among the runs' ``timed_undetected_detail`` (the timed copies that
 passed the check with wrong counts), pairs of copies of one message (same run, same sent counts,
@@ -115,38 +116,49 @@ def worst_value(cb, kind: str, el: float, eg: float, seed: int = 13) -> tuple[li
 
 
 def per_message(cb, mode: int, lost: int, gained: int, n: int) -> dict:
-    """Per message kind of ``mode``: the worst content's ``wrong_message_probability`` at the
-    measured rates (``at_rate``: k / n, or the 95 % upper bound where k = 0) and at both 95 % upper
-    bounds (``at_upper``), N copies voted together (module doc)."""
+    """Per message kind of ``mode``: the worst content's ``wrong_message_probability``, N copies
+    voted together (module doc), at the measured rates (``at_rate``: k / n, or the 95 % upper bound
+    where k = 0) and over the rates' 95 % box (``at_upper``: the largest value on a 5 x 5 grid from 0
+    to each rate's 95 % upper bound, the measured point included, for the three worst contents at
+    the measured rate; the probability is not monotone in the rates: once errors spread over many
+    patterns it falls again, so the upper bounds themselves need not give the largest value)."""
+    import numpy as np
+
     from npulse.protocol import check
 
     rule = check.rule_of(cb)
     R, P = cb.link.redundancy, cb.link.leds
-    rates = {"at_rate": (lost / n if lost else upper95(0, n), gained / n if gained else upper95(0, n)),
-             "at_upper": (upper95(lost, n), upper95(gained, n))}
+    el0 = lost / n if lost else upper95(0, n)
+    eg0 = gained / n if gained else upper95(0, n)
+    ul, ug = upper95(lost, n), upper95(gained, n)
+    grid = [(a, b) for a in sorted({el0, *np.linspace(0, ul, 5)}) for b in sorted({eg0, *np.linspace(0, ug, 5)})]
     heads = [[d] for d in range(1, cb.link.drone_ids + 1)] if cb.link.drone_ids is not None else [[]]
     kinds = {1: [("value1", R * P), ("predefined", R * P)], 2: [("value2", R), ("sensor", R), ("predefined", R)],
              3: [("led_id", R)]}[mode]
-    out = {"mode": mode, "rates": {k: {"loss": v[0], "gain": v[1]} for k, v in rates.items()}, "kinds": {}}
+    out = {"mode": mode, "rates": {"at_rate": {"loss": el0, "gain": eg0}, "upper95": {"loss": ul, "gain": ug}},
+           "kinds": {}}
     for kind, copies in kinds:
-        row = {"copies": copies}
-        for label, (el, eg) in rates.items():
-            if kind in ("value1", "value2"):
-                ref, worst = worst_value(cb, kind, el, eg)
-                contents = {"reference 0.258": ref, "worst found": worst}
-            else:
-                base = {"led_id": [[s.pulses] for s in cb.symbols if s.kind == "led_id"],
-                        "predefined": [[s.pulses] for s in cb.symbols if s.kind == "message"],
-                        "sensor": [[cb.digit(x.code).pulses] for x in cb.sensors]}[kind]
-                contents = {f"{h + b}": h + b for h in heads for b in base}
-            probs = {k: check.wrong_message_probability(c, rule, el, eg, copies) for k, c in contents.items()}
-            worst_key = max(probs, key=probs.get)
-            row[label] = {"worst": probs[worst_key], "worst_counts": contents[worst_key],
-                          "per_copy": check.undetected_power_sum(contents[worst_key], rule, el, eg, 1)}
-            if kind in ("value1", "value2"):
-                row[label]["reference"] = probs["reference 0.258"]
-                row[label]["reference_counts"] = contents["reference 0.258"]
+        row: dict = {"copies": copies}
+        if kind in ("value1", "value2"):
+            ref, worst = worst_value(cb, kind, el0, eg0)
+            contents = {"reference 0.258": ref, "worst found": worst}
+        else:
+            base = {"led_id": [[s.pulses] for s in cb.symbols if s.kind == "led_id"],
+                    "predefined": [[s.pulses] for s in cb.symbols if s.kind == "message"],
+                    "sensor": [[cb.digit(x.code).pulses] for x in cb.sensors]}[kind]
+            contents = {f"{h + b}": h + b for h in heads for b in base}
+        probs = {k: check.wrong_message_probability(c, rule, el0, eg0, copies) for k, c in contents.items()}
+        worst_key = max(probs, key=probs.get)
+        row["at_rate"] = {"worst": probs[worst_key], "worst_counts": contents[worst_key],
+                          "per_copy": check.undetected_power_sum(contents[worst_key], rule, el0, eg0, 1)}
+        if kind in ("value1", "value2"):
+            row["at_rate"].update(reference=probs["reference 0.258"], reference_counts=contents["reference 0.258"])
+        top = sorted(probs, key=probs.get, reverse=True)[:3]
+        box = max(((check.wrong_message_probability(contents[k], rule, a, b, copies), k, a, b)
+                   for k in top for a, b in grid), key=lambda t: t[0])
+        row["at_upper"] = {"worst": box[0], "worst_counts": contents[box[1]], "loss": box[2], "gain": box[3]}
         row["meets_1e-6"] = row["at_rate"]["worst"] <= 1e-6
+        row["meets_1e-6_over_box"] = box[0] <= 1e-6
         out["kinds"][kind] = row
     return out
 
@@ -295,7 +307,7 @@ def main() -> None:
                   f"{an['per_message_2_agree']:.2g}, mode-1 union {an['mode1_union']:.2g}")
         if "per_message" in s:
             pm = s["per_message"]
-            ra, ru = pm["rates"]["at_rate"], pm["rates"]["at_upper"]
+            ra, ru = pm["rates"]["at_rate"], pm["rates"]["upper95"]
             print(f"  per message (mode {pm['mode']}; rates {ra['loss']:.2g} lost, {ra['gain']:.2g} gained; 95 % upper "
                   f"{ru['loss']:.2g}, {ru['gain']:.2g}); structure errors {s['timed_structure_errors']} of "
                   f"{s['timed_copies']} timed copies:")
@@ -303,7 +315,8 @@ def main() -> None:
                 a, u = row["at_rate"], row["at_upper"]
                 ref = f", reference 0.258 {a['reference']:.2g}" if "reference" in a else ""
                 print(f"    {kind} (N = {row['copies']} copies): worst {a['worst']:.2g} {a['worst_counts']}{ref}; "
-                      f"at the 95 % upper rates {u['worst']:.2g}; <= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+                      f"over the rates' 95 % box {u['worst']:.2g}; <= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'} "
+                      f"(over the box: {'yes' if row['meets_1e-6_over_box'] else 'NO'})")
             if "per_message_count_errors_only" in s:
                 xc = s["cross_copies"]
                 print(f"  of the undetected copies {xc['copies']} are another LED's or drone's correct copy "
