@@ -283,14 +283,43 @@ def summarize(rows: list[dict]) -> dict:
     return out
 
 
+def markdown(res: dict) -> str:
+    """One row per configuration and message kind: the per-message bound and the correlation counts."""
+    out = ["| configuration | runs | timed pulses (lost / gained) | kind (N copies) | per message at the rate "
+           "| over the 95 % box | <= 1e-6 | count errors only | undetected copies (another source's) "
+           "| same-content pairs (expected if independent) |", "|---" * 10 + "|"]
+    for name, s in res.items():
+        if "per_message" not in s:
+            continue
+        pm, sw, xc = s["per_message"], s["same_wrong"], s.get("cross_copies", {})
+        only = s.get("per_message_count_errors_only", {}).get("kinds", {})
+        for i, (kind, row) in enumerate(pm["kinds"].items()):
+            first = i == 0
+            o = only.get(kind)
+            out.append("| " + " | ".join([
+                name if first else "", str(s["runs"]) if first else "",
+                f"{s['timed_pulses']:,} ({s['timed_lost']} / {s['timed_gained']})" if first else "",
+                f"{kind} ({row['copies']})", f"{row['at_rate']['worst']:.2g}", f"{row['at_upper']['worst']:.2g}",
+                ("yes" if row["meets_1e-6"] else "**no**") + ("" if row["meets_1e-6_over_box"] else " (box: no)"),
+                f"{o['at_rate']['worst']:.2g}" if o else "",
+                f"{s['timed_undetected_copies']} ({xc.get('copies', 0)})" if first else "",
+                f"{sw['pairs_same_counts']} of {sw['pairs_in_one_message']} ({sw['expected_pairs_if_independent']:.2g})"
+                if first and sw["runs_with_detail"] else ("n/a" if first else "")]) + " |")
+    return "\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("files", nargs="+")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--markdown", action="store_true", help="the per-message table (README, issue 13)")
     a = ap.parse_args()
     res = summarize(list(read(a.files)))
     if a.json:
         print(json.dumps(res, indent=1))
+        return
+    if a.markdown:
+        print(markdown(res))
         return
     for name, s in res.items():
         print(f"{name}: {s['runs']} runs ({s['codebook']}), {s['simulated_s']} s simulated, "
