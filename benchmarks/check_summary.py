@@ -163,32 +163,47 @@ def per_message(cb, mode: int, lost: int, gained: int, n: int) -> dict:
     return out
 
 
-def cross_copies(cb, mode: int, rows: list[dict]) -> dict:
-    """Undetected timed copies that are another source's correct copy, not count errors: in mode 3
-    another LED's ID copy (LED_k and its check, with the same header), and with drone IDs the same
-    data and check under another drone's header. Their pulses and count differences, so the rates
-    can be taken without them."""
+def cross_copies(cb, mode: int, rows: list[dict], eps_loss: float = 0.0, eps_gain: float = 0.0,
+                 timed_copies: int = 0) -> dict:
+    """Undetected timed copies that the per-pulse model does not explain, with their pulses and count
+    differences, so the rates can be taken without them: ``another_source``, another source's correct
+    copy (mode 3: another LED's ID copy, LED_k and its check, with the same header; drone IDs: the
+    same data and check under another drone's header), and ``implausible``, any other whose error
+    vector the model at the measured rates (``eps_loss``, ``eps_gain``) expects less than 1e-3 times
+    in ``timed_copies`` copies (P(e) = prod_i P(D_i = e_i), ``check._symbol_errors``), such as a
+    valid copy of a different predefined message (at 60 m in mode 2 the LEDs are 10-15 px apart and
+    the benchmark's nearest-LED matching cannot tell whose copy a track carried)."""
     from npulse.protocol import check
 
     rule = check.rule_of(cb)
-    out = {"copies": 0, "pulses": 0, "lost": 0, "gained": 0, "rows": []}
+    out = {"copies": 0, "another_source": 0, "implausible": 0, "pulses": 0, "lost": 0, "gained": 0, "rows": []}
     D = cb.link.drone_ids
     for r in rows:
         for d in r.get("timed_undetected_detail") or []:
             sent, got = list(d["sent"]), list(d["counts"])
+            if len(got) != len(sent):
+                continue
             head = sent[:1] if D is not None else []
             others = []
             if mode == 3:
                 others += [head + [k] for k in range(1, cb.link.leds + 1) if head + [k] != sent[:-1]]
             if D is not None:
                 others += [[h] + sent[1:-1] for h in range(1, D + 1) if h != sent[0]]
-            if len(got) == len(sent) and any(got == o + [rule.check_count(o)] for o in others):
-                diff = [g - x for g, x in zip(got, sent)]
-                out["copies"] += 1
-                out["pulses"] += sum(sent)
-                out["lost"] += -sum(v for v in diff if v < 0)
-                out["gained"] += sum(v for v in diff if v > 0)
-                out["rows"].append(d)
+            diff = [g - x for g, x in zip(got, sent)]
+            if any(got == o + [rule.check_count(o)] for o in others):
+                out["another_source"] += 1
+            else:
+                p = 1.0
+                for x, e in zip(sent, diff):
+                    p *= check._symbol_errors(x, eps_loss, eps_gain).get(e, 0.0)
+                if p * timed_copies >= 1e-3:
+                    continue
+                out["implausible"] += 1
+            out["copies"] += 1
+            out["pulses"] += sum(sent)
+            out["lost"] += -sum(v for v in diff if v < 0)
+            out["gained"] += sum(v for v in diff if v > 0)
+            out["rows"].append(d)
     return out
 
 
@@ -254,11 +269,12 @@ def summarize(rows: list[dict]) -> dict:
         if n:
             cbk = load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml")
             s["per_message"] = per_message(cbk, mode_of(name, rs), lost, gained, n)
-            x = cross_copies(cbk, mode_of(name, rs), rs)
+            rate = s["per_message"]["rates"]["at_rate"]
+            x = cross_copies(cbk, mode_of(name, rs), rs, rate["loss"], rate["gain"], s["timed_copies"])
             s["same_wrong"] = same_wrong(cbk, rs, mode_of(name, rs), s["timed_copies"], s["timed_undetected_copies"],
                                          x["rows"])
             s["cross_copies"] = {k: v for k, v in x.items() if k != "rows"}
-            if x["copies"]:  # the count errors alone: another LED's or drone's whole copy is no pulse error
+            if x["copies"]:  # the count errors alone: another source's whole copy is no pulse error
                 s["per_message_count_errors_only"] = per_message(cbk, mode_of(name, rs), lost - x["lost"],
                                                                  gained - x["gained"], n - x["pulses"])
             el = lost / n if lost else 3.0 / n
@@ -302,7 +318,8 @@ def markdown(res: dict) -> str:
                 f"{kind} ({row['copies']})", f"{row['at_rate']['worst']:.2g}", f"{row['at_upper']['worst']:.2g}",
                 ("yes" if row["meets_1e-6"] else "**no**") + ("" if row["meets_1e-6_over_box"] else " (box: no)"),
                 f"{o['at_rate']['worst']:.2g}" if o else "",
-                f"{s['timed_undetected_copies']} ({xc.get('copies', 0)})" if first else "",
+                f"{s['timed_undetected_copies']} ({xc.get('another_source', 0)} / {xc.get('implausible', 0)})"
+                if first else "",
                 f"{sw['pairs_same_counts']} of {sw['pairs_in_one_message']} ({sw['expected_pairs_if_independent']:.2g})"
                 if first and sw["runs_with_detail"] else ("n/a" if first else "")]) + " |")
     return "\n".join(out)
@@ -348,8 +365,9 @@ def main() -> None:
                       f"(over the box: {'yes' if row['meets_1e-6_over_box'] else 'NO'})")
             if "per_message_count_errors_only" in s:
                 xc = s["cross_copies"]
-                print(f"  of the undetected copies {xc['copies']} are another LED's or drone's correct copy "
-                      f"({xc['lost']} lost, {xc['gained']} gained of the timed totals); without them:")
+                print(f"  of the undetected copies {xc['another_source']} are another LED's or drone's correct copy and "
+                      f"{xc['implausible']} others are implausible under the model ({xc['lost']} lost, {xc['gained']} "
+                      f"gained of the timed totals); without them:")
                 for kind, row in s["per_message_count_errors_only"]["kinds"].items():
                     a = row["at_rate"]
                     print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "

@@ -77,7 +77,7 @@ def test_power_sum_equals_brute_force(code, power):
     rule, data, el, eg = code
     ps = brute_force(data, rule, el, eg)
     want = sum(p ** power for p in ps)
-    assert check.undetected_power_sum(data, rule, el, eg, power) == pytest.approx(want, rel=1e-9, abs=1e-15)
+    assert check.undetected_power_sum(data, rule, el, eg, power) == pytest.approx(want, rel=1e-9, abs=0)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -85,9 +85,10 @@ def test_power_sum_equals_brute_force(code, power):
 def test_message_probability_is_sum_of_pair_events(code, copies):
     rule, data, el, eg = code
     ps = brute_force(data, rule, el, eg)
-    want = sum(1 - (1 - p) ** copies - copies * p * (1 - p) ** (copies - 1) for p in ps)
+    # P(N_e >= 2) summed term by term (1 - (1-p)^N - N p (1-p)^(N-1) would cancel for a small p)
+    want = sum(comb(copies, k) * p ** k * (1 - p) ** (copies - k) for p in ps for k in range(2, copies + 1))
     got = check.wrong_message_probability(data, rule, el, eg, copies)
-    assert got == pytest.approx(want, rel=1e-7, abs=1e-15)
+    assert got == pytest.approx(want, rel=1e-7, abs=0)
     assert got <= comb(copies, 2) * sum(p * p for p in ps) * (1 + 1e-9) + 1e-18
 
 
@@ -128,7 +129,7 @@ def _summary_module():
 
 def test_summary_separates_another_leds_copy_and_counts_same_content_pairs():
     """check_summary on a synthetic mode-3 run: two copies of LED_4 read as LED_3's correct copy
-    [3, 23] (another LED's codeword, not a count error) and one real count error; the pair of equal
+    [3, 23] (another LED's codeword, not a count error) and one copy the model cannot make; the pair of equal
     wrong copies is found, the other LED's copies are taken out of the rates, and the LED-ID bound
     is the worst over the four IDs at the measured rate."""
     S = _summary_module()
@@ -140,7 +141,9 @@ def test_summary_separates_another_leds_copy_and_counts_same_content_pairs():
            "wall_s": 1.0, "timed_copies": 100, "timed_pulses": 2500, "timed_pulses_lost": 5, "timed_pulses_gained": 33,
            "timed_structure_errors": 1, "timed_undetected_copies": 3, "timed_undetected_detail": det}
     s = S.summarize([row])["uav-60m-mode3"]
-    assert s["cross_copies"] == {"copies": 2, "pulses": 50, "lost": 2, "gained": 4}
+    # [1, 27] -> [1, 56]: 29 pulses gained in a check of 27 (at most 27 under the model): implausible
+    assert s["cross_copies"] == {"copies": 3, "another_source": 2, "implausible": 1, "pulses": 78, "lost": 2,
+                                 "gained": 33}
     sw = s["same_wrong"]
     assert (sw["pairs_in_one_message"], sw["pairs_same_counts"], sw["pairs_same_counts_not_cross"]) == (1, 1, 0)
     from npulse.protocol import check
@@ -150,7 +153,7 @@ def test_summary_separates_another_leds_copy_and_counts_same_content_pairs():
     kinds = s["per_message"]["kinds"]
     assert list(kinds) == ["led_id"] and kinds["led_id"]["copies"] == 3
     want = max(check.wrong_message_probability([k], rule, 5 / 2500, 33 / 2500, 3) for k in range(1, 5))
-    assert kinds["led_id"]["at_rate"]["worst"] == pytest.approx(want)
+    assert kinds["led_id"]["at_rate"]["worst"] == pytest.approx(want, rel=1e-9, abs=0)
     only = s["per_message_count_errors_only"]["kinds"]["led_id"]["at_rate"]["worst"]
-    assert only == pytest.approx(max(check.wrong_message_probability([k], rule, 3 / 2450, 29 / 2450, 3)
-                                     for k in range(1, 5)))
+    assert only == pytest.approx(max(check.wrong_message_probability([k], rule, 3 / 2422, 1 - 0.05 ** (1 / 2422), 3)
+                                     for k in range(1, 5)), rel=1e-9, abs=0)
