@@ -318,8 +318,8 @@ def markdown(res: dict) -> str:
                 f"{kind} ({row['copies']})", f"{row['at_rate']['worst']:.2g}", f"{row['at_upper']['worst']:.2g}",
                 ("yes" if row["meets_1e-6"] else "**no**") + ("" if row["meets_1e-6_over_box"] else " (box: no)"),
                 f"{o['at_rate']['worst']:.2g}" if o else "",
-                f"{s['timed_undetected_copies']} ({xc.get('another_source', 0)} / {xc.get('implausible', 0)})"
-                if first else "",
+                (f"{s['timed_undetected_copies']} ({xc.get('another_source', 0)} / {xc.get('implausible', 0)})"
+                 if sw["runs_with_detail"] else f"{s['timed_undetected_copies']} (no detail)") if first else "",
                 f"{sw['pairs_same_counts']} of {sw['pairs_in_one_message']} ({sw['expected_pairs_if_independent']:.2g})"
                 if first and sw["runs_with_detail"] else ("n/a" if first else "")]) + " |")
     return "\n".join(out)
