@@ -182,6 +182,8 @@ def main() -> None:
     ap.add_argument("--control", type=int, default=100, help="transmissions with none decoded per case")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
+    if a.trials < 1 or not 0 < a.confidence < 1 or a.single < 0 or a.control < 0:
+        ap.error("--trials must be >= 1, --confidence in (0, 1), --single and --control >= 0")
     res = [run_case(c, a.trials, a.seed, i, a.confidence, a.single, a.control) for i, c in enumerate(CASES)]
     ok = all(r["formula_in_ci"] and r["decoder_within_formula"] and not r["decoder_wrong_ok_not_pair"]
              for r in res)

@@ -48,9 +48,12 @@ def read(paths):
     for p in paths:
         opener = gzip.open if str(p).endswith(".gz") else open
         with opener(p, "rt") as f:
-            for line in f:
+            for no, line in enumerate(f, 1):
                 if line.strip():
-                    yield json.loads(line)
+                    try:
+                        yield json.loads(line)
+                    except json.JSONDecodeError as exc:
+                        raise ValueError(f"{p}:{no}: not a JSON line ({exc.msg})") from None
 
 
 def reference_counts(cb) -> tuple[list[int], int]:
@@ -331,7 +334,11 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--markdown", action="store_true", help="the per-message table (README, issue 13)")
     a = ap.parse_args()
-    res = summarize(list(read(a.files)))
+    try:
+        rows = list(read(a.files))
+    except (OSError, ValueError) as exc:
+        ap.error(str(exc))
+    res = summarize(rows)
     if a.json:
         print(json.dumps(res, indent=1))
         return
