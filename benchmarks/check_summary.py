@@ -305,7 +305,7 @@ def summarize(rows: list[dict]) -> dict:
 def markdown(res: dict) -> str:
     """One row per configuration and message kind: the per-message bound and the correlation counts."""
     out = ["| configuration | runs | timed pulses (lost / gained) | kind (N copies) | per message at the rate "
-           "| over the 95 % box | <= 1e-6 | count errors only | undetected copies (another source's) "
+           "| over the 95 % box | <= 1e-6 | count errors only | undetected copies (another source's / implausible) "
            "| same-content pairs (expected if independent) |", "|---" * 10 + "|"]
     for name, s in res.items():
         if "per_message" not in s:
