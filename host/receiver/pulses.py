@@ -20,6 +20,16 @@ polarity dominates the LED's disc (in a dark room the dim rim pixels keep decayi
 OFF events amid the next pulse's ON events, for longer than a short t_p). A burst makes one edge and is then spent
 (the next burst starts afresh), and every edge of a track is later than the one before: a track's
 edges strictly increase. All state is carried across calls, so chunking does not change the result.
+
+The dark rule (dynamic timing, ``PulseParams.dark_check``; issue 12): a LED rises only where the code
+puts a rise, a dark after its last fall of t_off (inside a symbol), t_off + B (between symbols), t_off + G
+(between copies) ± 2J, or a transmission gap (>= t_off + G_T - 2J). A burst of ON events at any other dark
+is the LED's only when a pulse was lost before it, and then it is a full burst (three quarters of the
+LED's mean, the evidence a missed edge needs); a weaker one is not an edge. What it rejects: the few ON
+events a dark LED's pixels keep making between its pulses (sensor noise and leak on the lit pixels; a
+blade's ON as it leaves the pixel), which had made a rise 2-7 ms after a fall — an extra pulse in the
+symbol, or the LED's next rise taken as a missed fall (uav-mode2-near-props tuning seeds 1030, 1032:
+copies read '...2' for '...1', LANDING for '9 6').
 """
 
 from __future__ import annotations
@@ -46,8 +56,9 @@ BLOCK_SHIFT = 3  # the coarse table marks blocks of BLOCK_PX x BLOCK_PX pixels t
 BLOCK_PX = 1 << BLOCK_SHIFT
 
 # the kernel's parameter record (``PulseParams.kernel_params``): int64, by these indices
-P_WIDTH, P_COARSE_W, P_BURST_US, P_BURST_MIN, P_STRONG_MIN, P_T_ON, P_T_P, P_GUARD_US, P_GOOD_US = range(9)
-NPARAM = 9
+(P_WIDTH, P_COARSE_W, P_BURST_US, P_BURST_MIN, P_STRONG_MIN, P_T_ON, P_T_P, P_GUARD_US, P_GOOD_US, P_DARK_CHECK,
+ P_DARK1, P_DARK2, P_DARK3, P_DARK_T, P_J2) = range(15)
+NPARAM = 15
 
 
 @dataclass(frozen=True)
@@ -62,6 +73,19 @@ class PulseParams:
     t_p: int
     guard_us: int
     good_us: int
+    # the code's darks (dynamic timing; ``dark_check``): a rise is the LED's at a dark after its last fall of
+    # t_off, t_off + B or t_off + G (± j2 = 2J), or at least t_off + G_T - j2; elsewhere only from a full
+    # burst (``_extract``: the dark rule). Zero / False: no such check (fixed frames, ASCII, callers of old)
+    darks: tuple[int, int, int, int] = (0, 0, 0, 0)
+    j2: int = 0
+    dark_check: bool = False
+
+    @classmethod
+    def code_darks(cls, link) -> dict:
+        """The ``darks``, ``j2`` and ``dark_check`` fields for a dynamic N-pulse ``link``."""
+        J2 = 2 * link.jitter_us
+        return {"darks": (int(link.t_off), int(link.t_off + link.B), int(link.t_off + link.G),
+                          int(link.t_off + link.G_T)), "j2": int(J2), "dark_check": True}
 
     @property
     def coarse_w(self) -> int:
@@ -73,6 +97,9 @@ class PulseParams:
         prm[P_WIDTH], prm[P_COARSE_W] = self.width, self.coarse_w
         prm[P_BURST_US], prm[P_BURST_MIN], prm[P_STRONG_MIN] = self.burst_us, self.burst_min, self.strong_min
         prm[P_T_ON], prm[P_T_P], prm[P_GUARD_US], prm[P_GOOD_US] = self.t_on, self.t_p, self.guard_us, self.good_us
+        prm[P_DARK_CHECK] = int(self.dark_check)
+        prm[P_DARK1], prm[P_DARK2], prm[P_DARK3], prm[P_DARK_T] = self.darks
+        prm[P_J2] = self.j2
         return prm
 
 
@@ -91,6 +118,8 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
     width, coarse_w = prm[P_WIDTH], prm[P_COARSE_W]
     burst_us, burst_min, strong_min = prm[P_BURST_US], prm[P_BURST_MIN], prm[P_STRONG_MIN]
     t_on, t_p, guard_us, good_us = prm[P_T_ON], prm[P_T_P], prm[P_GUARD_US], prm[P_GOOD_US]
+    dark_check, j2 = prm[P_DARK_CHECK], prm[P_J2]
+    d1, d2, d3, dt_ = prm[P_DARK1], prm[P_DARK2], prm[P_DARK3], prm[P_DARK_T]
     n_out = 0
     for i in range(t.size):
         if not keep[i]:
@@ -156,6 +185,11 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
         # outnumber those of the current level since it began (in a dark room the dim rim pixels still
         # decay from the last fall, OFF events amid the ON ones, for longer than a short t_p)
         if (on_led or strong) and n > state[k, S_CAND_OPP]:
+            if dark_check and pol == 1 and state[k, S_LEVEL] == 0 and n < max(3 * quarter, burst_min):
+                # the dark rule: a rise off the code's darks after the last fall needs a full burst
+                d = (state[k, S_CMID] if on_led else state[k, S_CAND_MID]) - state[k, S_LAST_EDGE]
+                if not (abs(d - d1) <= j2 or abs(d - d2) <= j2 or abs(d - d3) <= j2 or d >= dt_ - j2):
+                    continue
             if on_led:
                 state[k, S_SX] += state[k, S_CCX]  # the accepted burst's events are the LED's own pixels
                 state[k, S_SY] += state[k, S_CCY]

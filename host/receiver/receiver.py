@@ -114,8 +114,11 @@ class Receiver:
         self.sweeps = self.filter.sweep  # a sweeps.SweepMask (None: no sweep rule)
         self.tracker = Tracker(cfg.track)
         pc = cfg.pulses
+        # the dark rule (pulses.py): a rise off the code's darks needs a full burst — dynamic timing only
+        # (fixed frames and ASCII bits put rises at any multiple of t_p)
+        darks = PulseParams.code_darks(res.link) if cfg.rise_darks and cfg.scheme == "dynamic" else {}
         self.pulses = PulseStage(pc, PulseParams(W, pc.burst_us, pc.burst_min, pc.burst_strong_min, res.link.t_on,
-                                                 res.link.t_p, res.guard_us, res.good_us), W, H, res.n_hist)
+                                                 res.link.t_p, res.guard_us, res.good_us, **darks), W, H, res.n_hist)
         self._within_tx = self._pulsing_window(res.link, cfg.scheme)  # _move_tracks
         # host/receiver/darkgate.py: its evidence (a good pulse lasts t_on) holds where every pulse lasts
         # t_on (dynamic, fixed); an ASCII frame's ON runs last 1..8 t_p, no t_on pulse opens the gate
