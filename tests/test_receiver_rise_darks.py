@@ -100,3 +100,57 @@ def test_the_rule_is_for_dynamic_timing_only():
     assert rx.pulses.prm.darks == (L.t_off, L.t_off + L.B, L.t_off + L.G, L.t_off + L.G_T)
     assert not Receiver(CB, ReceiverConfig(rise_darks=False)).pulses.prm.dark_check
     assert PulseParams(64, 400, 2, 8, 1000, 2000, 300, 250).kernel_params().size == 15
+
+
+# -- stray pulses glued in front of a copy (transmissions.lead_pieces) -------------------------------
+
+
+def _glued_scene():
+    """LED 1's x value: three clutter pulses (good pulses: the dark gate opens) ending 17 ms before
+    copy 1 (no copy holds a 17 ms dark inside: copy 1 reads them as its first symbols), and copy 3
+    with the first pulse of its symbol 4 lost (its symbols 3 and 4 not vouched). Copy 2 is clean."""
+    tl, e = _mode2_x()
+    copies = [c for c in tl.copies if c.led == 0]
+    s1 = copies[0].start_us
+    clutter = [s1 - 18_000 - k * 4_700 for k in (2, 1, 0)]
+    c3 = e[(e >= copies[2].start_us) & (e < copies[2].end_us)]
+    darks = c3[2::2] - c3[1:-1:2]
+    gaps = np.flatnonzero(darks > L.t_off + 2 * L.jitter_us)  # symbol gaps of copy 3: before symbols 2, 3, ...
+    first_of_4 = int(c3[2 + 2 * gaps[2]])  # the first rise of symbol 4
+    lost = (first_of_4, first_of_4 + L.t_on)
+    e2 = np.sort(np.concatenate([e[(e != lost[0]) & (e != lost[1])],
+                                 np.ravel([(r, r + L.t_on) for r in clutter])]))
+    return tl, e2
+
+
+def test_clutter_pulses_glued_in_front_of_copy_1_do_not_cost_the_message():
+    """uav-mode2-near-props tuning seed 1030: copy 1 read ``0 LED_4 8 1 1 1 9 6 1`` (clutter before the
+    LED's first copy), copy 3 had a fault of its own; only copy 2 was whole and the value was lost. The
+    piece of copy 1 after the 17 ms dark supports the symbols copy 3 does not vouch for."""
+    tl, e = _glued_scene()
+    want = tl.copies[0].symbols
+    ev = render([e], [POS], seed=7, noise_hz=300.0)
+    got = _x_messages(ev)
+    oks = [(m.symbols, m.agree) for m in got if m.status == "ok"]
+    assert oks == [(want, 2)]
+    m = next(m for m in got if m.status == "ok")
+    assert m.copy_symbols[0] == want  # copy 1 read from after the dark: the clutter is not its own
+
+
+def test_a_lead_piece_is_read_only_where_it_has_an_ok_copys_length():
+    """``with_pieces``: a piece replaces its copy only when the piece has the length of an ok copy of
+    its group and the copy has not (a copy that lost a pulse keeps its own reading)."""
+    from npulse.host.receiver.stream_decode import StreamDecoder
+    from npulse.host.receiver.transmissions import lead_pieces
+
+    tl, e = _glued_scene()
+    dec = StreamDecoder(CB, "dynamic", start_us=0)
+    dec.add(np.asarray(e, dtype=np.int64))
+    out = dec.poll(int(e[-1]) + L.t_off + L.G_T + 1)
+    want = tl.copies[0].symbols
+    assert [(m.status, m.symbols, m.agree) for m, _ in out] == [("ok", want, 2)]
+    from npulse.protocol.decoder import decode_edges
+    copies = decode_edges(CB, [e], "dynamic", min_agree=1).copies
+    alt = lead_pieces(CB, e, copies)
+    assert 0 in alt and alt[0].symbols == want and alt[0].vouched()[0] is False
+    assert all(len(alt[i].symbols) != len(want) for i in alt if i != 0)  # copy 3's piece: not its length

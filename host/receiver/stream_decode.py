@@ -32,7 +32,8 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
-from .transmissions import drop_gap_pulses, gap_pulse_pending, pieces, vote_within_transmissions
+from .transmissions import (drop_gap_pulses, gap_pulse_pending, lead_pieces, pieces, vote_within_transmissions,
+                            with_pieces, within_transmissions)
 
 
 class StreamDecoder:
@@ -124,10 +125,14 @@ class StreamDecoder:
         self.prev_edge = int(edges[-1])
         self.gap_pulses_dropped += dropped
         messages = result.messages
+        copies_read = result.copies
         if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
-            messages = vote_within_transmissions(self.cb, result.copies, min_agree=1)
+            alt = lead_pieces(self.cb, edges, result.copies)  # stray pulses glued in front of a copy
+            messages = vote_within_transmissions(self.cb, result.copies, min_agree=1, alternatives=alt)
+            if alt:
+                copies_read = with_pieces(within_transmissions(self.cb, result.copies), alt)
         out = []
         for m in messages:
-            copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]
+            copies = [c for c in copies_read if m.start_us <= c.start_us <= m.end_us]
             out.append((m, copies))
         return out

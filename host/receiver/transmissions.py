@@ -26,7 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from npulse.protocol.codebook import Codebook
-from npulse.protocol.decoder import DecodedCopy, DecodedMessage, vote_copies
+from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges, vote_copies
 
 
 def message_gap_band(cb: Codebook) -> tuple[int, int]:
@@ -211,7 +211,74 @@ def within_transmissions(cb: Codebook, copies: list[DecodedCopy]) -> list[Decode
     return [replace(c, group=g) for c, (g, _) in zip(copies, _grouping(cb, copies))]
 
 
-def vote_within_transmissions(cb: Codebook, copies: list[DecodedCopy], min_agree: int = 2) -> list[DecodedMessage]:
-    """The decoder's vote (``vote_copies``, with its ``min_agree``) over the groups of ``within_transmissions``."""
-    msgs = vote_copies(cb, within_transmissions(cb, copies), min_agree)
+def vote_within_transmissions(cb: Codebook, copies: list[DecodedCopy], min_agree: int = 2,
+                              alternatives: dict[int, DecodedCopy] | None = None) -> list[DecodedMessage]:
+    """The decoder's vote (``vote_copies``, with its ``min_agree``) over the groups of ``within_transmissions``;
+    ``alternatives``: ``lead_pieces`` of the copies (``with_pieces`` picks where they are read)."""
+    msgs = vote_copies(cb, with_pieces(within_transmissions(cb, copies), alternatives or {}), min_agree)
     return sorted(msgs, key=lambda m: (m.start_us, m.leds))
+
+
+def lead_pieces(cb: Codebook, edges: np.ndarray, copies: list[DecodedCopy]) -> dict[int, DecodedCopy]:
+    """Per copy index: the copy's reading without the pulses before a dark that no copy holds inside,
+    when it has one (issue 12, "stray pulses glued in front of a copy").
+
+    Inside a copy every dark is t_off or t_off + B (± 2J); between copies t_off + G or more. A dark
+    longer than t_off + B + 2J that the decoder still read as a symbol gap (below the midpoint to the
+    message gap) is no dark of one copy: either pulses were lost at a symbol's end, or the pulses
+    before it are not the copy's own — clutter on the track before the LED's first copy (a dark LED's
+    pixels, a frame edge, a blade: uav-mode2-near-props tuning seed 1030, 15 clutter pulses glued in
+    front of copy 1, read ``0 LED_4 8 1 1 1 9 6 1`` for ``1 1 1 9 6 1``). The piece after the last
+    such dark is decoded on its own, its leading dark known exactly (``start_is_edge``): that dark fits
+    no copy boundary, so the piece is invalid and its first symbol is not vouched for; the others are
+    vouched by their own timing. ``vote_within_transmissions`` reads the piece instead of the copy only
+    where the piece has the length of an ok copy of its group (the pulses before it were stray) and
+    the copy has not (so a copy that lost a pulse keeps its own reading). The paper's framing only
+    (positional vouching; checked framings vouch nothing of an invalid copy)."""
+    out: dict[int, DecodedCopy] = {}
+    L = cb.link
+    if L.check_modulus is not None or L.drone_ids is not None or L.auth is not None:
+        return out
+    edges = np.asarray(edges, dtype=np.int64)
+    longest_inside = L.t_off + L.B + 2 * L.jitter_us
+    for i, c in enumerate(copies):
+        if c.status == "ok":
+            continue
+        a = int(np.searchsorted(edges, c.start_us))
+        b = int(np.searchsorted(edges, c.end_us - L.t_p + L.t_on))  # the copy's last fall
+        if a % 2 or b >= edges.size or b % 2 == 0 or b <= a:
+            continue
+        seg = edges[a:b + 1]
+        dark = seg[2::2] - seg[1:-1:2]  # fall k -> rise k + 1
+        far = np.flatnonzero(dark > longest_inside)
+        if not far.size:
+            continue
+        k = int(far[-1])  # the piece starts at pulse k + 1
+        sub = seg[2 * k + 2:]
+        res = decode_edges(cb, [sub], "dynamic", start_us=int(seg[2 * k + 1]), start_is_edge=True, min_agree=1)
+        if len(res.copies) != 1:
+            continue
+        piece = res.copies[0]
+        why = (f"read from {piece.start_us} µs: the pulses before a dark of {int(dark[k])} µs (no copy holds "
+               f"such a dark inside) are not its own")
+        out[i] = replace(piece, group=c.group, status="invalid", reason="; ".join(r for r in (piece.reason, why) if r))
+    return out
+
+
+def with_pieces(copies: list[DecodedCopy], alternatives: dict[int, DecodedCopy]) -> list[DecodedCopy]:
+    """``copies`` (grouped: ``within_transmissions``) with a copy replaced by its ``lead_pieces``
+    reading where that reading has the length of an ok copy of its group and the copy has not."""
+    if not alternatives:
+        return copies
+    ok_lengths: dict[int, set[int]] = {}
+    for c in copies:
+        if c.status == "ok":
+            ok_lengths.setdefault(c.group, set()).add(len(c.symbols))
+    out = []
+    for i, c in enumerate(copies):
+        alt = alternatives.get(i)
+        lengths = ok_lengths.get(c.group, set())
+        if alt is not None and len(alt.symbols) in lengths and len(c.symbols) not in lengths:
+            c = replace(alt, group=c.group)
+        out.append(c)
+    return out
