@@ -55,7 +55,9 @@ def test_resolve_rules():
 def test_kernel_parameter_record_is_named():
     prm = PulseParams(1280, 400, 2, 8, 1000, 2000, 300, 250)
     assert prm.coarse_w == -(-1280 // BLOCK_PX)
-    assert prm.kernel_params().tolist() == [1280, prm.coarse_w, 400, 2, 8, 1000, 2000, 300, 250]
+    assert prm.kernel_params().tolist() == [1280, prm.coarse_w, 400, 2, 8, 1000, 2000, 300, 250, 0, 0, 0, 0, 0, 0]
+    dark = PulseParams(1280, 400, 2, 8, 1000, 2000, 300, 250, (1000, 11000, 31000, 101000), 900, True)
+    assert dark.kernel_params().tolist()[9:] == [1, 1000, 11000, 31000, 101000, 900]  # the dark rule (pulses.py)
     assert S_GOOD < NSTATE
 
 
