@@ -154,3 +154,37 @@ def test_a_lead_piece_is_read_only_where_it_has_an_ok_copys_length():
     alt = lead_pieces(CB, e, copies)
     assert 0 in alt and alt[0].symbols == want and alt[0].vouched()[0] is False
     assert all(len(alt[i].symbols) != len(want) for i in alt if i != 0)  # copy 3's piece: not its length
+
+
+def test_after_a_fall_that_ended_no_good_pulse_a_weak_rise_still_counts():
+    """The darks are counted from the LED's own fall (one that ended a good pulse). Here a clutter
+    pulse (full ON and OFF bursts 2.5 ms apart: no good pulse) follows the LED's pulse; the LED's next
+    rise, a weak burst (8 events, under three quarters of its mean 20) 3.3 ms after the clutter's fall,
+    is still a rise — counted from the clutter's fall the rule would drop it (the LED's fall then
+    inserts a rise, which makes no good pulse) and every weak rise after it."""
+    from npulse.host.receiver.pulses import extract_edges, new_state
+    from test_receiver_fast_link import _one_track
+
+    def burst(t0, n, pol):
+        t = t0 + np.arange(n) * 10
+        return events(np.full(n, 20), np.full(n, 20), t, np.full(n, pol, dtype=np.int8))
+
+    parts = []
+    t = 10_000
+    for _ in range(4):  # the LED's own pulses: the mean burst becomes ~20 events
+        parts += [burst(t, 20, 1), burst(t + L.t_on, 20, 0)]
+        t += L.t_p
+    f0 = t - L.t_p + L.t_on
+    parts += [burst(f0 + 4_000, 20, 1), burst(f0 + 6_500, 20, 0)]  # clutter: a rise, a fall 2.5 ms later
+    weak = f0 + 6_500 + 3_300
+    parts += [burst(weak, 8, 1), burst(weak + L.t_on, 20, 0)]
+    ev = np.concatenate(parts)
+    cfg = ReceiverConfig(width=64, height=64).resolved(L)
+    r = cfg.resolve(CB.link)
+    prm = PulseParams(64, cfg.burst_us, cfg.burst_min, cfg.burst_strong_min, r.link.t_on, r.link.t_p, r.guard_us,
+                      r.good_us, **PulseParams.code_darks(r.link)).kernel_params()
+    label, coarse, cx, cy, off = _one_track()
+    _, times, levels = extract_edges(ev, np.ones(ev.size, dtype=bool), coarse, label, new_state(1), cx, cy, off, prm)
+    found = levels[np.abs(times - weak) < 200]
+    # a rise from the burst (level 1), not one inserted for a missed burst (level 3: no good pulse then)
+    assert found.tolist() == [1], (times, levels)

@@ -23,7 +23,10 @@ edges strictly increase. All state is carried across calls, so chunking does not
 
 The dark rule (dynamic timing, ``PulseParams.dark_check``; issue 12): a LED rises only where the code
 puts a rise, a dark after its last fall of t_off (inside a symbol), t_off + B (between symbols), t_off + G
-(between copies) ± 2J, or a transmission gap (>= t_off + G_T - 2J). A burst of ON events at any other dark
+(between copies) ± 2J, or a transmission gap (>= t_off + G_T - 2J). The darks are counted from the LED's
+own fall, one that ended a good pulse (``S_GOOD``); after any other fall (clutter's, or one inserted for
+a missed burst) the place of the next rise is not known and the rule does not apply — else one stray
+fall would make every weaker rise of the LED after it need a full burst. A burst of ON events at any other dark
 is the LED's only when a pulse was lost before it, and then it is a full burst (three quarters of the
 LED's mean, the evidence a missed edge needs); a weaker one is not an edge. What it rejects: the few ON
 events a dark LED's pixels keep making between its pulses (sensor noise and leak on the lit pixels; a
@@ -185,8 +188,9 @@ def _extract(x, y, t, p, keep, coarse, label, state, cx, cy, offset2, prm, out_t
         # outnumber those of the current level since it began (in a dark room the dim rim pixels still
         # decay from the last fall, OFF events amid the ON ones, for longer than a short t_p)
         if (on_led or strong) and n > state[k, S_CAND_OPP]:
-            if dark_check and pol == 1 and state[k, S_LEVEL] == 0 and n < max(3 * quarter, burst_min):
-                # the dark rule: a rise off the code's darks after the last fall needs a full burst
+            if (dark_check and pol == 1 and state[k, S_LEVEL] == 0 and state[k, S_GOOD] == state[k, S_LAST_EDGE]
+                    and n < max(3 * quarter, burst_min)):
+                # the dark rule: a rise off the code's darks after the LED's own last fall needs a full burst
                 d = (state[k, S_CMID] if on_led else state[k, S_CAND_MID]) - state[k, S_LAST_EDGE]
                 if not (abs(d - d1) <= j2 or abs(d - d2) <= j2 or abs(d - d3) <= j2 or d >= dt_ - j2):
                     continue
