@@ -226,8 +226,9 @@ class ReceiverConfig:
     # dynamic and fixed timing only: no ASCII pulse lasts t_on):
     # a dark LED's track does not turn clutter edges into pulses (False: off, for comparison)
     dark_gate: bool = True
-    # the dark rule (host/receiver/pulses.py, dynamic timing): a rise at a dark after the last fall that the code
-    # never makes (not t_off, t_off + B, t_off + G ± 2J, nor a transmission gap) needs a full burst (False: off)
+    # the dark rule (host/receiver/pulses.py, dynamic timing): a rise at a dark after the LED's own last fall (one
+    # that ended a good pulse) that the code never makes (not t_off, t_off + B, t_off + G ± 2J, nor a transmission
+    # gap) needs a full burst (False: off)
     rise_darks: bool = True
     # decoding: edge jitter bound used by the decoder, a ratio: J = 0.45 x min(t_on, t_off) (None: the codebook's)
     jitter_tolerance: float | None = 0.45

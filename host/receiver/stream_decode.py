@@ -22,7 +22,9 @@ Dynamic timing: stray pulses in a copy gap (a run of lone pulses whose removal l
 message-gap band) are dropped before the decode (``transmissions.gap_pulses``, counted in
 ``gap_pulses_dropped``), and while the last pulses held may still turn out to be such a run
 (``transmissions.gap_pulse_pending``) the decode waits, at most until the message-gap band's upper
-edge after the pulse before them.
+edge after the pulse before them. A copy holding a dark no copy holds inside is also read from after
+it (``transmissions.lead_pieces``: clutter pulses glued in front of copy 1), and the vote reads that piece
+where it has an ok copy's length (``with_pieces``).
 """
 
 from __future__ import annotations
