@@ -22,7 +22,9 @@ Dynamic timing: stray pulses in a copy gap (a run of lone pulses whose removal l
 message-gap band) are dropped before the decode (``transmissions.gap_pulses``, counted in
 ``gap_pulses_dropped``), and while the last pulses held may still turn out to be such a run
 (``transmissions.gap_pulse_pending``) the decode waits, at most until the message-gap band's upper
-edge after the pulse before them.
+edge after the pulse before them. A copy holding a dark no copy holds inside is also read from after
+it (``transmissions.lead_pieces``: clutter pulses glued in front of copy 1), and the vote reads that piece
+where it has an ok copy's length (``with_pieces``).
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
-from .transmissions import drop_gap_pulses, gap_pulse_pending, pieces, vote_within_transmissions
+from .transmissions import (drop_gap_pulses, gap_pulse_pending, lead_pieces, pieces, vote_within_transmissions,
+                            with_pieces, within_transmissions)
 
 
 class StreamDecoder:
@@ -124,10 +127,14 @@ class StreamDecoder:
         self.prev_edge = int(edges[-1])
         self.gap_pulses_dropped += dropped
         messages = result.messages
+        copies_read = result.copies
         if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
-            messages = vote_within_transmissions(self.cb, result.copies, min_agree=1)
+            alt = lead_pieces(self.cb, edges, result.copies)  # stray pulses glued in front of a copy
+            messages = vote_within_transmissions(self.cb, result.copies, min_agree=1, alternatives=alt)
+            if alt:
+                copies_read = with_pieces(within_transmissions(self.cb, result.copies), alt)
         out = []
         for m in messages:
-            copies = [c for c in result.copies if m.start_us <= c.start_us <= m.end_us]
+            copies = [c for c in copies_read if m.start_us <= c.start_us <= m.end_us]
             out.append((m, copies))
         return out
