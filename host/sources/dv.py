@@ -235,22 +235,9 @@ class DvServer:
         import socket
 
         port = parse_dv_url(self.url)[1]
-        end = time.monotonic() + timeout_s
-        quiet_since = None
-        while True:  # the writer's queue empty and nothing unacknowledged, for `settle_s` on end
-            conns = _tcp_conns(port)
-            if conns is None:
-                return False
-            now = time.monotonic()
-            if self.writer.getQueuedPacketCount() == 0 and all(tx == 0 for tx in conns.values()):
-                quiet_since = now if quiet_since is None else quiet_since
-                if now - quiet_since >= settle_s:
-                    break
-            else:
-                quiet_since = None
-            if now > end:
-                return False
-            time.sleep(0.002)
+        conns = wait_acknowledged(port, timeout_s, settle_s, idle=lambda: self.writer.getQueuedPacketCount() == 0)
+        if conns is None:
+            return False
         inodes = set(conns)
         for fd in os.listdir("/proc/self/fd"):
             try:
@@ -268,6 +255,28 @@ class DvServer:
 
     def close(self) -> None:
         self.writer = None
+
+
+def wait_acknowledged(port: int, timeout_s: float, settle_s: float, idle=lambda: True) -> dict[int, int] | None:
+    """Wait until ``idle()`` holds and every byte on the established TCP connections of local
+    ``port`` was acknowledged (``_tcp_conns``: tx_queue 0), both for ``settle_s`` on end; returns
+    those connections ({socket inode: 0}), or None where /proc cannot be read or ``timeout_s`` passed."""
+    end = time.monotonic() + timeout_s
+    quiet_since = None
+    while True:
+        conns = _tcp_conns(port)
+        if conns is None:
+            return None
+        now = time.monotonic()
+        if idle() and all(tx == 0 for tx in conns.values()):
+            quiet_since = now if quiet_since is None else quiet_since
+            if now - quiet_since >= settle_s:
+                return conns
+        else:
+            quiet_since = None
+        if now > end:
+            return None
+        time.sleep(0.002)
 
 
 def _tcp_conns(port: int) -> dict[int, int] | None:

@@ -309,26 +309,9 @@ class NetServer:
         """Wait until every byte was acknowledged by the receivers (Linux ``/proc/net/tcp`` tx_queue
         0, for ``settle_s`` on end: dv-processing's reader drops packets that arrive together with
         the end of the stream), then shut the connections down for writing (FIN after the data)."""
-        from .dv import _tcp_conns
+        from .dv import wait_acknowledged
 
-        end = time.monotonic() + timeout_s
-        quiet_since, ok = None, True
-        while True:
-            conns = _tcp_conns(self.port)
-            if conns is None:
-                ok = False
-                break
-            now = time.monotonic()
-            if all(tx == 0 for tx in conns.values()):
-                quiet_since = now if quiet_since is None else quiet_since
-                if now - quiet_since >= settle_s:
-                    break
-            else:
-                quiet_since = None
-            if now > end:
-                ok = False
-                break
-            time.sleep(0.002)
+        ok = wait_acknowledged(self.port, timeout_s, settle_s) is not None
         with self.lock:
             for c in self.conns:
                 try:
