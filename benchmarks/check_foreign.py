@@ -1,0 +1,77 @@
+"""Which undetected timed copies of a ``check_runs.py`` file are another LED's correct copy (issue 13).
+
+Usage: python benchmarks/check_foreign.py docs/check/runs-1515000.jsonl.gz [--configs uav-60m-mode2,...] [--json]
+
+``check_runs.py`` matches a decoded group to the LED nearest to its track at the group's first copy;
+a track that moved to a neighbouring LED (LEDs 7-15 px apart at 60 m) then shows that LED's correct
+copies as count errors of the first one. For every timed undetected copy recorded with detail
+(``timed_undetected_detail``: its counts, the matched LED's sent counts), the run's schedule is
+rebuilt (the simulator's ``World`` with the run's configuration, seed and duration; no events are
+simulated) and the copy's data counts are looked for among every LED's transmitted copies: *foreign*
+when another LED sent exactly those counts within ``--window-us`` of the copy's start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _lines(path: str):
+    opener = gzip.open if path.endswith(".gz") else open
+    with opener(path, "rt") as f:
+        for n, line in enumerate(f, 1):
+            try:
+                yield json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise SystemExit(f"check_foreign: error: {path}:{n}: not a JSON line ({exc.msg})")
+
+
+def main() -> None:
+    import check_runs
+    from npulse.host.sim.engine import World
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("file")
+    ap.add_argument("--configs", default="", help="comma-separated (default: every configuration)")
+    ap.add_argument("--window-us", type=int, default=300_000)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    want = set(filter(None, a.configs.split(",")))
+    known = check_runs.configs()
+    rows, total, foreign = [], {}, {}
+    for r in _lines(a.file):
+        det = r.get("timed_undetected_detail") or []
+        if not det or (want and r["config"] not in want):
+            continue
+        scn, cb, preset, _ = known[r["config"]]
+        if r.get("dense"):
+            scn = check_runs.densify(scn, cb, r["config"], r["seed"])
+        w = World(scn, r["seed"], r["duration_s"], codebook=cb, sensor_preset=preset)
+        copies = w.timeline.copies if w.timeline is not None else [c for tl in w.timelines for c in tl.copies]
+        for d in det:
+            data = d["counts"][:-1]  # without the check symbol
+            same = [(c.led, c.start_us - d["start_us"]) for c in copies
+                    if c.led != d["led"] and [cb.by_name[s].pulses for s in c.symbols] == data
+                    and abs(c.start_us - d["start_us"]) <= a.window_us]
+            total[r["config"]] = total.get(r["config"], 0) + 1
+            foreign[r["config"]] = foreign.get(r["config"], 0) + bool(same)
+            rows.append({"config": r["config"], "seed": r["seed"], "led": d["led"], "start_us": d["start_us"],
+                         "counts": d["counts"], "sent": d["sent"], "foreign": bool(same),
+                         "sent_by": [{"led": l, "dt_us": int(dt)} for l, dt in same[:3]]})
+    summary = {k: {"undetected": total[k], "foreign": foreign[k]} for k in total}
+    if a.json:
+        print(json.dumps({"file": a.file, "window_us": a.window_us, "per_config": summary, "copies": rows}))
+    else:
+        for k, v in summary.items():
+            print(f"{k}: {v['foreign']} of {v['undetected']} undetected timed copies are another LED's copy "
+                  f"sent within {a.window_us} us")
+
+
+if __name__ == "__main__":
+    main()
