@@ -32,10 +32,33 @@ def _lines(path: str):
                 raise SystemExit(f"check_foreign: error: {path}:{n}: not a JSON line ({exc.msg})")
 
 
-def main() -> None:
+def foreign_copies(r: dict, window_us: int = 300_000) -> list[dict]:
+    """The run's timed undetected copies, each with ``foreign``: another LED sent its data counts
+    within ``window_us`` of its start (``sent_by``: up to three such copies, LED and start offset)."""
     import check_runs
     from npulse.host.sim.engine import World
 
+    det = r.get("timed_undetected_detail") or []
+    if not det:
+        return []
+    scn, cb, preset, _ = check_runs.configs()[r["config"]]
+    if r.get("dense"):
+        scn = check_runs.densify(scn, cb, r["config"], r["seed"])
+    w = World(scn, r["seed"], r["duration_s"], codebook=cb, sensor_preset=preset)
+    copies = w.timeline.copies if w.timeline is not None else [c for tl in w.timelines for c in tl.copies]
+    out = []
+    for d in det:
+        data = list(d["counts"][:-1])  # without the check symbol
+        same = [(c.led, c.start_us - d["start_us"]) for c in copies
+                if c.led != d["led"] and [cb.by_name[s].pulses for s in c.symbols] == data
+                and abs(c.start_us - d["start_us"]) <= window_us]
+        out.append({"config": r["config"], "seed": r["seed"], "led": d["led"], "start_us": d["start_us"],
+                    "counts": d["counts"], "sent": d["sent"], "foreign": bool(same),
+                    "sent_by": [{"led": l, "dt_us": int(dt)} for l, dt in same[:3]]})
+    return out
+
+
+def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("file")
     ap.add_argument("--configs", default="", help="comma-separated (default: every configuration)")
@@ -43,27 +66,14 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     want = set(filter(None, a.configs.split(",")))
-    known = check_runs.configs()
     rows, total, foreign = [], {}, {}
     for r in _lines(a.file):
-        det = r.get("timed_undetected_detail") or []
-        if not det or (want and r["config"] not in want):
+        if want and r["config"] not in want:
             continue
-        scn, cb, preset, _ = known[r["config"]]
-        if r.get("dense"):
-            scn = check_runs.densify(scn, cb, r["config"], r["seed"])
-        w = World(scn, r["seed"], r["duration_s"], codebook=cb, sensor_preset=preset)
-        copies = w.timeline.copies if w.timeline is not None else [c for tl in w.timelines for c in tl.copies]
-        for d in det:
-            data = d["counts"][:-1]  # without the check symbol
-            same = [(c.led, c.start_us - d["start_us"]) for c in copies
-                    if c.led != d["led"] and [cb.by_name[s].pulses for s in c.symbols] == data
-                    and abs(c.start_us - d["start_us"]) <= a.window_us]
-            total[r["config"]] = total.get(r["config"], 0) + 1
-            foreign[r["config"]] = foreign.get(r["config"], 0) + bool(same)
-            rows.append({"config": r["config"], "seed": r["seed"], "led": d["led"], "start_us": d["start_us"],
-                         "counts": d["counts"], "sent": d["sent"], "foreign": bool(same),
-                         "sent_by": [{"led": l, "dt_us": int(dt)} for l, dt in same[:3]]})
+        for row in foreign_copies(r, a.window_us):
+            rows.append(row)
+            total[row["config"]] = total.get(row["config"], 0) + 1
+            foreign[row["config"]] = foreign.get(row["config"], 0) + row["foreign"]
     summary = {k: {"undetected": total[k], "foreign": foreign[k]} for k in total}
     if a.json:
         print(json.dumps({"file": a.file, "window_us": a.window_us, "per_config": summary, "copies": rows}))
