@@ -14,22 +14,11 @@ when another LED sent exactly those counts within ``--window-us`` of the copy's 
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-
-def _lines(path: str):
-    opener = gzip.open if path.endswith(".gz") else open
-    with opener(path, "rt") as f:
-        for n, line in enumerate(f, 1):
-            try:
-                yield json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise SystemExit(f"check_foreign: error: {path}:{n}: not a JSON line ({exc.msg})")
 
 
 def foreign_copies(r: dict, window_us: int = 300_000) -> list[dict]:
@@ -67,7 +56,13 @@ def main() -> None:
     a = ap.parse_args()
     want = set(filter(None, a.configs.split(",")))
     rows, total, foreign = [], {}, {}
-    for r in _lines(a.file):
+    from check_summary import read
+
+    try:
+        runs = list(read([a.file]))
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"check_foreign: error: {exc}")
+    for r in runs:
         if want and r["config"] not in want:
             continue
         for row in foreign_copies(r, a.window_us):
