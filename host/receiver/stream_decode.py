@@ -34,8 +34,8 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
-from .transmissions import (drop_gap_pulses, gap_pulse_pending, lead_pieces, pieces, vote_within_transmissions,
-                            with_pieces, within_transmissions)
+from .transmissions import (drop_gap_pulses, gap_pulse_pending, lead_pieces, pieces, vote_grouped, with_pieces,
+                            within_transmissions)
 
 
 class StreamDecoder:
@@ -130,9 +130,10 @@ class StreamDecoder:
         copies_read = result.copies
         if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
             alt = lead_pieces(self.cb, edges, result.copies)  # stray pulses glued in front of a copy
-            messages = vote_within_transmissions(self.cb, result.copies, min_agree=1, alternatives=alt)
+            grouped = with_pieces(within_transmissions(self.cb, result.copies), alt)
+            messages = vote_grouped(self.cb, grouped, min_agree=1)
             if alt:
-                copies_read = with_pieces(within_transmissions(self.cb, result.copies), alt)
+                copies_read = grouped
         out = []
         for m in messages:
             copies = [c for c in copies_read if m.start_us <= c.start_us <= m.end_us]

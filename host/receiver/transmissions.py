@@ -215,8 +215,12 @@ def vote_within_transmissions(cb: Codebook, copies: list[DecodedCopy], min_agree
                               alternatives: dict[int, DecodedCopy] | None = None) -> list[DecodedMessage]:
     """The decoder's vote (``vote_copies``, with its ``min_agree``) over the groups of ``within_transmissions``;
     ``alternatives``: ``lead_pieces`` of the copies (``with_pieces`` picks where they are read)."""
-    msgs = vote_copies(cb, with_pieces(within_transmissions(cb, copies), alternatives or {}), min_agree)
-    return sorted(msgs, key=lambda m: (m.start_us, m.leds))
+    return vote_grouped(cb, with_pieces(within_transmissions(cb, copies), alternatives or {}), min_agree)
+
+
+def vote_grouped(cb: Codebook, grouped: list[DecodedCopy], min_agree: int = 2) -> list[DecodedMessage]:
+    """``vote_copies`` over copies already grouped (``within_transmissions``, ``with_pieces``), in time order."""
+    return sorted(vote_copies(cb, grouped, min_agree), key=lambda m: (m.start_us, m.leds))
 
 
 def lead_pieces(cb: Codebook, edges: np.ndarray, copies: list[DecodedCopy]) -> dict[int, DecodedCopy]:
