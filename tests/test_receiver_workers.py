@@ -108,8 +108,8 @@ def test_two_and_three_workers_give_the_messages_of_one(monkeypatch):
 
     def counted_ahead(self):
         real_ahead(self)
-        if self._ahead is not None:
-            ahead.append(self._ahead[0])
+        if self._ahead:
+            ahead.append(self._ahead[-1][0])
 
     monkeypatch.setattr(Receiver, "_filter_ahead", counted_ahead)
     msgs2, stats2 = _decode(2)

@@ -65,13 +65,17 @@ class Receiver:
     decoded copy is reported; a message that is not certain has ``status`` other than ``"ok"``.
 
     ``workers``: threads that share the work; the messages do not depend on it. With 2 or more, the
-    filter of the next step with events runs on a thread of its own while this step goes through
-    detect ... vote (``_filter_ahead``: the filter needs only the pixel state its previous step
-    left); with 3 or more, that filter also cuts the sensor into ``workers - 1`` bands of pixel rows
-    filtered at once (``filters.filter_events``). ``close()`` (or dropping the receiver) ends the threads.
+    filter runs on a thread of its own, up to ``AHEAD_STEPS`` steps with events ahead of the step
+    going through detect ... vote (``_filter_ahead``: the filter needs only its events and the pixel
+    state its previous step left; it runs the steps in stream order); with 3 or more, that filter
+    also cuts the sensor into ``workers - 1`` bands of pixel rows filtered at once
+    (``filters.filter_events``). ``close()`` (or dropping the receiver) ends the threads.
     """
 
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
+    # workers > 1: steps with events the filter thread may be ahead of the step being run (a queue: the
+    # filter and detect ... vote each run at their own pace, a step's slow stage evens out over several)
+    AHEAD_STEPS = 8
 
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, key: bytes | None = None,
                  workers: int = 1):
@@ -85,7 +89,7 @@ class Receiver:
             raise ReceiverError(f"workers must be an integer >= 1, not {workers!r}")
         self.workers = workers
         self._pool = self._band_pool = None  # the filter-ahead thread; the other bands' threads
-        self._ahead = None  # (step, future of the filter's result) of the step filtered ahead
+        self._ahead: deque = deque()  # (step, future of the filter's result) of the steps filtered ahead, in order
         self._complete_until = -math.inf  # stream time up to which buffered steps run in this call
         if workers > 1:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="npulse-receiver-filter")
@@ -154,9 +158,8 @@ class Receiver:
 
     def close(self) -> None:
         """End the worker threads (``workers`` > 1); the receiver then runs on one thread."""
-        if self._ahead is not None:
-            self._ahead[1].result()  # (none is pending between feed calls)
-            self._ahead = None
+        while self._ahead:
+            self._ahead.popleft()[1].result()  # (none is pending between feed calls)
         if self._pool is not None:
             self._close()
             self._pool = None
@@ -306,16 +309,31 @@ class Receiver:
         return parts[0] if len(parts) == 1 else concat_events(parts)
 
     def _peek_step_events(self, k: int) -> np.ndarray:
-        """The buffered events of step ``k`` when they lead the buffer, left there (what
-        ``_take_step_events`` gives when step ``k`` runs)."""
-        end = (k + 1) * self.cfg.step_us
+        """The buffered events of step ``k`` (``k`` not before the step to run), left there: what
+        ``_take_step_events`` gives when step ``k`` runs (the buffer holds no event before the step
+        to run)."""
+        lo, hi = k * self.cfg.step_us, (k + 1) * self.cfg.step_us
         parts = []
         for ev, t in self.chunks:
-            i = first_at(t, end)
-            parts.append(ev[:i])
-            if i < t.size:
+            if t[-1] < lo:
+                continue
+            a = first_at(t, lo) if t[0] < lo else 0
+            b = first_at(t, hi)
+            if b > a:
+                parts.append(ev[a:b])
+            if b < t.size:
                 break
+        if not parts:
+            return np.zeros(0, dtype=EVENT_DTYPE)
         return parts[0] if len(parts) == 1 else concat_events(parts)
+
+    def _next_event_step(self, after: int) -> int | None:
+        """The step of the first buffered event at or after ``after`` (µs); None: there is none."""
+        for _, t in self.chunks:
+            if t[-1] < after:
+                continue
+            return int(t[first_at(t, after) if t[0] < after else 0]) // self.cfg.step_us
+        return None
 
     def _filter(self, ev: np.ndarray, k: int):
         """The filter stage of step ``k`` (and the sweep rule): (keep_raw, det, outside, hot pixels
@@ -324,19 +342,25 @@ class Receiver:
         return keep_raw, det, outside, self.filter.hot.masked_total, keep_edges
 
     def _filter_ahead(self) -> None:
-        """Start the filter of the next step with events on the filter thread (``workers`` > 1),
-        when all its events are buffered and it runs in this call. The filter's result depends on
-        its events and the pixel state only; the empty steps before it are not filtered (their
-        hot-pixel census has no new counts: the one at the step filtered ahead gives the same mask)."""
-        if self._pool is None or self._ahead is not None or not self.chunks:
+        """Queue the filter of the next steps with events on the filter thread (``workers`` > 1), up
+        to ``AHEAD_STEPS`` queued, each when all its events are buffered and it runs in this call
+        (so none is pending between calls, and no later chunk can change a queued step's events).
+        The filter thread runs them in stream order. The filter's result depends on its events and
+        the pixel state only; the empty steps between them are not filtered (their hot-pixel census
+        has no new counts: the one at the next step filtered gives the same mask)."""
+        if self._pool is None or not self.chunks:
             return
-        k = int(self.chunks[0][1][0]) // self.cfg.step_us
-        if (k + 1) * self.cfg.step_us > self._complete_until:
-            return
-        self._ahead = (k, self._pool.submit(self._filter, self._peek_step_events(k), k))
+        S = self.cfg.step_us
+        while len(self._ahead) < self.AHEAD_STEPS:
+            after = (self._ahead[-1][0] + 1) * S if self._ahead else self.step * S
+            k = self._next_event_step(after)
+            if k is None or (k + 1) * S > self._complete_until:
+                return
+            self._ahead.append((k, self._pool.submit(self._filter, self._peek_step_events(k), k)))
 
     def _run_step(self, final: bool = False) -> list[Message]:
         cfg, prof = self.cfg, self.stage_s
+        self._filter_ahead()  # this step's filter too, when the queue is empty (the filter thread runs on)
         ev = self._take_step_events()
         end = (self.step + 1) * cfg.step_us
         mid = end - cfg.step_us // 2
@@ -348,14 +372,13 @@ class Receiver:
         if prof is not None:
             t0 = time.perf_counter()
         # filter (gone ahead on the filter thread when workers > 1)
-        if self._ahead is None:
+        if not self._ahead:
             keep_raw, det, outside, hot, keep_edges = self._filter(ev, k)
-        elif self._ahead[0] == k:
-            keep_raw, det, outside, hot, keep_edges = self._ahead[1].result()
-            self._ahead = None
-        else:  # an empty step before the one filtered ahead
+        elif self._ahead[0][0] == k:
+            keep_raw, det, outside, hot, keep_edges = self._ahead.popleft()[1].result()
+        else:  # an empty step before the ones filtered ahead
             if ev.size:
-                raise ReceiverError(f"step {k} has events but the filter went ahead to step {self._ahead[0]}")
+                raise ReceiverError(f"step {k} has events but the filter went ahead to step {self._ahead[0][0]}")
             keep_raw, det, outside, hot = np.zeros(0, dtype=bool), ev, 0, self.stats["hot_pixels"]
             keep_edges = keep_raw
         self._filter_ahead()
