@@ -98,6 +98,7 @@ def _decode(path, cb, cfg, workers: int, stages: bool):
                 break
             n += chunk.size
             msgs += rx.feed(chunk)
+            chunk = None  # not held while the next is read: the reader can reuse its buffer
     msgs += rx.flush()
     wall = time.perf_counter() - t0
     rx.close()
@@ -195,6 +196,7 @@ def run(args) -> int:
     if args.workers > 1:  # the one-worker reference, same file, same process
         msgs1, wall1, _, _, _ = _decode(path, cb, cfg, 1, False)
         one = {"end_to_end_mev_s": n_file / wall1 / 1e6, "wall_s": wall1}
+        _give_back_freed_memory()  # as after the warm-up: the peak RSS is the larger run's, not the two's heaps added
     msgs, wall, n, read_s, rx = _decode(path, cb, cfg, args.workers, args.stages)
     ok = [m for m in msgs if m.status == "ok" and m.kind == "led"]
     lat = np.array([m.t_us - m.end_us for m in ok], dtype=float)

@@ -88,6 +88,7 @@ def decode_file(args, on_message, path=None) -> Receiver:
             for chunk in chunks:
                 for m in rx.feed(chunk):
                     on_message(m)
+                del chunk  # not held while the next is read: the reader can reuse its buffer
         finally:
             if chunks is not stream:
                 chunks.close()  # the reading thread stops before the source closes

@@ -45,6 +45,7 @@ def read_ahead(chunks, depth: int = 2):
                     raise exc
                 return
             yield item
+            item = None  # not kept while waiting for the next one (a chunk's buffer can be reused by then)
     finally:
         stop.set()
         th.join()

@@ -219,7 +219,26 @@ class Receiver:
             if self._skip_idle() and (self.step + 1) * self.cfg.step_us > last:
                 break
             out += self._run_step()
+        self._own_tail()
         return out
+
+    TAIL_COPY_FRACTION = 4  # a buffered tail this many times smaller than the array it is a view of is copied
+
+    def _own_tail(self) -> None:
+        """The events left buffered after a feed call (the step not yet complete) as an array of
+        their own when they are a small view of a larger array (a reader's chunk buffer): the view
+        would keep that whole buffer alive until the next call's steps run, so the reader could not
+        reuse it (one more ~13 MB chunk buffer per stream, two with ``workers`` > 1's read-ahead).
+        Changes no event: the same records, copied."""
+        if len(self.chunks) != 1:
+            return
+        ev, _ = self.chunks[0]
+        base = ev.base
+        if base is None or not isinstance(base, np.ndarray) or ev.nbytes * self.TAIL_COPY_FRACTION > base.nbytes:
+            return
+        own = ev.copy()
+        t, _ = chunk_view(own)
+        self.chunks[0] = (own, t)
 
     def flush(self) -> list[Message]:
         """Process what is buffered and decode everything still open."""
