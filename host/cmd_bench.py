@@ -13,7 +13,7 @@
 4. ``--stages``: each stage's share of the end-to-end wall time (filter, detect, track, pulses,
    decode, vote, reading the file, the rest).
 5. ``--workers N`` (N > 1): the receiver on N threads (``Receiver(workers=N)``, the file read ahead
-   on a thread), after a one-worker run on the same file in the same process: the speed-up over one
+   on a thread: ``Receiver.decode_chunks``), after a one-worker run on the same file in the same process: the speed-up over one
    worker, and whether the messages are identical.
 6. ``--codebook FILE|NAME`` (and ``--sensor-preset NAME``): the simulated LEDs send that codebook's
    link and the receiver decodes it (its times follow the link), e.g. the fast codebooks'
@@ -39,7 +39,6 @@ from npulse.protocol.generated import Paper90Codec
 
 from .output import emit_json
 from .receiver import Receiver, ReceiverConfig
-from .events.readahead import read_ahead
 
 
 def register(sub) -> None:
@@ -89,17 +88,21 @@ def _decode(path, cb, cfg, workers: int, stages: bool):
     n = 0
     read_s = 0.0
     with iter_events(path) as st:
-        it = iter(read_ahead(st) if workers > 1 else st)
-        while True:
-            a = time.perf_counter()
-            chunk = next(it, None)
-            read_s += time.perf_counter() - a
-            if chunk is None:
-                break
-            n += chunk.size
-            msgs += rx.feed(chunk)
-            chunk = None  # not held while the next is read: the reader can reuse its buffer
-    msgs += rx.flush()
+        if workers > 1:  # the chunks read on a thread, taken in while the steps before them run
+            msgs = list(rx.decode_chunks(st))
+            n, read_s = rx.stats["events"], rx.read_wait_s
+        else:
+            it = iter(st)
+            while True:
+                a = time.perf_counter()
+                chunk = next(it, None)
+                read_s += time.perf_counter() - a
+                if chunk is None:
+                    break
+                n += chunk.size
+                msgs += rx.feed(chunk)
+                chunk = None  # not held while the next is read: the reader can reuse its buffer
+            msgs += rx.flush()
     wall = time.perf_counter() - t0
     rx.close()
     return msgs, wall, n, read_s, rx

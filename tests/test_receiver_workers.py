@@ -303,3 +303,143 @@ def test_detection_events_as_indices_are_the_mask_in_stream_order(seed, bands):
         stage.BAND_MIN_EVENTS = 1
         _, det, _, _ = stage.run(ev, c, c * 20_000)
         assert det.tobytes() == ev[keep_det].tobytes()
+
+
+def _odd_chunks(parts: list[np.ndarray], odd: list[tuple[str, int]]) -> list[np.ndarray]:
+    """The chunks with some made odd, each at chunk index ``i`` (mod the count): ``unsorted`` (two
+    events swapped), ``overlap`` (ten events of the chunk before moved into it: it starts before the
+    last buffered event), ``late`` (an event long before it), ``metavision`` (another field order:
+    converted), ``empty`` (an empty chunk put before it)."""
+    parts = [p.copy() for p in parts]
+    for kind, i in odd:
+        i %= len(parts)
+        p = parts[i]
+        if kind == "unsorted" and p.size > 3:
+            p[[1, p.size - 2]] = p[[p.size - 2, 1]]
+        elif kind == "overlap" and i > 0 and parts[i - 1].size > 20:
+            moved = parts[i - 1][-11:-1]
+            parts[i - 1] = np.concatenate([parts[i - 1][:-11], parts[i - 1][-1:]])
+            parts[i] = np.concatenate([moved, p])
+        elif kind == "late" and i > 0:
+            early = p[:1].copy()
+            early["t"] -= 60_000
+            parts[i] = np.concatenate([early, p])
+        elif kind == "metavision":
+            mv = np.empty(p.size, dtype=[("x", "<u2"), ("y", "<u2"), ("p", "<i2"), ("t", "<i8")])
+            for f in ("x", "y", "p", "t"):
+                mv[f] = p[f]
+            parts[i] = mv
+        elif kind == "empty":
+            parts.insert(i, SCENE[:0])
+    return parts
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.lists(st.integers(1, SCENE.size - 1), min_size=1, max_size=8, unique=True),
+       st.lists(st.tuples(st.sampled_from(["unsorted", "overlap", "late", "metavision", "empty"]),
+                          st.integers(0, 8)), max_size=3))
+def test_decode_chunks_on_two_workers_gives_what_feed_gives_on_one(cuts, odd):
+    """``decode_chunks`` with 2 workers (the chunks read on a thread, taken in while the steps
+    before them run, the filter going on into their steps) gives the messages, stats and warnings
+    (in order) of ``feed`` of each chunk and ``flush`` on one worker, also with chunks out of order,
+    overlapping, with late events, in another dtype, empty."""
+    parts = _odd_chunks(np.split(SCENE, sorted(cuts)), odd)
+    rx1 = Receiver(CB, ReceiverConfig(), workers=1)
+    out1 = [m for p in parts for m in rx1.feed(p)] + rx1.flush()
+    rx2 = Receiver(CB, ReceiverConfig(), workers=2)
+    out2 = list(rx2.decode_chunks(iter(parts)))
+    rx2.close()
+    assert [m.to_dict() for m in out2] == [m.to_dict() for m in out1]
+    assert rx2.stats == rx1.stats and rx2.warnings == rx1.warnings
+    assert sum(m.status == "ok" for m in out1) >= 3
+
+
+def test_decode_chunks_filters_ahead_across_chunks(monkeypatch):
+    """With 2 workers, ``decode_chunks`` takes a chunk in while the steps of the one before still
+    run, and the filter thread is then ahead by several steps, into the later chunk (with ``feed``
+    alone it stops at the end of each call's chunk); one worker's messages."""
+    seen = {"early": 0, "depth": 0, "crossed": 0}
+    real_early, real_ahead = Receiver._append_early, Receiver._filter_ahead
+
+    def early(self, events):
+        ok = real_early(self, events)
+        seen["early"] += ok
+        return ok
+
+    def ahead(self):
+        real_ahead(self)
+        seen["depth"] = max(seen["depth"], len(self._ahead))
+        if self._ahead and len(self.chunks) > 1:
+            seen["crossed"] += self._ahead[-1][0] > int(self.chunks[0][1][-1]) // self.cfg.step_us
+
+    monkeypatch.setattr(Receiver, "_append_early", early)
+    monkeypatch.setattr(Receiver, "_filter_ahead", ahead)
+    parts = np.array_split(SCENE, 12)
+    rx = Receiver(CB, ReceiverConfig(), workers=2)
+    out = list(rx.decode_chunks(parts))
+    rx.close()
+    msgs1, stats1 = _decode(1, [p.size for p in parts[:1]])
+    assert [m.to_dict() for m in out] == msgs1 and rx.stats == stats1
+    assert seen["early"] >= 1 and seen["depth"] > 1 and seen["crossed"] >= 1, seen
+
+
+def test_decode_chunks_on_one_worker_is_feed_and_flush():
+    parts = np.array_split(SCENE, 5)
+    rx = Receiver(CB, ReceiverConfig(), workers=1)
+    out = [m.to_dict() for m in rx.decode_chunks(parts)]
+    ref = Receiver(CB, ReceiverConfig(), workers=1)
+    assert out == [m.to_dict() for m in [m for p in parts for m in ref.feed(p)] + ref.flush()]
+
+
+def test_read_ahead_reads_at_most_ahead_items_not_yet_taken():
+    """``ReadAhead(chunks, ahead)``: when the thread starts reading item i, at least i - ahead + 1
+    items were asked for (so with ahead=1 a chunk is read only once the one before was taken);
+    ``get(block=False)`` says EMPTY rather than waiting; an error is raised at its place."""
+    from npulse.host.events.readahead import EMPTY, ReadAhead
+
+    for ahead in (1, 3):
+        asked = [0]
+        late = []
+
+        def source():
+            for i in range(40):
+                if i > asked[0] + ahead - 1:
+                    late.append(i)
+                yield i
+
+        ra = ReadAhead(source(), ahead)
+        got = []
+        while True:
+            asked[0] += 1
+            x = ra.get()
+            if x is ReadAhead.END:
+                break
+            got.append(x)
+        ra.close()
+        assert got == list(range(40)) and not late
+
+    gate = __import__("threading").Event()
+
+    def slow():
+        gate.wait()
+        yield 1
+        raise ValueError("bad word at byte 7")
+
+    ra = ReadAhead(slow(), 1)
+    assert ra.get(block=False) is EMPTY  # the thread waits at the gate: nothing read yet
+    gate.set()
+    assert ra.get() == 1
+    with pytest.raises(ValueError, match="byte 7"):
+        ra.get()
+    ra.close()
+
+
+def test_feed_leaves_no_view_of_the_chunk_buffered():
+    """After a feed call the events of the step not yet complete are an array of their own when
+    they are a small part of the chunk (a reader's chunk buffer can be reused), same events."""
+    part = SCENE[:200_000]
+    rx = Receiver(CB, ReceiverConfig())
+    rx.feed(part)
+    tail = rx.chunks[0][0]
+    assert not np.shares_memory(tail, part)
+    assert tail.tobytes() == part[part.size - tail.size:].tobytes()

@@ -76,6 +76,9 @@ class Receiver:
     # workers > 1: steps with events the filter thread may be ahead of the step being run (a queue: the
     # filter and detect ... vote each run at their own pace, a step's slow stage evens out over several)
     AHEAD_STEPS = 8
+    # ``decode_chunks``: a chunk read is taken in early only while less than this many steps of stream
+    # are buffered from the step being run (more than the filter's lead, so it never runs dry)
+    TAKE_AHEAD_STEPS = 2 * AHEAD_STEPS
 
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, key: bytes | None = None,
                  workers: int = 1):
@@ -239,6 +242,80 @@ class Receiver:
         own = ev.copy()
         t, _ = chunk_view(own)
         self.chunks[0] = (own, t)
+
+    def decode_chunks(self, chunks, ahead: int = 1):
+        """The messages of ``chunks`` (an iterable of event arrays, e.g. an event stream) fed in order,
+        then of ``flush()``: what ``feed`` of each chunk and ``flush`` give, in the same order (so the
+        same messages, stats and warnings). With ``workers`` > 1 the chunks are read on a thread
+        (``events.readahead.ReadAhead``, at most ``ahead`` chunks read or being read ahead), and a
+        chunk read while the steps of the ones before still run is taken in at once when it simply
+        goes on from them (npulse's dtype, in time order, none before the last buffered event: what
+        ``feed`` would do then is append it), so the filter thread goes on into its steps while
+        detect ... vote finish the steps before it; any other chunk is fed (``feed``) once the steps
+        before it have run, as one call would. ``read_wait_s``: wall time spent waiting for a chunk."""
+        self.read_wait_s = 0.0
+        if self._pool is None:
+            for c in chunks:
+                yield from self.feed(c)
+                c = None
+            yield from self.flush()
+            return
+        from npulse.host.events.readahead import EMPTY, ReadAhead
+
+        ra = ReadAhead(chunks, ahead)
+        S = self.cfg.step_us
+        try:
+            while True:
+                complete = (self.step is not None and bool(self.chunks)
+                            and (self.step + 1) * S <= self._complete_until)
+                if complete and self._complete_until - self.step * S >= self.TAKE_AHEAD_STEPS * S:
+                    c = EMPTY  # enough buffered beyond the step: memory stays bounded, the reader waits
+                elif complete:
+                    c = ra.get(block=False)
+                else:
+                    a = time.perf_counter()
+                    c = ra.get()
+                    self.read_wait_s += time.perf_counter() - a
+                if c is ra.END:
+                    break
+                if c is not EMPTY:
+                    if not self._append_early(c):
+                        while self._step_ready():  # the steps a feed call of the chunks so far runs
+                            yield from self._run_step()
+                        yield from self.feed(c)
+                    c = None
+                    continue
+                if not (self._skip_idle() and (self.step + 1) * S > self._complete_until):
+                    yield from self._run_step()
+            while self._step_ready():
+                yield from self._run_step()
+            self._own_tail()
+        finally:
+            ra.close()
+        yield from self.flush()
+
+    def _step_ready(self) -> bool:
+        """Whether a feed call's loop would run a step now (``feed``; after an idle jump, False when
+        the step jumped to is not complete)."""
+        S = self.cfg.step_us
+        if self.step is None or (self.step + 1) * S > self._complete_until:
+            return False
+        return not (self._skip_idle() and (self.step + 1) * S > self._complete_until)
+
+    def _append_early(self, events) -> bool:
+        """Append a chunk that simply goes on from what is buffered (npulse's dtype, at least one
+        event, in time order, none before the last buffered event, after the first step): ``feed``
+        would only append it and count its events. False: nothing done (``feed`` it)."""
+        if (self.step is None or not self.chunks or not isinstance(events, np.ndarray) or events.dtype != EVENT_DTYPE
+                or events.size == 0):
+            return False
+        t, in_order = chunk_view(events)
+        if not in_order or t[0] < self.chunks[-1][1][-1]:
+            return False
+        self.stats["events"] += int(events.size)
+        self.chunks.append((events, t))
+        self._complete_until = int(t[-1])
+        return True
 
     def flush(self) -> list[Message]:
         """Process what is buffered and decode everything still open."""
