@@ -18,7 +18,6 @@ from npulse.protocol.codebook import load_codebook
 from .ghosts import GhostFilter
 from .output import emit_json, ms, warn
 from .receiver import Receiver, ReceiverConfig
-from .events.readahead import read_ahead
 
 DETECTORS = ("grid", "dbscan", "pointnet")
 
@@ -83,17 +82,20 @@ def register(sub) -> None:
 def decode_file(args, on_message, path=None) -> Receiver:
     with open_source(path or args.file, topic=getattr(args, "topic", None), fmt=args.fmt) as stream:
         rx = receiver_for(args, stream.meta)
-        chunks = read_ahead(stream) if rx.workers > 1 else stream
-        try:
-            for chunk in chunks:
+        if rx.workers > 1:  # read on a thread, each chunk taken in while the steps before it run
+            msgs = rx.decode_chunks(stream)
+            try:
+                for m in msgs:
+                    on_message(m)
+            finally:
+                msgs.close()  # the reading thread stops before the source closes
+        else:
+            for chunk in stream:
                 for m in rx.feed(chunk):
                     on_message(m)
                 del chunk  # not held while the next is read: the reader can reuse its buffer
-        finally:
-            if chunks is not stream:
-                chunks.close()  # the reading thread stops before the source closes
-        for m in rx.flush():
-            on_message(m)
+            for m in rx.flush():
+                on_message(m)
         rx.close()
     return rx
 

@@ -5,6 +5,9 @@ the CLI. No timing here (speed: README's benchmark table, ``npulse bench --worke
 from __future__ import annotations
 
 import json
+import os
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -418,12 +421,25 @@ def test_read_ahead_reads_at_most_ahead_items_not_yet_taken():
         ra.close()
         assert got == list(range(40)) and not late
 
-    gate = __import__("threading").Event()
+    gate = threading.Event()
 
     def slow():
         gate.wait()
         yield 1
         raise ValueError("bad word at byte 7")
+
+    if sys.platform.startswith("linux"):  # the reading thread runs nicer than the one that made it
+        mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        seen = []
+
+        def niced():
+            seen.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
+            yield 0
+
+        ra = ReadAhead(niced(), 1, nice=3)
+        assert ra.get() == 0 and ra.get() is ReadAhead.END
+        ra.close()
+        assert seen == [min(19, mine + 3)]
 
     ra = ReadAhead(slow(), 1)
     assert ra.get(block=False) is EMPTY  # the thread waits at the gate: nothing read yet

@@ -7,11 +7,17 @@ raised while reading is raised to the consumer at the item where it happened. Le
 ``ReadAhead(chunks, ahead)``: the same thread with a consumer's ``get(block)`` (``Receiver.decode_chunks``
 asks between steps whether the next chunk is there, without waiting): at most ``ahead`` items read
 or being read and not yet taken. ``ahead=1``: the thread reads the next item only once the one
-before it was taken, so an event stream's chunk buffers in use are the consumer's and one more."""
+before it was taken, so an event stream's chunk buffers in use are the consumer's and one more.
+``nice``: the reading thread runs this much nicer than the thread that made it (Linux, where nice
+values are per thread; elsewhere ignored): with more threads than cores it gets the CPU when the
+stages it feeds wait, not in their place (on 2 cores, ``--workers 2`` runs the filter thread, the
+main thread and the reader: README, issue 17)."""
 
 from __future__ import annotations
 
+import os
 import queue
+import sys
 import threading
 
 _END = object()
@@ -24,7 +30,8 @@ class ReadAhead:
 
     END = _END
 
-    def __init__(self, chunks, ahead: int = 1):
+    def __init__(self, chunks, ahead: int = 1, nice: int = 0):
+        self._nice = nice
         self._q: queue.Queue = queue.Queue()
         self._slots = threading.Semaphore(max(1, ahead))
         self._stop = threading.Event()
@@ -33,6 +40,8 @@ class ReadAhead:
         self._th.start()
 
     def _reader(self, chunks) -> None:
+        if self._nice > 0 and sys.platform.startswith("linux"):
+            _renice_this_thread(self._nice)
         try:
             it = iter(chunks)
             while True:
@@ -68,6 +77,16 @@ class ReadAhead:
     def close(self) -> None:
         self._stop.set()
         self._th.join()
+
+
+def _renice_this_thread(by: int) -> None:
+    """Make the calling thread ``by`` nicer (Linux: ``setpriority`` on its thread id; a nice value
+    can always be raised, up to 19). Nothing when the system refuses."""
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + by))
+    except OSError:
+        pass
 
 
 def read_ahead(chunks, depth: int = 2):

@@ -69,7 +69,10 @@ class Receiver:
     going through detect ... vote (``_filter_ahead``: the filter needs only its events and the pixel
     state its previous step left; it runs the steps in stream order); with 3 or more, that filter
     also cuts the sensor into ``workers - 1`` bands of pixel rows filtered at once
-    (``filters.filter_events``). ``close()`` (or dropping the receiver) ends the threads.
+    (``filters.filter_events``). ``decode_chunks(chunks)`` (``npulse decode`` and ``npulse bench``
+    with ``--workers``) also reads the chunks on a thread and takes each in while the steps before
+    it run, so the filter thread goes on across chunk boundaries. ``close()`` (or dropping the
+    receiver) ends the threads.
     """
 
     SKIP_IDLE = True  # jump over idle stretches (``_skip_idle``); False: run every step (the reference)
@@ -79,6 +82,9 @@ class Receiver:
     # ``decode_chunks``: a chunk read is taken in early only while less than this many steps of stream
     # are buffered from the step being run (more than the filter's lead, so it never runs dry)
     TAKE_AHEAD_STEPS = 2 * AHEAD_STEPS
+    # ``decode_chunks``: the reading thread's nice value above the receiver's (``ReadAhead``): on 2 cores
+    # it reads when the filter or detect ... vote wait (bench-dense, --workers 2: 1.6 -> 1.7x, README)
+    READER_NICE = 10
 
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, key: bytes | None = None,
                  workers: int = 1):
@@ -262,7 +268,7 @@ class Receiver:
             return
         from npulse.host.events.readahead import EMPTY, ReadAhead
 
-        ra = ReadAhead(chunks, ahead)
+        ra = ReadAhead(chunks, ahead, nice=self.READER_NICE)
         S = self.cfg.step_us
         try:
             while True:
