@@ -197,7 +197,7 @@ def run(args) -> int:
     warm = _warm_up(path, cb, cfg, args.workers)
     one = None
     if args.workers > 1:  # the one-worker reference, same file, same process
-        msgs1, wall1, _, _, _ = _decode(path, cb, cfg, 1, False)
+        msgs1, wall1 = _decode(path, cb, cfg, 1, False)[:2]  # (its receiver not kept alive beside the next run's)
         one = {"end_to_end_mev_s": n_file / wall1 / 1e6, "wall_s": wall1}
         _give_back_freed_memory()  # as after the warm-up: the peak RSS is the larger run's, not the two's heaps added
     msgs, wall, n, read_s, rx = _decode(path, cb, cfg, args.workers, args.stages)
