@@ -386,6 +386,28 @@ def test_decode_chunks_filters_ahead_across_chunks(monkeypatch):
     assert seen["early"] >= 1 and seen["depth"] > 1 and seen["crossed"] >= 1, seen
 
 
+def test_decode_chunks_gives_the_messages_before_a_read_error():
+    """A source that fails after some chunks: ``decode_chunks`` on 2 workers gives the messages
+    that ``feed`` of the chunks before the error gives on one, then raises the error."""
+    parts = np.array_split(SCENE, 40)  # ~5 steps each: the steps of several are still to run at the error
+    rx1 = Receiver(CB, ReceiverConfig(), workers=1)
+    per_call = [[m.to_dict() for m in rx1.feed(p)] for p in parts]
+    k = max(i + 1 for i in range(len(parts) - 1) if per_call[i])  # the last call's chunk gave messages
+    want = [m for out in per_call[:k] for m in out]
+
+    def failing():
+        yield from parts[:k]
+        raise ValueError("bad word at byte 99")
+
+    rx2 = Receiver(CB, ReceiverConfig(), workers=2)
+    got = []
+    with pytest.raises(ValueError, match="byte 99"):
+        for m in rx2.decode_chunks(failing()):
+            got.append(m.to_dict())
+    rx2.close()
+    assert got == want and want
+
+
 def test_decode_chunks_on_one_worker_is_feed_and_flush():
     parts = np.array_split(SCENE, 5)
     rx = Receiver(CB, ReceiverConfig(), workers=1)

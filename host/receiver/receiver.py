@@ -274,14 +274,19 @@ class Receiver:
             while True:
                 complete = (self.step is not None and bool(self.chunks)
                             and (self.step + 1) * S <= self._complete_until)
-                if complete and self._complete_until - self.step * S >= self.TAKE_AHEAD_STEPS * S:
-                    c = EMPTY  # enough buffered beyond the step: memory stays bounded, the reader waits
-                elif complete:
-                    c = ra.get(block=False)
-                else:
-                    a = time.perf_counter()
-                    c = ra.get()
-                    self.read_wait_s += time.perf_counter() - a
+                try:
+                    if complete and self._complete_until - self.step * S >= self.TAKE_AHEAD_STEPS * S:
+                        c = EMPTY  # enough buffered beyond the step: memory stays bounded, the reader waits
+                    elif complete:
+                        c = ra.get(block=False)
+                    else:
+                        a = time.perf_counter()
+                        c = ra.get()
+                        self.read_wait_s += time.perf_counter() - a
+                except Exception:  # reading failed: first the steps the chunks before it complete, as with feed
+                    while self._step_ready():
+                        yield from self._run_step()
+                    raise
                 if c is ra.END:
                     break
                 if c is not EMPTY:
