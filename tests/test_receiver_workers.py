@@ -384,6 +384,9 @@ def test_decode_chunks_filters_ahead_across_chunks(monkeypatch):
     msgs1, stats1 = _decode(1, [p.size for p in parts[:1]])
     assert [m.to_dict() for m in out] == msgs1 and rx.stats == stats1
     assert seen["early"] >= 1 and seen["depth"] > 1 and seen["crossed"] >= 1, seen
+    rx3 = Receiver(CB, ReceiverConfig(), workers=3)  # and with the filter in bands as well
+    assert [m.to_dict() for m in rx3.decode_chunks(parts)] == msgs1 and rx3.stats == stats1
+    rx3.close()
 
 
 def test_decode_chunks_gives_the_messages_before_a_read_error():
