@@ -13,8 +13,8 @@
 4. ``--stages``: each stage's share of the end-to-end wall time (filter, detect, track, pulses,
    decode, vote, reading the file, the rest).
 5. ``--workers N`` (N > 1): the receiver on N threads (``Receiver(workers=N)``, the file read ahead
-   on a thread: ``Receiver.decode_chunks``), after a one-worker run on the same file in the same process: the speed-up over one
-   worker, and whether the messages are identical.
+   on a thread: ``Receiver.decode_chunks``), after a one-worker run on the same file in the same
+   process: the speed-up over one worker, and whether the messages are identical.
 6. ``--codebook FILE|NAME`` (and ``--sensor-preset NAME``): the simulated LEDs send that codebook's
    link and the receiver decodes it (its times follow the link), e.g. the fast codebooks'
    ``--codebook paper-90-tp100us --scenario uav-mode2 --sensor-preset fast``: the event rates of
