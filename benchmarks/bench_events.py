@@ -29,13 +29,12 @@ def test_evt3_kernel(benchmark, recording):
     path, off = recording
     words = np.fromfile(path, dtype="<u2", offset=off)
     out = np.empty(N + 12, dtype=EVENT_DTYPE)
-    cols = (out["x"], out["y"], out["t"], out["p"])
 
     def run():
         st = EVT3.make_state(0)
         cnt = np.zeros(len(EVT3.skipped) + len(EVT3.anomalies) + 1, dtype=np.int64)
         cnt[-1] = -1
-        return decode_evt3(words, 0, 0, *cols, 0, len(out), st, cnt)
+        return decode_evt3(words, 0, 0, out, 0, len(out), st, cnt)
 
     pos, n = benchmark(run)
     assert n == N

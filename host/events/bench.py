@@ -59,13 +59,12 @@ def bench_evt3(n_events: int = 20_000_000, repeat: int = 5, seed: int = 0,
             raise AssertionError("EVT 3.0 round trip differs")
         words = np.fromfile(path, dtype="<u2", offset=meta["data_offset"])
         out = np.empty(len(ev) + 12, dtype=EVENT_DTYPE)  # the kernel writes up to 11 slots ahead
-        cols = (out["x"], out["y"], out["t"], out["p"])
 
         def kernel():
             st = EVT3.make_state(0)
             cnt = np.zeros(len(EVT3.skipped) + len(EVT3.anomalies) + 1, dtype=np.int64)
             cnt[-1] = -1
-            pos, n = decode_evt3(words, 0, 0, *cols, 0, len(out), st, cnt)
+            pos, n = decode_evt3(words, 0, 0, out, 0, len(out), st, cnt)
             assert pos == len(words) and n == len(ev)
 
         tk = _time(kernel, repeat)

@@ -40,8 +40,9 @@ def make_state(time_offset: int = 0) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def decode_evt2(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
-    """Decode EVT 2.0 words[pos:] into xs/ys/ts/ps from n; stop when the output is full."""
+def decode_evt2(words, pos, word_base, out, n, cap, st, cnt):
+    """Decode EVT 2.0 words[pos:] into the records ``out`` (``EVENT_DTYPE``) from n; stop when the
+    output is full."""
     high = st[0]
     tbase = st[1]
     have = st[2]
@@ -52,10 +53,10 @@ def decode_evt2(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
         typ = w >> 28
         if typ <= 1:
             if have:
-                xs[n] = (w >> 11) & 0x7FF
-                ys[n] = w & 0x7FF
-                ts[n] = tbase + ((w >> 22) & 0x3F)
-                ps[n] = typ
+                out[n].x = (w >> 11) & 0x7FF
+                out[n].y = w & 0x7FF
+                out[n].t = tbase + ((w >> 22) & 0x3F)
+                out[n].p = typ
                 n += 1
             else:
                 cnt[4] += 1

@@ -58,8 +58,10 @@ def make_state(time_offset: int = 0) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
-    """Decode EVT 3.0 words[pos:] into xs/ys/ts/ps from n; stop when < 12 slots are free."""
+def decode_evt3(words, pos, word_base, out, n, cap, st, cnt):
+    """Decode EVT 3.0 words[pos:] into the records ``out`` (``EVENT_DTYPE``) from n; stop when < 12
+    slots are free. Each event is written as one record (one base pointer, fixed field offsets):
+    ~1 ns per event less than four strided columns on bench-dense's words (README, issue 17)."""
     y = st[0]
     base = st[1]
     vpol = st[2]
@@ -76,10 +78,10 @@ def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
         typ = w >> 12
         if typ == 0x2:  # EVT_ADDR_X
             if flags & 3 == 3:
-                xs[n] = w & 0x7FF
-                ys[n] = y
-                ts[n] = t
-                ps[n] = (w >> 11) & 1
+                out[n].x = w & 0x7FF
+                out[n].y = y
+                out[n].t = t
+                out[n].p = (w >> 11) & 1
                 n += 1
             else:
                 cnt[4] += 1
@@ -95,19 +97,19 @@ def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
             if flags == 7:
                 if base + width <= MAX_X:
                     for k in range(width):
-                        xs[n] = base + k
-                        ys[n] = y
-                        ts[n] = t
-                        ps[n] = vpol
+                        out[n].x = base + k
+                        out[n].y = y
+                        out[n].t = t
+                        out[n].p = vpol
                         n += (m >> k) & 1
                 else:
                     for k in range(width):
                         if (m >> k) & 1:
                             if base + k < MAX_X:
-                                xs[n] = base + k
-                                ys[n] = y
-                                ts[n] = t
-                                ps[n] = vpol
+                                out[n].x = base + k
+                                out[n].y = y
+                                out[n].t = t
+                                out[n].p = vpol
                                 n += 1
                             else:
                                 cnt[5] += 1

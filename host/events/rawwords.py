@@ -2,9 +2,10 @@
 
 A format supplies a numba kernel with the signature::
 
-    kernel(words, pos, word_base, xs, ys, ts, ps, n, cap, state, counts) -> (pos, n)
+    kernel(words, pos, word_base, out, n, cap, state, counts) -> (pos, n)
 
-It decodes ``words[pos:]`` into the output columns from index ``n`` and stops early when fewer than
+It decodes ``words[pos:]`` into the output records ``out`` (``EVENT_DTYPE``, one record per event
+written at once, not four strided columns) from index ``n`` and stops early when fewer than
 ``max_per_word`` output slots are left, so that the caller can hand out the chunk and call again
 with a fresh buffer. ``state`` (int64) carries the decoder state across calls, so a word stream cut
 anywhere decodes exactly as the whole stream. ``counts`` (int64) holds the per-format skipped and
@@ -110,8 +111,7 @@ def read_raw(path, wf: WordFormat, strict: bool = False, header=None) -> tuple[n
     n = 0
     pos = 0
     while pos < nw:
-        pos, n = wf.kernel(words, pos, 0, out["x"], out["y"], out["t"], out["p"], n, cap,
-                           state, counts)
+        pos, n = wf.kernel(words, pos, 0, out, n, cap, state, counts)
         if pos < nw:  # output full: grow by the event/word ratio seen so far
             ratio = max(1.0, n / max(pos, 1))
             cap = n + int((nw - pos) * ratio * 1.25) + 64 + wf.max_per_word
@@ -178,8 +178,7 @@ def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
             pos = 0
             nw = len(words)
             while pos < nw:
-                pos, n = wf.kernel(words, pos, base, out["x"], out["y"], out["t"], out["p"], n,
-                                   cap, state, counts)
+                pos, n = wf.kernel(words, pos, base, out, n, cap, state, counts)
                 _sync(meta, wf, counts)
                 if n + wf.max_per_word > cap:
                     yield out[:n]

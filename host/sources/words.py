@@ -53,8 +53,7 @@ class WordDecoder:
         out = np.empty(cap, dtype=EVENT_DTYPE)
         pos, n = 0, 0
         while pos < nw:
-            pos, n = self.wf.kernel(words, pos, self.words, out["x"], out["y"], out["t"], out["p"], n, cap,
-                                    self.state, self.counts)
+            pos, n = self.wf.kernel(words, pos, self.words, out, n, cap, self.state, self.counts)
         self.words += nw
         return out[:n]
 

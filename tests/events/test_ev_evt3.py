@@ -22,8 +22,7 @@ def decode_words(words, splits=()):
         part = words[a:b]
         pos = 0
         while pos < len(part):
-            pos, n = decode_evt3(part, pos, a, out["x"], out["y"], out["t"], out["p"], n,
-                                 len(out), st, cnt)
+            pos, n = decode_evt3(part, pos, a, out, n, len(out), st, cnt)
     names = EVT3.skipped + EVT3.anomalies
     return out[:n].copy(), {k: int(v) for k, v in zip(names, cnt)}, int(cnt[-1])
 
