@@ -10,6 +10,7 @@ import pytest
 from npulse.host.events import EVENT_DTYPE
 from npulse.host.events.bench import synthetic_events
 from npulse.host.events.evt3 import EVT3, decode_evt3, read_evt3
+from npulse.host.events.rawwords import geometry_record
 from npulse.host.events.evt3write import write_evt3
 
 N = 10_000_000
@@ -34,7 +35,7 @@ def test_evt3_kernel(benchmark, recording):
         st = EVT3.make_state(0)
         cnt = np.zeros(len(EVT3.skipped) + len(EVT3.anomalies) + 1, dtype=np.int64)
         cnt[-1] = -1
-        return decode_evt3(words, 0, 0, out, 0, len(out), st, cnt)
+        return decode_evt3(words, 0, 0, out, 0, len(out), st, cnt, geometry_record((1280, 720)))
 
     pos, n = benchmark(run)
     assert n == N

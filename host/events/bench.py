@@ -17,6 +17,7 @@ import numpy as np
 from .dtype import EVENT_DTYPE
 from .evt3 import EVT3, decode_evt3, read_evt3
 from .evt3write import write_evt3
+from .rawwords import geometry_record
 
 
 def synthetic_events(n: int, seed: int = 0, run_fraction: float = 0.5) -> np.ndarray:
@@ -64,7 +65,7 @@ def bench_evt3(n_events: int = 20_000_000, repeat: int = 5, seed: int = 0,
             st = EVT3.make_state(0)
             cnt = np.zeros(len(EVT3.skipped) + len(EVT3.anomalies) + 1, dtype=np.int64)
             cnt[-1] = -1
-            pos, n = decode_evt3(words, 0, 0, out, 0, len(out), st, cnt)
+            pos, n = decode_evt3(words, 0, 0, out, 0, len(out), st, cnt, geometry_record((1280, 720)))
             assert pos == len(words) and n == len(ev)
 
         tk = _time(kernel, repeat)

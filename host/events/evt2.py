@@ -40,9 +40,11 @@ def make_state(time_offset: int = 0) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def decode_evt2(words, pos, word_base, out, n, cap, st, cnt):
+def decode_evt2(words, pos, word_base, out, n, cap, st, cnt, geo):
     """Decode EVT 2.0 words[pos:] into the records ``out`` (``EVENT_DTYPE``) from n; stop when the
-    output is full."""
+    output is full. ``geo``: the out-of-geometry record, as for ``evt3.decode_evt3``."""
+    gw = geo[0]
+    gh = geo[1]
     high = st[0]
     tbase = st[1]
     have = st[2]
@@ -53,10 +55,16 @@ def decode_evt2(words, pos, word_base, out, n, cap, st, cnt):
         typ = w >> 28
         if typ <= 1:
             if have:
-                out[n].x = (w >> 11) & 0x7FF
-                out[n].y = w & 0x7FF
+                x = (w >> 11) & 0x7FF
+                y = w & 0x7FF
+                out[n].x = x
+                out[n].y = y
                 out[n].t = tbase + ((w >> 22) & 0x3F)
                 out[n].p = typ
+                if x >= gw or y >= gh:
+                    geo[2] += 1
+                    if geo[3] < 0:
+                        geo[3] = n
                 n += 1
             else:
                 cnt[4] += 1

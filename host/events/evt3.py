@@ -58,10 +58,16 @@ def make_state(time_offset: int = 0) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def decode_evt3(words, pos, word_base, out, n, cap, st, cnt):
+def decode_evt3(words, pos, word_base, out, n, cap, st, cnt, geo):
     """Decode EVT 3.0 words[pos:] into the records ``out`` (``EVENT_DTYPE``) from n; stop when < 12
     slots are free. Each event is written as one record (one base pointer, fixed field offsets):
-    ~1 ns per event less than four strided columns on bench-dense's words (README, issue 17)."""
+    ~1 ns per event less than four strided columns on bench-dense's words (README, issue 17).
+    ``geo`` (``rawwords.geometry_record``): events written with x >= ``geo[0]`` or y >= ``geo[1]``
+    are counted in ``geo[2]``, the first one's index in ``out`` kept in ``geo[3]`` (while it is
+    < 0): the stream's out-of-geometry count in this pass, not in a pass of its own."""
+    gw = geo[0]
+    gh = geo[1]
+    xlim = min(gw, MAX_X)  # a vector that ends by this and lies on a row < gh needs no per-event test
     y = st[0]
     base = st[1]
     vpol = st[2]
@@ -78,10 +84,15 @@ def decode_evt3(words, pos, word_base, out, n, cap, st, cnt):
         typ = w >> 12
         if typ == 0x2:  # EVT_ADDR_X
             if flags & 3 == 3:
-                out[n].x = w & 0x7FF
+                x = w & 0x7FF
+                out[n].x = x
                 out[n].y = y
                 out[n].t = t
                 out[n].p = (w >> 11) & 1
+                if x >= gw or y >= gh:
+                    geo[2] += 1
+                    if geo[3] < 0:
+                        geo[3] = n
                 n += 1
             else:
                 cnt[4] += 1
@@ -95,7 +106,7 @@ def decode_evt3(words, pos, word_base, out, n, cap, st, cnt):
                 m = w & 0xFF
                 width = 8
             if flags == 7:
-                if base + width <= MAX_X:
+                if base + width <= xlim and y < gh:
                     for k in range(width):
                         out[n].x = base + k
                         out[n].y = y
@@ -110,6 +121,10 @@ def decode_evt3(words, pos, word_base, out, n, cap, st, cnt):
                                 out[n].y = y
                                 out[n].t = t
                                 out[n].p = vpol
+                                if base + k >= gw or y >= gh:
+                                    geo[2] += 1
+                                    if geo[3] < 0:
+                                        geo[3] = n
                                 n += 1
                             else:
                                 cnt[5] += 1

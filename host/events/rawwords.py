@@ -2,7 +2,7 @@
 
 A format supplies a numba kernel with the signature::
 
-    kernel(words, pos, word_base, out, n, cap, state, counts) -> (pos, n)
+    kernel(words, pos, word_base, out, n, cap, state, counts, geo) -> (pos, n)
 
 It decodes ``words[pos:]`` into the output records ``out`` (``EVENT_DTYPE``, one record per event
 written at once, not four strided columns) from index ``n`` and stops early when fewer than
@@ -10,7 +10,11 @@ written at once, not four strided columns) from index ``n`` and stops early when
 with a fresh buffer. ``state`` (int64) carries the decoder state across calls, so a word stream cut
 anywhere decodes exactly as the whole stream. ``counts`` (int64) holds the per-format skipped and
 anomaly counters in the order of ``WordFormat.skipped + WordFormat.anomalies``, then one slot with
-the global index of the first anomalous word (-1 while none).
+the global index of the first anomalous word (-1 while none). ``geo`` (int64, ``geometry_record``):
+the kernel counts the events it writes outside (width, height) = ``geo[:2]`` in ``geo[2]`` and keeps
+the first one's index in ``out`` in ``geo[3]`` while that is < 0 (the readers' out-of-geometry
+count, ``stream.note_out_of_geometry``, in the decoding pass: a pass of its own over each chunk's
+records cost ~1 ns per event on bench-dense).
 
 A trailing partial word (file size minus header not a multiple of the word size) is not decoded;
 it is counted as the anomaly ``truncated_tail_bytes`` at its byte offset.
@@ -29,7 +33,7 @@ from . import rawheader
 from .dtype import EVENT_DTYPE
 from .errors import EventFileError
 from .meta import new_meta, note_anomaly
-from .stream import EventStream, check_chunk_events, finish_whole
+from .stream import EventStream, check_chunk_events, checked_geometry, finish_whole, note_out_of_geometry
 
 
 _FREE_REFS = 3  # sys.getrefcount of a pool buffer that nothing outside the pool refers to
@@ -49,6 +53,16 @@ class WordFormat:
     @property
     def word_size(self) -> int:
         return np.dtype(self.word_dtype).itemsize
+
+
+NO_LIMIT = 2**62  # a geometry record's bound when nothing is checked
+
+
+def geometry_record(geometry: tuple[int, int] | None = None) -> np.ndarray:
+    """The word kernels' out-of-geometry record: [width, height, count, first index] (None: no
+    geometry to check, nothing is counted)."""
+    w, h = geometry if geometry is not None else (NO_LIMIT, NO_LIMIT)
+    return np.array([w, h, 0, -1], dtype=np.int64)
 
 
 def _open(path, wf: WordFormat, header: rawheader.RawHeader | None = None):
@@ -108,10 +122,11 @@ def read_raw(path, wf: WordFormat, strict: bool = False, header=None) -> tuple[n
     # (mremap), so over-estimating and growing are both cheap.
     cap = min(wf.max_per_word, 2) * nw + 64
     out = np.empty(cap, dtype=EVENT_DTYPE)
+    geo = geometry_record(checked_geometry(meta))
     n = 0
     pos = 0
     while pos < nw:
-        pos, n = wf.kernel(words, pos, 0, out, n, cap, state, counts)
+        pos, n = wf.kernel(words, pos, 0, out, n, cap, state, counts, geo)
         if pos < nw:  # output full: grow by the event/word ratio seen so far
             ratio = max(1.0, n / max(pos, 1))
             cap = n + int((nw - pos) * ratio * 1.25) + 64 + wf.max_per_word
@@ -121,7 +136,8 @@ def read_raw(path, wf: WordFormat, strict: bool = False, header=None) -> tuple[n
         note_anomaly(meta, "truncated_tail_bytes", size - tail, tail)
     if cap > n + n // 8 + 1024:
         out.resize((n,), refcheck=False)  # shrink in place (realloc), no second copy
-    return finish_whole(meta, out[:n], strict)
+    note_out_of_geometry(meta, out[:n], 0, int(geo[2]), int(geo[3]))
+    return finish_whole(meta, out[:n], strict, geometry_counted=True)
 
 
 class _ChunkPool:
@@ -154,6 +170,15 @@ def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
     f, header, meta, state, counts = _open(path, wf, header)
     ws = wf.word_size
     block_bytes = max(chunk_events, 4096) * ws
+    geo = geometry_record(checked_geometry(meta))
+    handed = [0, -1]  # the out-of-geometry count of the chunk last handed out, its first one's index
+
+    def count_geometry(meta, chunk, first_index):  # EventStream's, for the chunk gen() just handed out
+        note_out_of_geometry(meta, chunk, first_index, handed[0], handed[1])
+
+    def hand_out():
+        handed[0], handed[1] = int(geo[2]), int(geo[3])
+        geo[2], geo[3] = 0, -1
 
     def gen():
         cap = chunk_events
@@ -178,9 +203,10 @@ def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
             pos = 0
             nw = len(words)
             while pos < nw:
-                pos, n = wf.kernel(words, pos, base, out, n, cap, state, counts)
+                pos, n = wf.kernel(words, pos, base, out, n, cap, state, counts, geo)
                 _sync(meta, wf, counts)
                 if n + wf.max_per_word > cap:
+                    hand_out()
                     yield out[:n]
                     out = pool.take()
                     n = 0
@@ -192,6 +218,7 @@ def iter_raw(path, wf: WordFormat, chunk_events: int, strict: bool = False,
         if carry:
             note_anomaly(meta, "truncated_tail_bytes", offset, carry)
         if n:
+            hand_out()
             yield out[:n]
 
-    return EventStream(meta, gen(), strict=strict, on_close=f.close)
+    return EventStream(meta, gen(), strict=strict, on_close=f.close, count_geometry=count_geometry)

@@ -29,10 +29,26 @@ def count_out_of_geometry(meta: dict, chunk: np.ndarray, first_index: int) -> No
     names the first (event index, x, y). Byte offsets are the format readers' business: when no other
     anomaly has set ``first_anomaly_offset`` by the end of the file, it is set to the start of the data
     (``data_offset``; ``_settle_offset``), the same whole and streamed; ``strict`` stops at once."""
-    g = meta.get("geometry")
-    if not g or meta.get("geometry_source") in (None, "inferred") or not len(chunk):
+    g = checked_geometry(meta)
+    if g is None or not len(chunk):
         return
-    n, i = _outside(chunk["x"], chunk["y"], int(g[0]), int(g[1]))
+    n, i = _outside(chunk["x"], chunk["y"], g[0], g[1])
+    note_out_of_geometry(meta, chunk, first_index, int(n), int(i))
+
+
+def checked_geometry(meta: dict) -> tuple[int, int] | None:
+    """The (width, height) events are checked against: the file's stated geometry (None when there
+    is none or it is inferred from the events: then nothing is out of it)."""
+    g = meta.get("geometry")
+    if not g or meta.get("geometry_source") in (None, "inferred"):
+        return None
+    return int(g[0]), int(g[1])
+
+
+def note_out_of_geometry(meta: dict, chunk: np.ndarray, first_index: int, n: int, i: int) -> None:
+    """Count ``n`` events of ``chunk`` (the stream's events from ``first_index`` on) outside the
+    geometry, the first at ``chunk[i]``: ``count_out_of_geometry``'s record, for readers that find
+    them while decoding (the RAW word kernels)."""
     if not n:
         return
     meta["anomalies"]["out_of_geometry"] = meta["anomalies"].get("out_of_geometry", 0) + int(n)
@@ -91,8 +107,13 @@ class EventStream:
     """Iterate chunks of events from one file; ``meta`` describes the file (see meta.py)."""
 
     def __init__(self, meta: dict, chunks: Iterator[np.ndarray], strict: bool = False,
-                 on_close: Callable[[], None] | None = None):
+                 on_close: Callable[[], None] | None = None,
+                 count_geometry: Callable[[dict, np.ndarray, int], None] | None = None):
+        """``count_geometry(meta, chunk, first_index)``: what counts a chunk's events outside the
+        geometry (default ``count_out_of_geometry``, a pass over the chunk; the RAW readers count
+        them while decoding and pass their own record, ``note_out_of_geometry``)."""
         self.meta = meta
+        self._count_geometry = count_geometry or count_out_of_geometry
         self._chunks = chunks
         self._strict = strict
         self._on_close = on_close
@@ -121,7 +142,7 @@ class EventStream:
             self.close()
             raise
         assert chunk.dtype == EVENT_DTYPE
-        count_out_of_geometry(self.meta, chunk, self.meta["n_events"])
+        self._count_geometry(self.meta, chunk, self.meta["n_events"])
         self._check_strict()
         self.meta["n_events"] += len(chunk)
         if self._infer:
@@ -165,10 +186,12 @@ class EventStream:
         return parts[0] if len(parts) == 1 else concat_events(parts)
 
 
-def finish_whole(meta: dict, events: np.ndarray, strict: bool) -> tuple[np.ndarray, dict]:
-    """Shared tail of whole-file readers: out-of-geometry count, strict check, n_events, inferred
-    geometry."""
-    count_out_of_geometry(meta, events, 0)
+def finish_whole(meta: dict, events: np.ndarray, strict: bool, geometry_counted: bool = False
+                 ) -> tuple[np.ndarray, dict]:
+    """Shared tail of whole-file readers: out-of-geometry count (unless the reader counted them,
+    ``geometry_counted``), strict check, n_events, inferred geometry."""
+    if not geometry_counted:
+        count_out_of_geometry(meta, events, 0)
     if strict and _strict_fault(meta):
         raise CorruptFileError(meta["path"], _strict_offset(meta), _strict_message(meta))
     _settle_offset(meta)

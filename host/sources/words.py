@@ -16,6 +16,7 @@ import numpy as np
 
 from npulse.host.events.dtype import EVENT_DTYPE
 from npulse.host.events.errors import EventValueError
+from npulse.host.events.rawwords import geometry_record
 
 from .errors import SourceError
 
@@ -41,6 +42,7 @@ class WordDecoder:
         self.counts[-1] = -1
         self.pending = b""
         self.words = 0  # words decoded so far
+        self.geo = geometry_record()  # no geometry checked here (the receiver counts events out of view)
 
     def feed(self, data: bytes) -> np.ndarray:
         ws = self.wf.word_size
@@ -53,7 +55,7 @@ class WordDecoder:
         out = np.empty(cap, dtype=EVENT_DTYPE)
         pos, n = 0, 0
         while pos < nw:
-            pos, n = self.wf.kernel(words, pos, self.words, out, n, cap, self.state, self.counts)
+            pos, n = self.wf.kernel(words, pos, self.words, out, n, cap, self.state, self.counts, self.geo)
         self.words += nw
         return out[:n]
 

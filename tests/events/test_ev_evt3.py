@@ -6,6 +6,7 @@ import pytest
 from _evhelpers import B, EVT3_HEADER, TH, TL, V8, V12, X, Y, ev, write_words
 from npulse.host.events import EVENT_DTYPE, CorruptFileError, iter_events, read_events
 from npulse.host.events.evt3 import EVT3, decode_evt3, read_evt3
+from npulse.host.events.rawwords import geometry_record
 
 
 def decode_words(words, splits=()):
@@ -22,7 +23,7 @@ def decode_words(words, splits=()):
         part = words[a:b]
         pos = 0
         while pos < len(part):
-            pos, n = decode_evt3(part, pos, a, out, n, len(out), st, cnt)
+            pos, n = decode_evt3(part, pos, a, out, n, len(out), st, cnt, geometry_record())
     names = EVT3.skipped + EVT3.anomalies
     return out[:n].copy(), {k: int(v) for k, v in zip(names, cnt)}, int(cnt[-1])
 

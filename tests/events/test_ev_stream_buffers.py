@@ -89,3 +89,48 @@ def test_outside_count_is_the_numpy_rule(seed, n, w, h):
     count, first = _outside(ev["x"], ev["y"], w, h)
     assert count == np.count_nonzero(bad)
     assert first == (int(np.flatnonzero(bad)[0]) if bad.any() else -1)
+
+
+def _runs(seed: int, n_runs: int, w: int, h: int) -> np.ndarray:
+    """Events in runs along a row (the EVT 3.0 writer makes vectors of them), some crossing x = w,
+    some on rows >= h, sorted by t."""
+    rng = np.random.default_rng(seed)
+    parts = []
+    t = 0
+    for _ in range(n_runs):
+        k = int(rng.integers(1, 25))
+        x0 = int(rng.integers(max(0, w - 30), w + 10))
+        e = np.zeros(k, dtype=EVENT_DTYPE)
+        e["x"] = x0 + np.sort(rng.choice(40, k, replace=False))
+        e["y"] = rng.integers(0, h + 3)
+        e["p"] = rng.integers(0, 2)
+        t += int(rng.integers(0, 3))
+        e["t"] = t
+        parts.append(e)
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=EVENT_DTYPE)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31), st.integers(0, 60), st.integers(1, 1300), st.integers(1, 40),
+       st.sampled_from(["evt3", "evt2"]))
+def test_word_kernels_count_out_of_geometry_as_the_numpy_rule(tmp_path_factory, seed, n_runs, w, h, fmt):
+    """The RAW readers count the events outside the stated geometry while decoding (the word
+    kernels' ``geo`` record, vectors crossing x = width included): the same count and first event
+    as ``count_out_of_geometry``'s pass (numpy's rule), whole and streamed in chunks of 16."""
+    ev = _runs(seed, n_runs, w, h)
+    p = tmp_path_factory.mktemp("geo") / f"g.{fmt}.raw"
+    write_events(p, ev, fmt=fmt, geometry=(w, h))
+    got, meta = read_events(p)
+    assert np.array_equal(got, ev)
+    bad = (got["x"] >= w) | (got["y"] >= h)
+    assert meta["anomalies"].get("out_of_geometry", 0) == np.count_nonzero(bad)
+    want = None
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        want = {"event": i, "x": int(got["x"][i]), "y": int(got["y"][i])}
+    assert meta.get("first_out_of_geometry") == want
+    with iter_events(p, chunk_events=16) as s:
+        s.read_all()
+        assert s.meta["anomalies"].get("out_of_geometry", 0) == np.count_nonzero(bad)
+        assert s.meta.get("first_out_of_geometry") == want
+        assert s.meta["first_anomaly_offset"] == meta["first_anomaly_offset"]
