@@ -22,6 +22,11 @@ from .sweeps import NCOL, SweepMask, aligned_rows, sweep_event, W_BASE, W_HOLD_M
 
 NEVER = np.int32(-(2**31) + 1)
 REBASE_AFTER = 2**30  # µs (~18 min): then the stored times are shifted so int32 never overflows
+# the count column's top bit: the pixel is masked hot (``PixelState.mark_hot``; the count is the low 31
+# bits: a period's count never reaches 2^31). ``_filter_whole`` reads it from the row it loads anyway,
+# where the bit mask ``HotPixelCensus.bits`` (115 kB) cost a load from L2 per event (~1 ns on bench-dense)
+HOT_FLAG = np.int32(-(2**31))
+COUNT_BITS = np.int32(2**31 - 1)
 
 
 class PixelState:
@@ -29,13 +34,31 @@ class PixelState:
     to ``base``), and the event count of the current hot-pixel period. 16 bytes per pixel keep a
     pixel's state in one cache line and the whole sensor's in ~15 MB. ``ncol`` = 8: 4 more int32
     per pixel for the sweep rule (``sweeps.SweepMask(..., rows=state.rows)``), in the same 32-byte row
-    (rows start on a 64-byte boundary: a row never straddles two cache lines)."""
+    (rows start on a 64-byte boundary: a row never straddles two cache lines). The count's top bit
+    (``HOT_FLAG``) marks the pixels of a hot-pixel mask (``mark_hot``) for ``_filter_whole``."""
 
     def __init__(self, width: int, height: int, ncol: int = 4):
         self.width, self.height = width, height
         self.rows = aligned_rows(width * height, ncol)
         self.rows[:, :3] = NEVER
         self.base: int | None = None
+        self.hot_bits = None  # the mask (``HotPixelCensus.bits``) whose pixels carry HOT_FLAG now
+        self.hot_marked = np.zeros(0, dtype=np.int64)  # those pixels
+
+    def mark_hot(self, bits: np.ndarray) -> None:
+        """Make the count column's ``HOT_FLAG`` say ``bits`` (the hot-pixel mask, 8 pixels a byte,
+        little bit order), unless it already does (the same array object: the census makes a new
+        one whenever the mask changes, and ``clear_hot`` after it zeroes the counts)."""
+        if bits is self.hot_bits:
+            return
+        self.rows[self.hot_marked, 3] &= COUNT_BITS
+        idx = np.flatnonzero(np.unpackbits(bits, count=self.width * self.height, bitorder="little"))
+        self.rows[idx, 3] |= HOT_FLAG
+        self.hot_bits, self.hot_marked = bits, idx
+
+    def clear_hot(self) -> None:
+        """The flags are gone (the census zeroed the count column): ``mark_hot`` sets them again."""
+        self.hot_bits, self.hot_marked = None, np.zeros(0, dtype=np.int64)
 
     def rebase(self, t_first: int) -> None:
         """Keep event times minus ``base`` within int32 (called before each batch of events)."""
@@ -49,7 +72,8 @@ class PixelState:
 
     @property
     def counts(self) -> np.ndarray:
-        return self.rows[:, 3]
+        """The event count of each pixel in this hot-pixel period (a copy, without ``HOT_FLAG``)."""
+        return self.rows[:, 3] & COUNT_BITS
 
 
 # the filter kernel's parameter record (``filter_params``): int64, by these indices
@@ -217,14 +241,17 @@ def _near_whole(flat, xi, yi, ti, width, height, neighbour) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def _filter_whole(ev, base, prm, hot, flat, keep_raw, det_idx, wprm, keep_edge):
+def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
     """``_filter_band`` over the whole sensor in one band (``y0 = 0``, ``y1 = height``: no halo
     rows) with the sweep rule, on the ``NCOL``-column table as 1-D (``flat``): the same rule, event
     by event, and the same results (tests/test_receiver_filter_whole.py), with the column offsets,
     the row length and the sweep flag constants of the code rather than values read per event
     (the loop's work is mostly instructions, not cache misses: with the table in L1 the general
     kernel still costs ~20 ns per event). What ``filter_step`` runs for one band with a sweep rule.
-    Returns (events outside the sensor, events kept for detection)."""
+    The hot pixels are those whose count carries ``HOT_FLAG`` (``PixelState.mark_hot``: the count,
+    incremented first, is then negative), read from the row the event loads anyway; the band-pass
+    ``highpass_min <= since <= highpass`` is one unsigned comparison. Returns (events outside the
+    sensor, events kept for detection)."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
     sbase = wprm[W_BASE]
     sweep_us = wprm[W_SWEEP_US]
@@ -232,7 +259,11 @@ def _filter_whole(ev, base, prm, hot, flat, keep_raw, det_idx, wprm, keep_edge):
     repeats = wprm[W_REPEATS] != 0
     spread_us = wprm[W_SPREAD_US]
     refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
-    highpass, highpass_min = prm[F_HIGHPASS], prm[F_HIGHPASS_MIN]
+    hp_lo = prm[F_HIGHPASS_MIN]  # since - hp_lo, as unsigned, <= hp_span: hp_lo <= since <= highpass
+    span = prm[F_HIGHPASS] - hp_lo
+    if span < 0:  # an empty band: no since passes (since - 2^62 is negative: huge as unsigned)
+        hp_lo, span = np.int64(2**62), 0
+    hp_span = np.uint64(span)
     outside = 0
     m = 0
     n = ev.size
@@ -255,9 +286,9 @@ def _filter_whole(ev, base, prm, hot, flat, keep_raw, det_idx, wprm, keep_edge):
         pi = 1 if ev[i].p > 0 else 0
         k = yi * width + xi
         r = k * NCOL
-        flat[r + 3] += 1
-        last = max(flat[r], flat[r + 1])
-        if (hot[k >> 3] >> (k & 7)) & 1 or (refractory > 0 and ti - last < refractory):
+        count = flat[r + 3] + 1
+        flat[r + 3] = count
+        if count < 0 or (refractory > 0 and ti - max(flat[r], flat[r + 1]) < refractory):  # hot, refractory
             flat[r + pi] = ti
             keep_raw[i] = False
             keep_edge[i] = False
@@ -266,8 +297,8 @@ def _filter_whole(ev, base, prm, hot, flat, keep_raw, det_idx, wprm, keep_edge):
         # before the pixel's last kept event becomes this one
         keep_edge[i] = not sweep_event(flat, r, np.int64(tt - sbase), pi, np.int64(ti) - flat[r + 2], sweep_us,
                                        hold_max_us, repeats, spread_us)
-        since = ti - flat[r + 1 - pi]
-        fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
+        since = np.int64(ti) - flat[r + 1 - pi]
+        fast = np.uint64(since - hp_lo) <= hp_span  # the other polarity fired at a pulse's timing
         flat[r + pi] = ti
         if fast and _near_whole(flat, xi, yi, ti, width, height, neighbour):
             det_idx[m] = i
@@ -338,7 +369,8 @@ def filter_step(ev: np.ndarray, state: PixelState, cfg, hot: "HotPixelCensus", p
     flat = rows.reshape(-1)
     if (bands <= 1 or pool is None) and wprm.size and rows.shape[1] == NCOL:
         det_idx = np.empty(n, dtype=np.int64)
-        outside, m = _filter_whole(ev, state.base, prm, hot.bits, flat, keep_raw, det_idx, wprm, keep_edge)
+        state.mark_hot(hot.bits)
+        outside, m = _filter_whole(ev, state.base, prm, flat, keep_raw, det_idx, wprm, keep_edge)
         det_idx = det_idx[:m]
     elif bands <= 1 or pool is None:
         det_idx = np.empty(n, dtype=np.int64)
@@ -387,6 +419,7 @@ class HotPixelCensus:
 
     def _census(self) -> None:
         _census_kernel(self.state.rows, self.width, self.height, float(self.ratio), self.min_count, self.mask)
+        self.state.clear_hot()  # the kernel zeroed the count column, HOT_FLAG with it
         self.bits = np.packbits(self.mask, bitorder="little")
         self.masked_total = int(np.count_nonzero(self.mask))
 
@@ -395,11 +428,11 @@ class HotPixelCensus:
 def _census_kernel(rows, width, height, ratio, min_count, mask):
     """Mask each pixel whose count (``rows[:, 3]``) is at least ``min_count`` and more than
     ``ratio`` x the largest count of its 8 neighbours (none beyond the sensor's edge); then zero
-    the counts (each row once no later row reads it). One pass, in place of a dozen whole-sensor
-    array operations."""
+    the counts (each row once no later row reads it), ``HOT_FLAG`` with them. One pass, in place of
+    a dozen whole-sensor array operations. A count is the column's low 31 bits (``COUNT_BITS``)."""
     for yi in range(height):
         for xi in range(width):
-            c = rows[yi * width + xi, 3]
+            c = rows[yi * width + xi, 3] & COUNT_BITS
             if c < min_count:
                 continue
             neigh = 0
@@ -411,7 +444,7 @@ def _census_kernel(rows, width, height, ratio, min_count, mask):
                     xx = xi + dx
                     if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
                         continue
-                    neigh = max(neigh, rows[yy * width + xx, 3])
+                    neigh = max(neigh, rows[yy * width + xx, 3] & COUNT_BITS)
             if c > ratio * neigh:
                 mask[yi * width + xi] = True
         if yi >= 1:  # row yi - 1 is read by no later row: its counts are zeroed while still in the cache

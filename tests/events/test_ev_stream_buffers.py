@@ -1,7 +1,8 @@
 """The streamed RAW readers (EVT 3.0, EVT 2.0) read each block into one buffer and reuse a chunk's
 output buffer once nothing refers to it (``rawwords._ChunkPool``): chunks a consumer keeps stay as
 they were, the chunks equal the whole file's events, and a consumer that drops its chunks makes no
-new buffers. The out-of-geometry count is one pass (``stream._outside``) with numpy's rule."""
+new buffers. The out-of-geometry count is one pass (``stream._outside``) with numpy's rule, and the RAW
+word kernels' count while decoding gives the same."""
 
 from __future__ import annotations
 
