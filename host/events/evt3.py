@@ -144,6 +144,22 @@ def decode_evt3(words, pos, word_base, out, n, cap, st, cnt, geo):
         elif typ == 0x0:  # EVT_ADDR_Y
             y = w & 0x7FF
             flags |= 2
+            if flags & 1 and i + 1 < nw:
+                # the usual pair, a row and one event on it (ADDR_Y, ADDR_X: 94 % of bench-dense's words),
+                # decoded in one pass of the loop: 8.4 -> 6.6 ns per event there (README, issue 17)
+                w2 = np.int64(words[i + 1])
+                if w2 >> 12 == 0x2:
+                    x = w2 & 0x7FF
+                    out[n].x = x
+                    out[n].y = y
+                    out[n].t = t
+                    out[n].p = (w2 >> 11) & 1
+                    if x >= gw or y >= gh:
+                        geo[2] += 1
+                        if geo[3] < 0:
+                            geo[3] = n
+                    n += 1
+                    i += 1
         elif typ == 0x3:  # VECT_BASE_X
             base = w & 0x7FF
             vpol = (w >> 11) & 1

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from _evhelpers import B, EVT3_HEADER, TH, TL, V8, V12, X, Y, ev, write_words
 from npulse.host.events import EVENT_DTYPE, CorruptFileError, iter_events, read_events
@@ -179,3 +180,84 @@ def test_chunk_events_minimum(tmp_path):
     p = write_words(tmp_path / "a.raw", [TH(0)])
     with pytest.raises(ValueError):
         iter_events(p, chunk_events=4)
+
+
+def _reference_decode(words):
+    """The table of this module's docstring word by word, in plain Python (events, counts, index of
+    the first anomalous word): what the kernel's fast paths (a row and its event in one pass, vectors
+    written whole) must give."""
+    y = base = vpol = high = low = tbase = 0
+    have_t = have_y = have_b = False
+    out, c, first = [], dict.fromkeys(EVT3.skipped + EVT3.anomalies, 0), -1
+
+    def anomaly(name, i, k=1):
+        nonlocal first
+        c[name] += k
+        if first < 0:
+            first = i
+
+    for i, w in enumerate(int(v) for v in words):
+        typ, t = w >> 12, tbase + low
+        if typ == 0x2:
+            if have_t and have_y:
+                out.append((w & 0x7FF, y, t, (w >> 11) & 1))
+            else:
+                anomaly("orphan_event", i)
+        elif typ in (0x4, 0x5):
+            width, m = (12, w & 0xFFF) if typ == 0x4 else (8, w & 0xFF)
+            for k in range(width):
+                if m >> k & 1:
+                    if not (have_t and have_y and have_b):
+                        anomaly("orphan_event", i)
+                    elif base + k < 2048:
+                        out.append((base + k, y, t, vpol))
+                    else:
+                        anomaly("out_of_range", i)
+            base += width
+        elif typ == 0x6:
+            low = w & 0xFFF
+        elif typ == 0x0:
+            y, have_y = w & 0x7FF, True
+        elif typ == 0x3:
+            base, vpol, have_b = w & 0x7FF, (w >> 11) & 1, True
+        elif typ == 0x8:
+            h = w & 0xFFF
+            if have_t:
+                if h < high:
+                    if high - h > 2048:
+                        tbase += 1 << 24
+                    else:
+                        anomaly("time_backwards", i)
+                tbase += (h - high) << 12
+            else:
+                tbase, have_t = h << 12, True
+            high = h
+        elif typ == 0xA:
+            c["ext_trigger"] += 1
+        elif typ == 0xE:
+            c["others"] += 1
+        elif typ in (0x7, 0xF):
+            c["continued"] += 1
+        else:
+            anomaly("unknown_word", i)
+    return ev(out) if out else np.zeros(0, dtype=EVENT_DTYPE), c, first
+
+
+_WORDS = st.one_of(
+    st.tuples(st.integers(0, 1300), st.integers(0, 1300), st.integers(0, 1)).map(lambda a: [Y(a[0]), X(a[1], a[2])]),
+    st.integers(0, 2047).map(lambda v: [Y(v)]), st.integers(0, 2047).map(lambda v: [X(v, v & 1)]),
+    st.integers(0, 4095).map(lambda v: [TH(v)]), st.integers(0, 4095).map(lambda v: [TL(v)]),
+    st.integers(0, 2047).map(lambda v: [B(v, v & 1)]), st.integers(0, 4095).map(lambda v: [V12(v)]),
+    st.integers(0, 255).map(lambda v: [V8(v)]), st.sampled_from([[0xA000], [0xE000], [0x7000], [0x1000], [0xF000]]))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(_WORDS, max_size=40).map(lambda ws: [w for p in ws for w in p]), st.data())
+def test_kernel_is_the_word_table_at_any_split(words, data):
+    """Random word streams, rich in rows with one event (the pair the kernel decodes in one pass),
+    cut at any two points: the kernel gives the table's events, counts and first anomaly."""
+    want, cw, fw = _reference_decode(words)
+    i = data.draw(st.integers(0, len(words)))
+    j = data.draw(st.integers(i, len(words)))
+    got, c, f = decode_words(words, splits=(i, j))
+    assert np.array_equal(got, want) and c == cw and f == fw
