@@ -80,6 +80,8 @@ class PixelState:
 F_WIDTH, F_HEIGHT, F_REFRACTORY, F_HIGHPASS, F_HIGHPASS_MIN, F_NEIGHBOUR = range(6)
 NFPARAM = 6
 PREFETCH_AHEAD = 32  # events: the pixel state of event i + this is prefetched while event i is filtered
+if PREFETCH_AHEAD & (PREFETCH_AHEAD - 1):
+    raise ImportError("filters.PREFETCH_AHEAD must be a power of 2 (_filter_whole's ring of pixels ahead)")
 
 
 def filter_params(cfg, width: int, height: int) -> np.ndarray:
@@ -250,8 +252,9 @@ def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
     kernel still costs ~20 ns per event). What ``filter_step`` runs for one band with a sweep rule.
     The hot pixels are those whose count carries ``HOT_FLAG`` (``PixelState.mark_hot``: the count,
     incremented first, is then negative), read from the row the event loads anyway; the band-pass
-    ``highpass_min <= since <= highpass`` is one unsigned comparison. Returns (events outside the
-    sensor, events kept for detection)."""
+    ``highpass_min <= since <= highpass`` is one unsigned comparison; each event's pixel is found
+    once, when its row is prefetched (a ring of the next ``PREFETCH_AHEAD``). Returns (events outside
+    the sensor, events kept for detection)."""
     width, height = prm[F_WIDTH], prm[F_HEIGHT]
     sbase = wprm[W_BASE]
     sweep_us = wprm[W_SWEEP_US]
@@ -267,16 +270,26 @@ def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
     outside = 0
     m = 0
     n = ev.size
+    # the pixel of each of the next PREFETCH_AHEAD events (-1: off the sensor), found when its row is
+    # prefetched and read back when its turn comes: each event's x, y are read and checked once
+    ahead = np.empty(PREFETCH_AHEAD, dtype=np.int64)
+    for j in range(min(n, PREFETCH_AHEAD)):
+        xj = np.int64(ev[j].x)
+        yj = np.int64(ev[j].y)
+        ahead[j] = yj * width + xj if xj < width and yj < height else -1
     for i in range(n):
+        slot = i & (PREFETCH_AHEAD - 1)
+        k = ahead[slot]
         j = i + PREFETCH_AHEAD
         if j < n:
             xj = np.int64(ev[j].x)
             yj = np.int64(ev[j].y)
+            kj = -1
             if xj < width and yj < height:
-                prefetch(flat, (yj * width + xj) * NCOL)
-        xi = np.int64(ev[i].x)
-        yi = np.int64(ev[i].y)
-        if xi >= width or yi >= height:  # off the sensor: never kept, no state
+                kj = yj * width + xj
+                prefetch(flat, kj * NCOL)
+            ahead[slot] = kj
+        if k < 0:  # off the sensor: never kept, no state
             keep_raw[i] = False
             keep_edge[i] = False
             outside += 1
@@ -284,7 +297,6 @@ def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
         tt = ev[i].t
         ti = np.int32(tt - base)
         pi = 1 if ev[i].p > 0 else 0
-        k = yi * width + xi
         r = k * NCOL
         count = flat[r + 3] + 1
         flat[r + 3] = count
@@ -300,7 +312,7 @@ def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
         since = np.int64(ti) - flat[r + 1 - pi]
         fast = np.uint64(since - hp_lo) <= hp_span  # the other polarity fired at a pulse's timing
         flat[r + pi] = ti
-        if fast and _near_whole(flat, xi, yi, ti, width, height, neighbour):
+        if fast and _near_whole(flat, np.int64(ev[i].x), np.int64(ev[i].y), ti, width, height, neighbour):
             det_idx[m] = i
             m += 1
         flat[r + 2] = ti
