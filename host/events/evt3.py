@@ -58,8 +58,16 @@ def make_state(time_offset: int = 0) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, boundscheck=False)
-def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
-    """Decode EVT 3.0 words[pos:] into xs/ys/ts/ps from n; stop when < 12 slots are free."""
+def decode_evt3(words, pos, word_base, out, n, cap, st, cnt, geo):
+    """Decode EVT 3.0 words[pos:] into the records ``out`` (``EVENT_DTYPE``) from n; stop when < 12
+    slots are free. Each event is written as one record (one base pointer, fixed field offsets):
+    ~1 ns per event less than four strided columns on bench-dense's words (README, issue 17).
+    ``geo`` (``rawwords.geometry_record``): events written with x >= ``geo[0]`` or y >= ``geo[1]``
+    are counted in ``geo[2]``, the first one's index in ``out`` kept in ``geo[3]`` (while it is
+    < 0): the stream's out-of-geometry count in this pass, not in a pass of its own."""
+    gw = geo[0]
+    gh = geo[1]
+    xlim = min(gw, MAX_X)  # a vector that ends by this and lies on a row < gh needs no per-event test
     y = st[0]
     base = st[1]
     vpol = st[2]
@@ -76,10 +84,15 @@ def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
         typ = w >> 12
         if typ == 0x2:  # EVT_ADDR_X
             if flags & 3 == 3:
-                xs[n] = w & 0x7FF
-                ys[n] = y
-                ts[n] = t
-                ps[n] = (w >> 11) & 1
+                x = w & 0x7FF
+                out[n].x = x
+                out[n].y = y
+                out[n].t = t
+                out[n].p = (w >> 11) & 1
+                if x >= gw or y >= gh:
+                    geo[2] += 1
+                    if geo[3] < 0:
+                        geo[3] = n
                 n += 1
             else:
                 cnt[4] += 1
@@ -93,21 +106,25 @@ def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
                 m = w & 0xFF
                 width = 8
             if flags == 7:
-                if base + width <= MAX_X:
+                if base + width <= xlim and y < gh:
                     for k in range(width):
-                        xs[n] = base + k
-                        ys[n] = y
-                        ts[n] = t
-                        ps[n] = vpol
+                        out[n].x = base + k
+                        out[n].y = y
+                        out[n].t = t
+                        out[n].p = vpol
                         n += (m >> k) & 1
                 else:
                     for k in range(width):
                         if (m >> k) & 1:
                             if base + k < MAX_X:
-                                xs[n] = base + k
-                                ys[n] = y
-                                ts[n] = t
-                                ps[n] = vpol
+                                out[n].x = base + k
+                                out[n].y = y
+                                out[n].t = t
+                                out[n].p = vpol
+                                if base + k >= gw or y >= gh:
+                                    geo[2] += 1
+                                    if geo[3] < 0:
+                                        geo[3] = n
                                 n += 1
                             else:
                                 cnt[5] += 1
@@ -127,6 +144,22 @@ def decode_evt3(words, pos, word_base, xs, ys, ts, ps, n, cap, st, cnt):
         elif typ == 0x0:  # EVT_ADDR_Y
             y = w & 0x7FF
             flags |= 2
+            if flags & 1 and i + 1 < nw:
+                # the usual pair, a row and one event on it (ADDR_Y, ADDR_X: 94 % of bench-dense's words),
+                # decoded in one pass of the loop: 8.4 -> 6.6 ns per event there (README, issue 17)
+                w2 = np.int64(words[i + 1])
+                if w2 >> 12 == 0x2:
+                    x = w2 & 0x7FF
+                    out[n].x = x
+                    out[n].y = y
+                    out[n].t = t
+                    out[n].p = (w2 >> 11) & 1
+                    if x >= gw or y >= gh:
+                        geo[2] += 1
+                        if geo[3] < 0:
+                            geo[3] = n
+                    n += 1
+                    i += 1
         elif typ == 0x3:  # VECT_BASE_X
             base = w & 0x7FF
             vpol = (w >> 11) & 1
