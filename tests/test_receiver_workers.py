@@ -314,7 +314,8 @@ def _odd_chunks(parts: list[np.ndarray], odd: list[tuple[str, int]]) -> list[np.
     last buffered event), ``late`` (an event long before it), ``metavision`` (another field order:
     converted), ``empty`` (an empty chunk put before it)."""
     parts = [p.copy() for p in parts]
-    for kind, i in odd:
+    # another field order last: the moves between chunks concatenate records of one dtype
+    for kind, i in sorted(odd, key=lambda k: k[0] == "metavision"):
         i %= len(parts)
         p = parts[i]
         if kind == "unsorted" and p.size > 3:
