@@ -57,9 +57,11 @@ def hash_normal(seed, a, b):
 
 
 @njit(cache=True, nogil=True)
-def pixel_kernel(pix, th_on, th_off, Lst, Vst, Wst, Rst, Tready, Nev, bg, amp, piece_t, piece_m, piece_lv,
-                 params, seed, out_pix, out_t, out_p):
-    """Advance the n pixels through the pieces; write events; return the event count or -1 (full).
+def pixel_kernel_plain(pix, th_on, th_off, Lst, Vst, Wst, Rst, Tready, Nev, bg, amp, piece_t, piece_m,
+                       piece_lv, params, seed, out_pix, out_t, out_p):
+    """The reference kernel, one pixel after the other (``pixel_kernel`` is the same, faster).
+
+    Advance the n pixels through the pieces; write events; return the event count or -1 (full).
 
     pix[n] global pixel index (hash key); th_on/th_off[n]; state Lst, Vst, Rst (reference),
     Tready (end of refractory, µs), Nev (events so far, hash counter) -- all updated in place;
@@ -206,6 +208,321 @@ def pixel_kernel(pix, th_on, th_off, Lst, Vst, Wst, Rst, Tready, Nev, bg, amp, p
         Nev[i] = nev
     return ne_out
 
+
+LANES = 2  # pixels advanced side by side by ``pixel_kernel`` (measured: 2 pays, 4 does not)
+_QUARTER_ULP = 2.0 ** -56  # |y| * 2^-56 < ulp(y) / 4 for every finite y != 0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def pixel_kernel(pix, th_on, th_off, Lst, Vst, Wst, Rst, Tready, Nev, bg, amp, piece_t, piece_m, piece_lv,
+                 params, seed, out_pix, out_t, out_p):
+    """``pixel_kernel_plain``, faster, with the same result bit for bit (same arguments, same return).
+
+    Every pixel goes through exactly the floating-point operations of the plain kernel, in the same
+    order; what changes is only what runs beside what, and which repeated values are reused:
+
+    - ``LANES`` pixels are advanced side by side, one step each per round, in phases (exp of the
+      state, step length, exponentials, log1p, the rest), so that the CPU overlaps the long
+      dependency chains of independent pixels. Events are written as they come and put back into
+      the plain kernel's order (pixel by pixel) at the end by a stable counting sort;
+    - while the photoreceptor sits exactly on its target (``L == ln I``, the V stage still lagging),
+      ``exp(L)`` and ``I / exp(L) - 1`` are those of the piece (computed once), and when
+      ``|r| / (1 + a)`` bounds ``|log1p(r e^-a)|`` below a quarter ulp of ``ln I`` the plain kernel's
+      ``L1 = ln I - log1p(r e^-a)`` rounds to ``ln I``: it is taken without the two calls;
+    - division by zero, which the plain kernel raises (numba's Python error model), is checked
+      explicitly where it can happen (parameters, a piece's luminance, exp(L) underflowing).
+    """
+    k_us = params[0] * 1e6
+    tau = params[1]
+    t_refr = params[2]
+    lat0 = params[3]
+    sig_ref = params[4]
+    I_ref = params[5]
+    sig_max = params[6]
+    I_dark = params[7]
+    tau2 = params[8]
+    two = tau2 > 0.0
+    if k_us == 0.0 or tau == 0.0:
+        raise ZeroDivisionError("float division by zero (k_pr_s or tau_fo_us is 0)")
+    n = pix.shape[0]
+    K = amp.shape[1]
+    J = piece_m.shape[0]
+    cap = out_t.shape[0]
+    G = LANES
+    ne_out = 0
+    out_i = np.empty(cap, np.int64)  # the pixel (row of idx) of every event written
+    # per lane: pixel, piece, pixel state and the piece's values
+    li = np.full(G, -1, np.int64)
+    lj = np.zeros(G, np.int64)
+    lnev = np.zeros(G, np.int64)
+    lpid = np.zeros(G, np.int64)
+    live = np.zeros(G, np.bool_)
+    step = np.zeros(G, np.bool_)
+    lL = np.zeros(G)
+    lV = np.zeros(G)
+    lW = np.zeros(G)
+    lref = np.zeros(G)
+    ltr = np.zeros(G)
+    lt = np.zeros(G)
+    ltend = np.zeros(G)
+    lI = np.zeros(G)
+    llnI = np.zeros(G)
+    lsig = np.zeros(G)
+    lton = np.zeros(G)
+    ltoff = np.zeros(G)
+    lthmin = np.zeros(G)
+    # per lane: the values of the step in progress
+    lu = np.zeros(G)
+    lh = np.zeros(G)
+    la = np.zeros(G)
+    lL1 = np.zeros(G)
+    le = np.zeros(G)
+    # per lane: exp(ln I) and I / exp(ln I) - 1 of the piece (once known), L == ln I this step, skip
+    leu = np.zeros(G)
+    ler = np.zeros(G)
+    leqh = np.zeros(G, np.bool_)
+    leq = np.zeros(G, np.bool_)
+    lskip = np.zeros(G, np.bool_)
+    nxt = 0
+    for g in range(G):
+        live[g] = True
+        lj[g] = J  # no piece left: the lane takes a pixel first
+    nlive = G
+    while nlive > 0:
+        # phase 0: every lane to a step that has to be computed (pieces, pixels, settled pieces)
+        for g in range(G):
+            step[g] = False
+            if not live[g]:
+                continue
+            while True:
+                t = lt[g]
+                tend = ltend[g]
+                if t < tend:
+                    L = lL[g]
+                    V = lV[g]
+                    W = lW[g]
+                    dL = llnI[g] - L
+                    dV = L - V
+                    dW = V - W
+                    if abs(dL) < 1e-5 and abs(dV) < 1e-5 and abs(dW) < 1e-5:
+                        if t < ltr[g]:
+                            lref[g] = W
+                        lt[g] = tend
+                        continue
+                    step[g] = True
+                    break
+                j = lj[g] + 1
+                if j >= J:
+                    i = li[g]
+                    if i >= 0:
+                        Lst[i] = lL[g]
+                        Vst[i] = lV[g]
+                        Wst[i] = lW[g]
+                        Rst[i] = lref[g]
+                        Tready[i] = ltr[g]
+                        Nev[i] = lnev[g]
+                    if nxt >= n:
+                        live[g] = False
+                        nlive -= 1
+                        break
+                    i = nxt
+                    nxt += 1
+                    li[g] = i
+                    lL[g] = Lst[i]
+                    lV[g] = Vst[i]
+                    lW[g] = Wst[i]
+                    lref[g] = Rst[i]
+                    ltr[g] = Tready[i]
+                    lnev[g] = Nev[i]
+                    lton[g] = th_on[i]
+                    ltoff[g] = th_off[i]
+                    lthmin[g] = min(th_on[i], th_off[i])
+                    lpid[g] = pix[i]
+                    j = 0
+                    if J == 0:
+                        lj[g] = J
+                        continue
+                lj[g] = j
+                i = li[g]
+                I = bg[i] + I_dark
+                m = piece_m[j]
+                for k in range(K):
+                    I += amp[i, k, m] * piece_lv[j, k]
+                if I == 0.0:
+                    raise ZeroDivisionError("float division by zero (a pixel's luminance is 0)")
+                lI[g] = I
+                llnI[g] = math.log(I)
+                lt[g] = piece_t[j]
+                ltend[g] = piece_t[j + 1]
+                sig = sig_ref * math.sqrt(I_ref / I)
+                if sig > sig_max:
+                    sig = sig_max
+                lsig[g] = sig
+                leqh[g] = False
+        # phase 1: u = exp(L)
+        for g in range(G):
+            if step[g]:
+                if lL[g] == llnI[g]:
+                    if not leqh[g]:
+                        leu[g] = math.exp(llnI[g])
+                        if leu[g] == 0.0:
+                            raise ZeroDivisionError("float division by zero (exp(L) underflows)")
+                        ler[g] = lI[g] / leu[g] - 1.0
+                        leqh[g] = True
+                    lu[g] = leu[g]
+                    leq[g] = True
+                else:
+                    lu[g] = math.exp(lL[g])
+                    if lu[g] == 0.0:
+                        raise ZeroDivisionError("float division by zero (exp(L) underflows)")
+                    leq[g] = False
+        # phase 2: the step length
+        for g in range(G):
+            if step[g]:
+                L = lL[g]
+                V = lV[g]
+                W = lW[g]
+                I = lI[g]
+                u = lu[g]
+                t = lt[g]
+                tend = ltend[g]
+                tr = ltr[g]
+                thmin = lthmin[g]
+                dV = L - V
+                dW = V - W
+                rateL = abs(I - u) / k_us
+                rateV = abs(dV) / tau
+                if two:
+                    rW = abs(dW) / tau2
+                    if rW > rateV:
+                        rateV = rW
+                hV = 0.25 * thmin / (rateV + 1e-30)
+                hL = 0.25 * thmin / (rateL + 1e-30)
+                if hL < 0.125 * tau:
+                    hL = 0.125 * tau
+                h = min(hV, hL)
+                if h < 0.02:
+                    h = 0.02
+                if t + h > tend:
+                    h = tend - t
+                if t < tr and t + h > tr:
+                    h = tr - t
+                lh[g] = h
+                la[g] = I * h / k_us
+        # phase 3: exponentials (stage 1's e^-a, stage 2's e^-h/tau)
+        for g in range(G):
+            if step[g]:
+                a = la[g]
+                if leq[g] and (ler[g] == 0.0 or abs(ler[g]) / (1.0 + a) < abs(llnI[g]) * _QUARTER_ULP):
+                    lskip[g] = True
+                else:
+                    lskip[g] = False
+                    if a < 700:
+                        r = ler[g] if leq[g] else lI[g] / lu[g] - 1.0
+                        lL1[g] = r * math.exp(-a)
+                le[g] = math.exp(-lh[g] / tau)
+        # phase 4: stage 1, exact for constant I
+        for g in range(G):
+            if step[g]:
+                if lskip[g]:
+                    lL1[g] = llnI[g]
+                elif la[g] < 700:
+                    lL1[g] = llnI[g] - math.log1p(lL1[g])
+                else:
+                    lL1[g] = llnI[g]
+        # phase 5: stage 2 (ETD), the change detector, the events
+        for g in range(G):
+            if not step[g]:
+                continue
+            L = lL[g]
+            V = lV[g]
+            W = lW[g]
+            h = lh[g]
+            L1 = lL1[g]
+            e = le[g]
+            t = lt[g]
+            tr = ltr[g]
+            ref = lref[g]
+            s = (L1 - L) / h
+            V1 = L1 - s * tau + (V - L + s * tau) * e
+            if two:
+                s2 = (V1 - V) / h
+                e2 = math.exp(-h / tau2)
+                W1 = V1 - s2 * tau2 + (W - V + s2 * tau2) * e2
+            else:
+                W1 = V1
+            t1 = t + h
+            if t < tr:
+                ref = W1
+            else:
+                ton = lton[g]
+                toff = ltoff[g]
+                ta = t
+                Va = W
+                while True:
+                    if W1 - ref >= ton:
+                        pol = 1
+                        lvl = ref + ton
+                    elif ref - W1 >= toff:
+                        pol = 0
+                        lvl = ref - toff
+                    else:
+                        break
+                    dv = W1 - Va
+                    frac = (lvl - Va) / dv if dv != 0.0 else 1.0
+                    if frac < 0.0:
+                        frac = 0.0
+                    elif frac > 1.0:
+                        frac = 1.0
+                    tc = ta + frac * (t1 - ta)
+                    nev = lnev[g]
+                    z = hash_normal(seed, lpid[g], nev)
+                    if z > 3.0:
+                        z = 3.0
+                    elif z < -3.0:
+                        z = -3.0
+                    d = lat0 + lsig[g] * z
+                    if d < 0.0:
+                        d = 0.0
+                    if ne_out >= cap:
+                        return -1
+                    out_pix[ne_out] = lpid[g]
+                    out_t[ne_out] = tc + d
+                    out_p[ne_out] = pol
+                    out_i[ne_out] = li[g]
+                    ne_out += 1
+                    lnev[g] = nev + 1
+                    ref = lvl
+                    tr = tc + t_refr
+                    if tr >= t1:
+                        ref = W1
+                        break
+                    Va = Va + (W1 - Va) * ((tr - ta) / (t1 - ta))
+                    ta = tr
+                    ref = Va
+            lL[g] = L1
+            lV[g] = V1
+            lW[g] = W1
+            lref[g] = ref
+            ltr[g] = tr
+            lt[g] = t1
+    # the events back into the plain kernel's order: pixel by pixel (stable counting sort)
+    if ne_out:
+        cnt = np.zeros(n + 1, np.int64)
+        for q in range(ne_out):
+            cnt[out_i[q] + 1] += 1
+        for q in range(n):
+            cnt[q + 1] += cnt[q]
+        tp = out_pix[:ne_out].copy()
+        tt = out_t[:ne_out].copy()
+        tpp = out_p[:ne_out].copy()
+        for q in range(ne_out):
+            c = cnt[out_i[q]]
+            cnt[out_i[q]] += 1
+            out_pix[c] = tp[q]
+            out_t[c] = tt[q]
+            out_p[c] = tpp[q]
+    return ne_out
 
 @njit(cache=True, nogil=True)
 def relaxing(Lst, Vst, Wst, bg, I_dark, tol):
