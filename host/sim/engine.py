@@ -34,7 +34,7 @@ from . import lighting as lt
 from .airframe import blade_gap_px, pixel_coverage, signed_distance_px
 from .errors import SimError
 from .optics import Camera, lambertian, point_source_scale
-from .pixel import time_argsort
+from .pixel import disc_select, time_argsort
 from .props import prop_events
 from .scenarios import Scenario, get_scenario, schedule
 from .scene import HoverMotion, Propellers, R_LEVEL, Rig, StaticRig, kite_leds, panel_leds
@@ -315,23 +315,28 @@ class World:
             v1 = min(H - 1, int(math.ceil(v.max() + r)))
             if u1 < u0 or v1 < v0:
                 continue
-            vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
-            uu = uu.ravel().astype(np.float64)
-            vv = vv.ravel().astype(np.float64)
-            d2 = np.min((uu[:, None] - u[None, :]) ** 2 + (vv[:, None] - v[None, :]) ** 2, axis=1)
-            sel = d2 <= (r + 0.5) ** 2
-            parts.append((vv[sel] * W + uu[sel]).astype(np.int64))
+            parts.append(disc_select(u0, u1, v0, v1, np.ascontiguousarray(u), np.ascontiguousarray(v),
+                                     float((r + 0.5) ** 2), W))
         idx = np.unique(np.concatenate(parts))
         amp = np.zeros((idx.size, self.P, M))
         if idx.size:
             pu = (idx % W).astype(np.float64)
             pv = (idx // W).astype(np.float64)
             for k in np.flatnonzero(radii > 0):
-                dx = pu[:, None] - uv[None, :, k, 0]
-                dy = pv[:, None] - uv[None, :, k, 1]
-                f = self.psf.fraction(dx, dy) * scale[None, :, k]
-                f[dx * dx + dy * dy > (radii[k] + 0.5) ** 2] = 0.0
-                amp[:, k, :] = f
+                # the PSF only where it is kept (within the radius of the LED at that step; elsewhere
+                # amp stays 0), first cut to the box around the LED's track with a pixel of margin
+                # (u, v are finite here: the footprint above needs them so)
+                u = uv[:, k, 0]
+                v = uv[:, k, 1]
+                box = radii[k] + 1.5
+                rows = np.flatnonzero((pu >= u.min() - box) & (pu <= u.max() + box) & (pv >= v.min() - box)
+                                      & (pv <= v.max() + box))
+                dx = pu[rows, None] - u[None, :]
+                dy = pv[rows, None] - v[None, :]
+                near = dx * dx + dy * dy <= (radii[k] + 0.5) ** 2
+                f = np.zeros((rows.size, M))
+                f[near] = self.psf.fraction(dx[near], dy[near]) * np.broadcast_to(scale[:, k], near.shape)[near]
+                amp[rows, k, :] = f
         return idx, amp
 
     def _led_stage(self, t0: int, t1: int):

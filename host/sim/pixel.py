@@ -537,6 +537,35 @@ def relaxing(Lst, Vst, Wst, bg, I_dark, tol):
 
 
 @njit(cache=True, nogil=True)
+def disc_select(u0, u1, v0, v1, u, v, lim, width):
+    """Pixels (v * width + u, row-major) of the box u0..u1 x v0..v1 whose squared distance to the
+    nearest of the points (u[m], v[m]) is <= lim; a pixel with a NaN distance to any point is not
+    taken (the rule of ``np.min(d2, axis=1) <= lim``, which the simulator used before, exactly)."""
+    out = np.empty((v1 - v0 + 1) * (u1 - u0 + 1), dtype=np.int64)
+    n = 0
+    M = u.shape[0]
+    for vi in range(v0, v1 + 1):
+        fv = float(vi)
+        for ui in range(u0, u1 + 1):
+            fu = float(ui)
+            best = np.inf
+            bad = False
+            for m in range(M):
+                dx = fu - u[m]
+                dy = fv - v[m]
+                d = dx * dx + dy * dy
+                if d != d:
+                    bad = True
+                    break
+                if d < best:
+                    best = d
+            if not bad and best <= lim:
+                out[n] = vi * width + ui
+                n += 1
+    return out[:n]
+
+
+@njit(cache=True, nogil=True)
 def time_argsort(t):
     """Stable argsort of int64 timestamps by counting sort when their span is small, else merge."""
     n = t.shape[0]
