@@ -42,20 +42,48 @@ def disc_pixels(cam: Camera, rayx: np.ndarray, rayy: np.ndarray, c: np.ndarray, 
     v1 = min(cam.height - 1, int(math.ceil(uv[:, 1].max())) + 1)
     if u1 < u0 or v1 < v0:
         return None
-    vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
-    pix = (vv * cam.width + uu).ravel()
-    rx = rayx[pix]
-    ry = rayy[pix]
-    denom = nrm[0] * rx + nrm[1] * ry + nrm[2]
-    lam = (nrm @ c) / denom
-    qx = lam * rx - c[0]
-    qy = lam * ry - c[1]
-    qz = lam - c[2]
-    s1 = qx * a1[0] + qy * a1[1] + qz * a1[2]
-    s2 = qx * a2[0] + qy * a2[1] + qz * a2[2]
+    # the ray/plane algebra per pixel of the box in one pass (disc_candidates); hypot and arctan2
+    # (numpy's, as before) only on the pixels that may be inside the annulus
+    pix, lam, s1, s2 = disc_candidates(u0, u1, v0, v1, cam.width, rayx, rayy, float(nrm @ c), nrm, c, a1, a2,
+                                       radius * (1.0 + 1e-6), hub * (1.0 - 1e-6))
     r = np.hypot(s1, s2)
-    sel = (lam > 0) & (r >= hub) & (r <= radius)
+    sel = (r >= hub) & (r <= radius)
     return pix[sel], r[sel], np.arctan2(s2[sel], s1[sel]), lam[sel]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def disc_candidates(u0, u1, v0, v1, width, rayx, rayy, nc, nrm, c, a1, a2, r_hi, r_lo):
+    """Pixels of the box u0..u1 x v0..v1 (row-major) in front of the camera (lam > 0) whose in-plane
+    radius may lie in [r_lo, r_hi] (tested on s1^2 + s2^2; the caller keeps hub <= hypot <= radius
+    with r_lo, r_hi a margin outside), with lam, s1, s2 as the numpy expressions of disc_pixels."""
+    nmax = (v1 - v0 + 1) * (u1 - u0 + 1)
+    pix = np.empty(nmax, np.int64)
+    lam_o = np.empty(nmax)
+    s1_o = np.empty(nmax)
+    s2_o = np.empty(nmax)
+    hi2 = r_hi * r_hi
+    lo2 = r_lo * r_lo
+    n = 0
+    for vi in range(v0, v1 + 1):
+        for ui in range(u0, u1 + 1):
+            p = vi * width + ui
+            rx = rayx[p]
+            ry = rayy[p]
+            denom = nrm[0] * rx + nrm[1] * ry + nrm[2]
+            lam = nc / denom
+            qx = lam * rx - c[0]
+            qy = lam * ry - c[1]
+            qz = lam - c[2]
+            s1 = qx * a1[0] + qy * a1[1] + qz * a1[2]
+            s2 = qx * a2[0] + qy * a2[1] + qz * a2[2]
+            q2 = s1 * s1 + s2 * s2
+            if lam > 0 and q2 <= hi2 and q2 >= lo2:
+                pix[n] = p
+                lam_o[n] = lam
+                s1_o[n] = s1
+                s2_o[n] = s2
+                n += 1
+    return pix[:n], lam_o[:n], s1_o[:n], s2_o[:n]
 
 
 
@@ -176,18 +204,21 @@ def prop_events(props: Propellers, R: np.ndarray, C: np.ndarray, cam: Camera, ra
             continue
         ii = np.repeat(np.arange(pix.size), cnt)
         k = np.arange(tot) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        P = pix[ii]
+        # per pixel first, then repeated per crossing (elementwise: the same values as per crossing)
+        hit = cnt > 0
         if share is None:
-            I = bg[P] + p.dark_cd
-            cols["D"].append(-np.log1p(-cov[ii] * (1.0 - props.blade_contrast)))
+            Ip = bg[pix[hit]] + p.dark_cd
+            Dp = -np.log1p(-cov[hit] * (1.0 - props.blade_contrast))
         else:
-            I = lum[ii] + p.dark_cd
-            cols["D"].append(-np.log1p(-cov[ii] * (1.0 - props.blade_contrast) * share[ii]))
-        cols["lum"].append(I)
-        cols["pix"].append(P)
+            Ip = lum[hit] + p.dark_cd
+            Dp = -np.log1p(-cov[hit] * (1.0 - props.blade_contrast) * share[hit])
+        ch = cnt[hit]
+        cols["D"].append(np.repeat(Dp, ch))
+        cols["lum"].append(np.repeat(Ip, ch))
+        cols["pix"].append(np.repeat(pix[hit], ch))
         cols["entry"].append(t0_us + (first[ii] + k * period) * 1e6)
-        cols["tau"].append(p.tau_fo_us + p.k_pr_s * 1e6 / I)
-        cols["dwell"].append(dwell[ii] * 1e6)
+        cols["tau"].append(np.repeat(p.tau_fo_us + p.k_pr_s * 1e6 / Ip, ch))
+        cols["dwell"].append(np.repeat(dwell[hit] * 1e6, ch))
     if not cols["pix"]:
         return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int8)
     P = np.concatenate(cols["pix"])
