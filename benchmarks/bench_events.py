@@ -26,6 +26,12 @@ def recording(request, tmp_path_factory):
     return path, meta["data_offset"]
 
 
+
+def _rate(benchmark, n: int) -> None:
+    """Mev/s of the fastest round, in the report; nothing under ``--benchmark-disable`` (no timing kept)."""
+    if benchmark.stats is not None:
+        benchmark.extra_info["Mev_per_s"] = n / benchmark.stats.stats.min / 1e6
+
 def test_evt3_kernel(benchmark, recording):
     path, off = recording
     words = np.fromfile(path, dtype="<u2", offset=off)
@@ -39,14 +45,14 @@ def test_evt3_kernel(benchmark, recording):
 
     pos, n = benchmark(run)
     assert n == N
-    benchmark.extra_info["Mev_per_s"] = N / benchmark.stats.stats.min / 1e6
+    _rate(benchmark, N)
 
 
 def test_evt3_read_file(benchmark, recording):
     path, _ = recording
     ev, meta = benchmark(read_evt3, path)
     assert len(ev) == N
-    benchmark.extra_info["Mev_per_s"] = N / benchmark.stats.stats.min / 1e6
+    _rate(benchmark, N)
 
 
 def test_evt3_read_real_sparklers(benchmark, tmp_path):
@@ -67,4 +73,4 @@ def test_evt3_read_real_sparklers(benchmark, tmp_path):
     write_evt3(path, ev, geometry=(640, 480))
     got, _ = benchmark(read_evt3, path)
     assert np.array_equal(got, ev)
-    benchmark.extra_info["Mev_per_s"] = len(ev) / benchmark.stats.stats.min / 1e6
+    _rate(benchmark, len(ev))

@@ -44,16 +44,29 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
+# the fields every run line of check_runs.py carries and the summary reads
+REQUIRED = ("config", "seed", "codebook", "duration_s", "messages_sent", "messages_ok", "ok_messages_out",
+            "wrong_ok", "phantom_ok", "wall_s")
+
+
 def read(paths):
+    """The run records of ``check_runs.py`` files (JSON lines, ``.gz`` read as gzip); a line that is not
+    JSON, not an object, or lacks one of ``REQUIRED`` is a ``ValueError`` naming ``file:line``."""
     for p in paths:
         opener = gzip.open if str(p).endswith(".gz") else open
         with opener(p, "rt") as f:
             for no, line in enumerate(f, 1):
                 if line.strip():
                     try:
-                        yield json.loads(line)
+                        row = json.loads(line)
                     except json.JSONDecodeError as exc:
                         raise ValueError(f"{p}:{no}: not a JSON line ({exc.msg})") from None
+                    if not isinstance(row, dict):
+                        raise ValueError(f"{p}:{no}: not a run record (a JSON object)")
+                    missing = [k for k in REQUIRED if k not in row]
+                    if missing:
+                        raise ValueError(f"{p}:{no}: run record without {', '.join(missing)}")
+                    yield row
 
 
 def reference_counts(cb) -> tuple[list[int], int]:

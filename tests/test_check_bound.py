@@ -12,6 +12,7 @@ old bound C(N, 2) P_u^2 does not.
 from __future__ import annotations
 
 import importlib.util
+import json
 import sys
 from itertools import product
 from math import comb
@@ -157,3 +158,18 @@ def test_summary_separates_another_leds_copy_and_counts_same_content_pairs():
     only = s["per_message_count_errors_only"]["kinds"]["led_id"]["at_rate"]["worst"]
     assert only == pytest.approx(max(check.wrong_message_probability([k], rule, 3 / 2422, 1 - 0.05 ** (1 / 2422), 3)
                                      for k in range(1, 5)), rel=1e-9, abs=0)
+
+
+def test_summary_reader_names_the_line_of_a_bad_record(tmp_path):
+    """A runs file with a line that is not JSON, not an object, or lacks a field the summary reads is
+    an error naming file:line (not a KeyError in the summary)."""
+    S = _summary_module()
+    good = {k: 0 for k in S.REQUIRED} | {"config": "c", "codebook": "paper-90-checked"}
+    for bad, what in (("{not json", "not a JSON line"), ("[1, 2]", "not a run record"),
+                      (json.dumps({k: v for k, v in good.items() if k != "wrong_ok"}), "run record without wrong_ok")):
+        f = tmp_path / "runs.jsonl"
+        f.write_text(json.dumps(good) + "\n\n" + bad + "\n")
+        with pytest.raises(ValueError, match=rf"runs.jsonl:3: {what}"):
+            list(S.read([f]))
+    f.write_text(json.dumps(good) + "\n")
+    assert list(S.read([f])) == [good]
