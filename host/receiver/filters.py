@@ -94,10 +94,12 @@ def filter_params(cfg, width: int, height: int) -> np.ndarray:
 
 
 @njit(cache=True, inline="never", nogil=True)
-def _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour) -> bool:
+def _near(flat, ncol, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour) -> bool:
     """Whether one of the 8 neighbours of (xi, yi) kept an event within ``neighbour`` of ``ti``
-    (a function of its own: the main loop stays small). Pixel rows ``y0 - 1`` and ``y1`` (just
-    outside the band the caller owns) are read from the band's own copies ``halo_lo``, ``halo_hi``."""
+    (a function of its own: the main loop stays small), on the ``ncol``-column table as 1-D
+    (``flat``). Pixel rows ``y0 - 1`` and ``y1`` (just outside the band the caller owns) are read
+    from the band's own copies ``halo_lo``, ``halo_hi``; a pass over the whole sensor gives
+    ``y0 = 0``, ``y1 = height`` and never reads them."""
     for dy in range(-1, 2):
         yy = yi + dy
         if yy < 0 or yy >= height:
@@ -111,7 +113,7 @@ def _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour) 
             elif yy >= y1:
                 last = halo_hi[xx, 2]
             else:
-                last = rows[yy * width + xx, 2]
+                last = flat[(yy * width + xx) * ncol + 2]
             if ti - last <= neighbour:
                 return True
     return False
@@ -218,28 +220,11 @@ def _filter_band(ev, base, prm, hot, rows, flat, y0, y1, halo_lo, halo_hi, keep_
         since = ti - rows[k, 1 - pi]
         fast = highpass_min <= since <= highpass  # the other polarity fired at a pulse's timing
         rows[k, pi] = ti
-        if fast and _near(rows, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour):
+        if fast and _near(flat, ncol, halo_lo, halo_hi, y0, y1, xi, yi, ti, width, height, neighbour):
             det_idx[m] = i
             m += 1
         rows[k, 2] = ti
     return outside, m
-
-
-@njit(cache=True, inline="never", nogil=True)
-def _near_whole(flat, xi, yi, ti, width, height, neighbour) -> bool:
-    """``_near`` for a pass over the whole sensor (no halo rows), on the ``NCOL``-column table as
-    1-D: whether one of the 8 neighbours of (xi, yi) kept an event within ``neighbour`` of ``ti``."""
-    for dy in range(-1, 2):
-        yy = yi + dy
-        if yy < 0 or yy >= height:
-            continue
-        for dx in range(-1, 2):
-            xx = xi + dx
-            if (dx == 0 and dy == 0) or xx < 0 or xx >= width:
-                continue
-            if ti - flat[(yy * width + xx) * NCOL + 2] <= neighbour:
-                return True
-    return False
 
 
 @njit(cache=True, nogil=True)
@@ -262,6 +247,7 @@ def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
     repeats = wprm[W_REPEATS] != 0
     spread_us = wprm[W_SPREAD_US]
     refractory, neighbour = prm[F_REFRACTORY], prm[F_NEIGHBOUR]
+    no_halo = np.empty((0, NCOL), flat.dtype)  # the whole sensor: _near reads no halo row
     hp_lo = prm[F_HIGHPASS_MIN]  # since - hp_lo, as unsigned, <= hp_span: hp_lo <= since <= highpass
     span = prm[F_HIGHPASS] - hp_lo
     if span < 0:  # an empty band: no since passes (since - 2^62 is negative: huge as unsigned)
@@ -312,7 +298,8 @@ def _filter_whole(ev, base, prm, flat, keep_raw, det_idx, wprm, keep_edge):
         since = np.int64(ti) - flat[r + 1 - pi]
         fast = np.uint64(since - hp_lo) <= hp_span  # the other polarity fired at a pulse's timing
         flat[r + pi] = ti
-        if fast and _near_whole(flat, np.int64(ev[i].x), np.int64(ev[i].y), ti, width, height, neighbour):
+        if fast and _near(flat, NCOL, no_halo, no_halo, 0, height, np.int64(ev[i].x), np.int64(ev[i].y), ti, width, height,
+                                 neighbour):
             det_idx[m] = i
             m += 1
         flat[r + 2] = ti
