@@ -224,9 +224,7 @@ class Receiver:
         last = int(self.chunks[-1][1][-1])
         self._complete_until = last  # the steps that end by this run in this call (the filter may go ahead to them)
         out: list[Message] = []
-        while (self.step + 1) * self.cfg.step_us <= last:
-            if self._skip_idle() and (self.step + 1) * self.cfg.step_us > last:
-                break
+        while self._step_ready():
             out += self._run_step()
         self._own_tail()
         return out
@@ -296,7 +294,7 @@ class Receiver:
                         yield from self.feed(c)
                     c = None
                     continue
-                if not (self._skip_idle() and (self.step + 1) * S > self._complete_until):
+                if self._step_ready():
                     yield from self._run_step()
             while self._step_ready():
                 yield from self._run_step()
