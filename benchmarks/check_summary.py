@@ -38,10 +38,12 @@ from __future__ import annotations
 import argparse
 import gzip
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # check_foreign, check_runs
 
 
 # the fields every run line of check_runs.py carries and the summary reads
@@ -254,7 +256,33 @@ def same_wrong(cb, rows: list[dict], mode: int, timed_copies: int, undetected: i
             "expected_pairs_if_independent": timed_copies * (group - 1) / 2 * p * p}
 
 
-def summarize(rows: list[dict]) -> dict:
+def foreign_errors(rows: list[dict]) -> dict:
+    """The undetected timed copies that ``check_foreign.foreign_copies`` finds another LED sent at
+    that time (the run's schedule rebuilt from its configuration and seed; no events simulated), with
+    their pulses and count differences (every symbol, the check included, as the timed totals count
+    them), so the rates can be taken without them: such a copy is the benchmark's matching of a track
+    that moved to a neighbouring LED, no pulse error. Unlike ``cross_copies`` nothing is excluded for
+    being unlikely under the model: a copy counts as foreign only where the schedule shows it."""
+    import check_foreign
+
+    out = {"undetected": 0, "foreign": 0, "pulses": 0, "lost": 0, "gained": 0}
+    for r in rows:
+        for c in check_foreign.foreign_copies(r):
+            out["undetected"] += 1
+            if not c["foreign"]:
+                continue
+            out["foreign"] += 1
+            out["pulses"] += sum(c["sent"])
+            if len(c["counts"]) == len(c["sent"]):
+                diff = [g - x for g, x in zip(c["counts"], c["sent"])]
+                out["lost"] += -sum(v for v in diff if v < 0)
+                out["gained"] += sum(v for v in diff if v > 0)
+    return out
+
+
+def summarize(rows: list[dict], foreign: bool = False) -> dict:
+    """Per configuration (module doc); with ``foreign`` also the per-message bound without the copies
+    that the schedule shows to be another LED's (``foreign_errors``; about 1 s per run with detail)."""
     from npulse.protocol import check
     from npulse.protocol.codebook import load_codebook
 
@@ -293,6 +321,11 @@ def summarize(rows: list[dict]) -> dict:
             if x["copies"]:  # the count errors alone: another source's whole copy is no pulse error
                 s["per_message_count_errors_only"] = per_message(cbk, mode_of(name, rs), lost - x["lost"],
                                                                  gained - x["gained"], n - x["pulses"])
+            if foreign:
+                f = foreign_errors(rs)
+                s["foreign_copies"] = f
+                s["per_message_without_foreign"] = per_message(cbk, mode_of(name, rs), lost - f["lost"],
+                                                               gained - f["gained"], n - f["pulses"])
             el = lost / n if lost else 3.0 / n
             eg = gained / n if gained else 3.0 / n
             cb = load_codebook(ROOT / "codebooks" / f"{rs[0]['codebook']}.yaml")
@@ -315,11 +348,23 @@ def summarize(rows: list[dict]) -> dict:
     return out
 
 
+def _without_foreign(s: dict, kind: str, first: bool) -> str:
+    if "per_message_without_foreign" not in s:
+        return ""
+    row, f = s["per_message_without_foreign"]["kinds"][kind], s["foreign_copies"]
+    verdict = "yes" if row["meets_1e-6"] else "**no**"
+    return f"{row['at_rate']['worst']:.2g} ({verdict})" + (f" ({f['foreign']} / {f['undetected']})" if first else "")
+
+
 def markdown(res: dict) -> str:
     """One row per configuration and message kind: the per-message bound and the correlation counts."""
     out = ["| configuration | runs | timed pulses (lost / gained) | kind (N copies) | per message at the rate "
            "| over the 95 % box | <= 1e-6 | count errors only | undetected copies (another source's / implausible) "
            "| same-content pairs (expected if independent) |", "|---" * 10 + "|"]
+    verified = any("foreign_copies" in s for s in res.values())
+    if verified:
+        out[0] += " without another LED's copies (verified / undetected) |"
+        out[1] += "---|"
     for name, s in res.items():
         if "per_message" not in s:
             continue
@@ -337,7 +382,8 @@ def markdown(res: dict) -> str:
                 (f"{s['timed_undetected_copies']} ({xc.get('another_source', 0)} / {xc.get('implausible', 0)})"
                  if sw["runs_with_detail"] else f"{s['timed_undetected_copies']} (no detail)") if first else "",
                 f"{sw['pairs_same_counts']} of {sw['pairs_in_one_message']} ({sw['expected_pairs_if_independent']:.2g})"
-                if first and sw["runs_with_detail"] else ("n/a" if first else "")]) + " |")
+                if first and sw["runs_with_detail"] else ("n/a" if first else "")]
+                + ([_without_foreign(s, kind, first)] if verified else [])) + " |")
     return "\n".join(out)
 
 
@@ -346,12 +392,14 @@ def main() -> None:
     ap.add_argument("files", nargs="+")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--markdown", action="store_true", help="the per-message table (README, issue 13)")
+    ap.add_argument("--foreign", action="store_true",
+                    help="also the bound without the copies the run's schedule shows another LED sent (check_foreign)")
     a = ap.parse_args()
     try:
         rows = list(read(a.files))
     except (OSError, ValueError) as exc:
         ap.error(str(exc))
-    res = summarize(rows)
+    res = summarize(rows, foreign=a.foreign)
     if a.json:
         print(json.dumps(res, indent=1))
         return
@@ -389,6 +437,14 @@ def main() -> None:
                       f"{xc['implausible']} others are implausible under the model ({xc['lost']} lost, {xc['gained']} "
                       f"gained of the timed totals); without them:")
                 for kind, row in s["per_message_count_errors_only"]["kinds"].items():
+                    a = row["at_rate"]
+                    print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "
+                          f"<= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+            if "per_message_without_foreign" in s:
+                f = s["foreign_copies"]
+                print(f"  {f['foreign']} of the {f['undetected']} undetected copies another LED sent at that time (the "
+                      f"schedule; {f['lost']} lost, {f['gained']} gained of the timed totals); without them:")
+                for kind, row in s["per_message_without_foreign"]["kinds"].items():
                     a = row["at_rate"]
                     print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "
                           f"<= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")

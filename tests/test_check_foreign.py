@@ -29,3 +29,36 @@ def test_another_leds_copy_is_foreign_and_a_count_error_is_not():
     rows = check_foreign.foreign_copies(run)
     assert [r["foreign"] for r in rows] == [True, any(counts(c) == nobody[:-1] for c in first if c.led != a.led)]
     assert rows[0]["sent_by"][0]["led"] == b.led
+
+
+def test_summary_takes_out_only_the_copies_the_schedule_shows_foreign():
+    """check_summary --foreign: of two undetected LED-ID copies on one LED, the one whose counts
+    another LED sent at that time leaves the rates (its pulses and count differences), the count
+    error stays."""
+    import check_runs
+    import check_summary
+    import pytest
+    from npulse.host.sim.engine import World
+
+    name, seed, dur = "uav-60m-mode3", 5, 1.0
+    scn, cb, preset, _ = check_runs.configs()[name]
+    w = World(check_runs.densify(scn, cb, name, seed), seed, dur, codebook=cb, sensor_preset=preset)
+    first = [c for c in w.timeline.copies if c.transmission == 0 and c.copy == 0]
+    a, b = first[0], next(c for c in first if c.led != first[0].led)
+    counts = lambda c: [cb.by_name[s].pulses for s in c.symbols]
+    mine, theirs = counts(a) + [20], counts(b) + [23]
+    nobody = [mine[0] + 50] + mine[1:]
+    det = [{"led": a.led, "start_us": a.start_us, "counts": theirs, "sent": mine},
+           {"led": a.led, "start_us": a.start_us, "counts": nobody, "sent": mine}]
+    diff = [g - x for g, x in zip(theirs, mine)]
+    lost, gained = -sum(v for v in diff if v < 0), sum(v for v in diff if v > 0)
+    run = {"config": name, "seed": seed, "duration_s": dur, "dense": True, "mode": 3, "codebook": "paper-90-checked",
+           "messages_sent": 4, "messages_ok": 4, "ok_messages_out": 4, "wrong_ok": 0, "phantom_ok": 0, "wall_s": 1.0,
+           "timed_copies": 40, "timed_pulses": 1000, "timed_pulses_lost": lost + 7, "timed_pulses_gained": gained + 50,
+           "timed_undetected_copies": 2, "timed_undetected_detail": det}
+    s = check_summary.summarize([run], foreign=True)[name]
+    assert s["foreign_copies"] == {"undetected": 2, "foreign": 1, "pulses": sum(mine), "lost": lost, "gained": gained}
+    rates = s["per_message_without_foreign"]["rates"]["at_rate"]
+    n = 1000 - sum(mine)
+    assert (rates["loss"], rates["gain"]) == (pytest.approx(7 / n), pytest.approx(50 / n))
+    assert "per_message_without_foreign" not in check_summary.summarize([run])[name]
