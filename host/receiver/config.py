@@ -196,6 +196,11 @@ class ReceiverConfig:
     # not move it; it keeps its place, moved only by its LED's own bursts (host/receiver/track.py). Off by
     # default: on the fast link's tuning seeds it changed no message count (Tracker.update's docstring)
     hold_dark: bool = False
+    # True: a locked track that has not carried an ok message and whose last good pulse is older than a copy
+    # gap (t_off + G + t_on + 4J: its LED is not inside a transmission) absorbs only a cluster within merge_px;
+    # a cluster farther is another source and gets a track of its own (track.py ``Tracker.update``; dynamic
+    # timing only; False: off, for comparison)
+    dark_absorb: bool = True
     reacquire_after_us: int | None = None  # a track re-found by a cluster after this long unseen jumps to it
     # (None: 2 G_T, 200 ms)
     follow_max_dt_us: int | None = None  # a LED's own bursts update its velocity only across gaps shorter than

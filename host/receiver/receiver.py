@@ -113,6 +113,8 @@ class Receiver:
         self.filter = FilterStage(cfg.filter, W, H, max(1, workers - 1), self._band_pool, sweep)
         self.sweeps = self.filter.sweep  # a sweeps.SweepMask (None: no sweep rule)
         self.tracker = Tracker(cfg.track)
+        # a dark locked clutter track does not swallow a LED beside it (track.py ``Tracker._absorb_px``)
+        self.tracker.dark_absorb_us = self._copy_gap_window(res.link, cfg.scheme) if cfg.dark_absorb else None
         pc = cfg.pulses
         # the dark rule (pulses.py): a rise off the code's darks needs a full burst — dynamic timing only
         # (fixed frames and ASCII bits put rises at any multiple of t_p)
@@ -494,6 +496,16 @@ class Receiver:
         if scheme == "dynamic":
             return int(link.t_off + link.B + link.t_on + 4 * J)
         return int(link.t_off + link.G + 2 * J)
+
+    @staticmethod
+    def _copy_gap_window(link, scheme: str) -> int | None:
+        """The longest a LED inside a transmission is dark, plus one pulse: a copy gap, t_off + G + 2J
+        (the message-gap band's upper edge), and a pulse t_on + 2J after it (33.8 ms at paper-90, J
+        450 µs), µs. A track dark longer is between transmissions (``Tracker._absorb_px``). Dynamic
+        timing only (None: off): fixed frames and ASCII hold longer darks inside a copy."""
+        if scheme != "dynamic":
+            return None
+        return int(link.t_off + link.G + link.t_on + 4 * link.jitter_us)
 
     def _decode(self, rows: np.ndarray, times: np.ndarray, levels: np.ndarray, end: int) -> list[Message]:
         """Each track's new edges to its decoder; what every decoder completes by ``end``."""

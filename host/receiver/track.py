@@ -67,6 +67,7 @@ class Tracker:
         self.next_id = 0
         self.history_every = cfg.history_every_us
         self.hold_dark = cfg.hold_dark  # a LED's track that went dark keeps its place (``update``)
+        self.dark_absorb_us: int | None = None  # ``_absorb_px`` (the receiver sets it from the link; None: off)
 
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
@@ -105,13 +106,13 @@ class Tracker:
         (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
         not by clusters between them."""
         free = list(clusters)
-        for tr in self.tracks:  # each locked track absorbs the one nearest cluster within the gate
+        for tr in self.tracks:  # each locked track absorbs the one nearest cluster within its gate (``_absorb_px``)
             if not self.locked(tr, t_us) or not free:
                 continue
             px, py = tr.predict(t_us)
             d = [np.hypot(c.x - px, c.y - py) for c in free]
             i = int(np.argmin(d))
-            if d[i] <= self.gate:
+            if d[i] <= self._absorb_px(tr, t_us):
                 free.pop(i)
                 tr.last_seen_us = t_us
         clusters = free
@@ -139,6 +140,27 @@ class Tracker:
             self.next_id += 1
         self.tracks = [tr for tr in self._merge(self.tracks, t_us) if self.alive(tr, t_us)]
         return self.tracks
+
+    def _absorb_px(self, tr: Track, t_us: int) -> float:
+        """How far from a locked track a cluster may be for the track to absorb it (px).
+
+        Rule (``dark_absorb_us``, set by the receiver to a copy gap, t_off + G + t_on + 4J: 33.8 ms at
+        paper-90): a locked track that has not carried an ok message and whose last good pulse is
+        older than that is not inside a transmission of its LED — no copy gap is that long — so a
+        cluster farther than ``merge_px`` from it (the distance at which two tracks are one LED) is
+        another source and gets a track of its own; else (pulsing, or between two copies of one
+        transmission, when its LED may have moved while dark; or proven: its LED's) any cluster within
+        the gate. Why (issue 12, uav-mode3-near-props tuning seed 1012 at 0.2 s): a clutter track
+        locked by a blade's stray good pulses, dark for longer than a copy gap, 6-7 px from LED 1 took
+        the LED's first cluster (1.5 px from the LED) and every later one in its 10 px gate; its disc
+        missed the LED, no track of the LED's own was born until the third copy, and the ID was lost
+        (and its partner with it). Inside a transmission the wide gate stays: a LED moves up to
+        5 px in a 30 ms copy gap on these runs, and a narrow gate there split its copies over two
+        tracks (measured: README, issue 12 branch m3lock)."""
+        if (self.dark_absorb_us is not None and not self.proven(tr)
+                and t_us - tr.last_good_us > self.dark_absorb_us):
+            return min(self.merge_px, self.gate)
+        return self.gate
 
     def _merge(self, tracks: list[Track], t_us: int) -> list[Track]:
         """Two tracks closer than ``merge_px`` are one LED: one that has carried an ok message is
