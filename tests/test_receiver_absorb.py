@@ -48,3 +48,38 @@ def test_a_dark_locked_clutter_track_does_not_swallow_a_led_beside_it():
     assert [i[:2] for i in ids] == [(1, "ok"), (3, "ok")]
     assert abs(ids[0][2] - 400) <= 2
     assert (1, "ok") not in [i[:2] for i in _ids(ev, dark_absorb=False)]
+
+
+def _tracker(last_good_us: int, proven: bool = False, window: int | None = 33_800):
+    from npulse.host.receiver.track import Track, Tracker
+    tk = Tracker()
+    tk.dark_absorb_us = window
+    tk.tracks.append(Track(0, 400.0, 300.0, last_seen_us=0, t_us=0, last_good_us=last_good_us,
+                           proven_us=0 if proven else None))
+    tk.next_id = 1
+    return tk
+
+
+def _after_cluster_at(tk, dx: float, t_us: int = 100_000):
+    from npulse.host.receiver.detect import Cluster
+    tk.update([Cluster(400.0 + dx, 300.0, 40, 1.5)], t_us)
+    return sorted((tr.id, round(tr.x)) for tr in tk.tracks)
+
+
+def test_only_a_dark_unproven_locked_track_has_the_narrow_gate():
+    """Tracker level: at 100 ms, a cluster 6 px from a locked track. Dark since 40 ms (60 ms, longer
+    than a copy gap) and never ok: the cluster is another source (a new track). Dark for 20 ms (a copy
+    gap: its LED may have moved), proven (its LED's), or with the rule off: absorbed, as before.
+    Within merge_px (3 px) a dark track still absorbs its cluster."""
+    assert _after_cluster_at(_tracker(40_000), 6.0) == [(0, 400), (1, 406)]
+    assert _after_cluster_at(_tracker(80_000), 6.0) == [(0, 400)]
+    assert _after_cluster_at(_tracker(40_000, proven=True), 6.0) == [(0, 400)]
+    assert _after_cluster_at(_tracker(40_000, window=None), 6.0) == [(0, 400)]
+    assert _after_cluster_at(_tracker(40_000), 3.0) == [(0, 400)]
+
+
+def test_the_window_is_a_copy_gap_at_dynamic_timing_only():
+    """t_off + G + t_on + 4J at paper-90 (J = 450 µs, the receiver's): 33.8 ms; off elsewhere."""
+    assert Receiver(CB, ReceiverConfig()).tracker.dark_absorb_us == 33_800
+    assert Receiver(CB, ReceiverConfig(dark_absorb=False)).tracker.dark_absorb_us is None
+    assert Receiver(CB, ReceiverConfig(scheme="fixed")).tracker.dark_absorb_us is None

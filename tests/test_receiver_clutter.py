@@ -196,15 +196,19 @@ def _moving_kite(v_px_per_s=(300.0, 150.0), move_us=(150_000, 180_000), dark_us=
 def test_a_led_dark_while_its_body_moves_keeps_its_track():
     ev = _moving_kite()
     led1 = []
-    for gain in (1.0, 0.0):
-        rx = Receiver(CB, ReceiverConfig(kite_gain=gain, lock_us=400_000))  # locked through the dark
+    for gain, absorb in ((1.0, True), (0.0, False), (0.0, True)):
+        rx = Receiver(CB, ReceiverConfig(kite_gain=gain, lock_us=400_000, dark_absorb=absorb))  # locked through the dark
         led1.append([m for m in rx.feed(ev) + rx.flush() if m.kind == "led" and m.symbols == ("LED_1",)])
-    shared, alone = led1
+    shared, alone, alone_absorb = led1
     # every copy of LED 1 read (agree 3); the messages are incomplete only because no other LED sends
     # an ID here (LEDs 2-4 pulse on): an LED ID needs another LED's ID to be ok (host/receiver/ledids.py)
     assert [(m.agree, m.status) for m in shared] == [(3, "incomplete")] * 2
     assert all("no other LED ID" in m.reason for m in shared)
     assert shared[0].track == shared[1].track  # carried along by the three LEDs that kept pulsing
-    # without: its track stays where the LED was, absorbs the LED's new cluster (locked tracks are not
-    # moved by clusters) and reads nothing: the second message is lost
+    # without, and without the dark-absorb rule (track.py ``Tracker._absorb_px``): its track stays where
+    # the LED was, absorbs the LED's new cluster (locked tracks are not moved by clusters) and reads
+    # nothing: the second message is lost
     assert [m.agree for m in alone] == [3]
+    # with that rule (the default) the track, dark for 300 ms and never ok, takes only a cluster within
+    # merge_px: the LED's new cluster gets a track of its own, which reads the second message
+    assert [m.agree for m in alone_absorb] == [3, 3] and alone_absorb[0].track != alone_absorb[1].track
