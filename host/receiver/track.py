@@ -95,7 +95,9 @@ class Tracker:
 
         A locked track (one with a good pulse within ``lock_us``) is not moved by clusters — while
         its LED is dark between pulses, the clusters near it are other things (propellers) — but
-        absorbs the one cluster nearest to it within the gate (its own LED's); it is moved by the
+        absorbs the one cluster nearest to it within the gate (its own LED's; ``_absorb_px``: a locked
+        track dark for longer than a copy gap that never carried an ok message, only within
+        ``merge_px``); it is moved by the
         centroid of its own burst events instead (``follow``). A track re-found by a cluster after
         ``reacquire_after_us`` unseen jumps to it (``reacquired_us`` is set). With ``hold_dark``
         (``TrackConfig``; off by default) a track that has shown a good pulse is not moved by clusters
