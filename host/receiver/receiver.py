@@ -31,7 +31,7 @@ from npulse.protocol.errors import NpulseError
 
 from .chunktimes import chunk_view, first_at
 from .config import ReceiverConfig
-from .darkgate import DarkGate
+from .darkgate import INSERTED, DarkGate
 from .detect import DetectorError, DetectStage
 from .filters import FilterStage
 from .ledids import LedIdStage
@@ -636,12 +636,13 @@ class Receiver:
             for a, b in zip(starts, bounds + [r_sorted.size]):
                 tid = row_to_tid[int(r_sorted[a])]
                 t_e, l_e = t_sorted[a:b], l_sorted[a:b]
+                t_all, ins_all = t_e, (l_e & INSERTED) != 0
                 if self.gate is not None:
                     t_e, l_e = self.gate.admit(tid, t_e, l_e)
                     self.stats["dark_edges_dropped"] = self.gate.dropped
                 else:
                     l_e = l_e & 1
-                self.decoders[tid].add(t_e, l_e)
+                self.decoders[tid].add(t_e, l_e, _inserted(t_all, ins_all, t_e))
         out: list[Message] = []
         for tid, dec in list(self.decoders.items()):
             if dec.n:
@@ -747,3 +748,15 @@ class Receiver:
         if key not in self._warned:
             self._warned.add(key)
             self.warnings.append(text)
+
+
+def _inserted(t_all: np.ndarray, ins_all: np.ndarray, t_e: np.ndarray) -> np.ndarray:
+    """Per edge of ``t_e`` (a subset of one track's edges ``t_all``, which strictly increase, after the dark
+    gate): whether the pulse stage inserted it (``ins_all``); an edge not in ``t_all`` (the gate's good
+    pulse rise from an earlier step) was found from a burst."""
+    if not t_e.size:
+        return np.zeros(0, dtype=bool)
+    j = np.minimum(np.searchsorted(t_all, t_e), max(t_all.size - 1, 0))
+    if not t_all.size:
+        return np.zeros(t_e.size, dtype=bool)
+    return (t_all[j] == t_e) & ins_all[j]

@@ -22,7 +22,9 @@ Dynamic timing: stray pulses in a copy gap (a run of lone pulses whose removal l
 message-gap band) are dropped before the decode (``transmissions.gap_pulses``, counted in
 ``gap_pulses_dropped``), and while the last pulses held may still turn out to be such a run
 (``transmissions.gap_pulse_pending``) the decode waits, at most until the message-gap band's upper
-edge after the pulse before them. A copy holding a dark no copy holds inside is also read from after
+edge after the pulse before them. A stray pulse glued to a copy's pulse on a code dark (one dark beside it
+t_off, the other out of band, a symbol gap without it) is dropped too (``transmissions.glued_pulses``,
+counted in ``glued_pulses_dropped``). A copy holding a dark no copy holds inside is also read from after
 it (``transmissions.lead_pieces``: clutter pulses glued in front of copy 1), and the vote reads that piece
 where it has an ok copy's length (``with_pieces``).
 """
@@ -34,7 +36,7 @@ import numpy as np
 from npulse.protocol.codebook import Codebook
 from npulse.protocol.decoder import DecodedCopy, DecodedMessage, decode_edges
 
-from .transmissions import (drop_gap_pulses, gap_pulse_pending, lead_pieces, pieces, vote_grouped, with_pieces,
+from .transmissions import (gap_pulse_pending, gap_pulses, glued_pulses, lead_pieces, pieces, vote_grouped, with_pieces,
                             within_transmissions)
 
 
@@ -54,20 +56,26 @@ class StreamDecoder:
             self.thr_tx = self.thr_msg + (L.G_T - L.G)
         self.parts: list[np.ndarray] = []  # edge times (int64 arrays, in time order) since the last decode
         self.levels: list[np.ndarray] = []  # their levels (1 rise, 0 fall), as extracted
+        self.inserted: list[np.ndarray] = []  # per edge held: the pulse stage inserted it (no burst showed it)
         self.n = 0  # edges held
         self.last = 0  # time of the last edge held
         self.gap_pulses_dropped = 0  # stray pulses in a copy gap dropped before decoding (transmissions.gap_pulses)
+        self.glued_pulses_dropped = 0  # stray pulses glued on a code dark, dropped (transmissions.glued_pulses)
 
     @property
     def pending(self) -> bool:
         """Whether any edge is held (a decode is pending)."""
         return self.n > 0
 
-    def add(self, times: np.ndarray, levels: np.ndarray | None = None) -> None:
+    def add(self, times: np.ndarray, levels: np.ndarray | None = None, inserted: np.ndarray | None = None) -> None:
+        """Hold ``times`` (and their ``levels``); ``inserted``: per edge, whether the pulse stage inserted it
+        for a missed burst (``darkgate.INSERTED``; None: none was)."""
         if times.size:
             self.parts.append(times)
             if levels is not None:
                 self.levels.append(levels)
+            self.inserted.append(np.zeros(times.size, dtype=bool) if inserted is None
+                                 else np.asarray(inserted, dtype=bool))
             self.n += int(times.size)
             self.last = int(times[-1])
 
@@ -81,6 +89,8 @@ class StreamDecoder:
         if len(self.parts) > 1:
             self.parts = [np.concatenate(self.parts)]
         self.parts[0] = self.parts[0][:-1]
+        ins = np.concatenate(self.inserted)
+        self.inserted = [ins[:-1]]
         if self.levels:
             lv = np.concatenate(self.levels)
             self.levels = [lv[:-1]]
@@ -88,7 +98,7 @@ class StreamDecoder:
         if self.n:
             self.last = int(self.parts[0][-1])
         else:
-            self.parts, self.levels = [], []
+            self.parts, self.levels, self.inserted = [], [], []
         return True
 
     def poll(self, now_us: int, final: bool = False) -> list[tuple[DecodedMessage, list[DecodedCopy]]]:
@@ -102,11 +112,19 @@ class StreamDecoder:
         if len(self.parts) > 1:
             self.parts = [np.concatenate(self.parts)]
         edges = self.parts[0]
-        dropped = 0
+        dropped = glued = 0
         if self.scheme == "dynamic":  # stray pulses in a copy gap are no pulses of the copies (transmissions.py)
             if not final and gap_pulse_pending(self.cb, edges, now_us):
                 return []
-            edges, dropped = drop_gap_pulses(self.cb, edges)
+            ins = np.concatenate(self.inserted) if self.inserted else np.zeros(edges.size, dtype=bool)
+            idx = gap_pulses(self.cb, edges)
+            if idx.size:
+                edges, ins = _without(edges, ins, idx)
+            dropped = int(idx.size)
+            gl = glued_pulses(self.cb, edges, ins)  # a stray pulse glued on a code dark
+            if gl.size:
+                edges, ins = _without(edges, ins, gl)
+            glued = int(gl.size)
         if self.strict:
             start, exact = (self.prev_edge, True) if self.prev_edge is not None else (self.start_us, False)
             result = decode_edges(self.cb, [edges], self.scheme, end_us=now_us, start_us=start, start_is_edge=exact,
@@ -123,9 +141,10 @@ class StreamDecoder:
             n_last -= sum(p for c, p in zip(result.copies, pieces(self.cb, result.copies)) if c.group == last)
         if not (final or dark >= self.thr_tx or n_last >= R):
             return []
-        self.parts, self.levels, self.n = [], [], 0
+        self.parts, self.levels, self.inserted, self.n = [], [], [], 0
         self.prev_edge = int(edges[-1])
         self.gap_pulses_dropped += dropped
+        self.glued_pulses_dropped += glued
         messages = result.messages
         copies_read = result.copies
         if self.scheme == "dynamic":  # copies voted only within one transmission (transmissions.py)
@@ -139,3 +158,11 @@ class StreamDecoder:
             copies = [c for c in copies_read if m.start_us <= c.start_us <= m.end_us]
             out.append((m, copies))
         return out
+
+
+def _without(edges: np.ndarray, ins: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``edges`` and their ``ins`` flags without the pulses ``idx`` (pulse i: edges 2i, 2i + 1)."""
+    keep = np.ones(edges.size, dtype=bool)
+    keep[2 * idx] = False
+    keep[2 * idx + 1] = False
+    return edges[keep], ins[keep]

@@ -125,6 +125,54 @@ def drop_gap_pulses(cb: Codebook, edges: np.ndarray) -> tuple[np.ndarray, int]:
     return edges[keep], int(idx.size)
 
 
+def glued_pulses(cb: Codebook, edges: np.ndarray, inserted: np.ndarray | None = None) -> np.ndarray:
+    """Indices of the pulses (pulse i: ``edges[2i]`` rise, ``edges[2i + 1]`` fall; one track's edges,
+    in time order, after ``drop_gap_pulses``) that are stray pulses glued to a copy's pulse on a code
+    dark, to be dropped before decoding.
+
+    The rule (issue 12, "a stray pulse glued to a copy's pulse on a code dark"): pulse i, with a kept
+    pulse before it and a pulse after it, is dropped when its fall was inserted (``inserted``, per edge:
+    the pulse stage found no OFF burst, the next rise came while the LED was believed ON), the dark
+    before it is a dark inside a symbol (t_off ± 2J), the dark after it is no dark of a copy (neither
+    t_off ± 2J nor t_off + B ± 2J), and the dark from the fall before it to the rise after it is a symbol
+    gap (t_off + B ± 2J). The inserted fall is what tells the stray pulse from its neighbours: by timing
+    alone, the next symbol's first pulse taken away leaves darks in band too (a pulse moved from one
+    symbol to the other: a wrong reading that looks right), so without it nothing is dropped. Inside a copy
+    every dark is t_off or t_off + B (± 2J), so no pulse of a transmission in its timing is ever dropped:
+    the rule needs a dark out of every band beside the pulse, which only lost or gained pulses make.
+    What it mends: a few leak or blade ON events on a dark LED's pixels t_off after its fall (in the
+    band the dark rule, ``pulses.py``, lets through) made a rise, the LED's next symbol's rise then read
+    as a missed fall: one pulse more in the symbol and a dark of B - t_on after it
+    (uav-mode2-near-props tuning seed 1035, LED 1: copies 1 and 3 read ``2 2 2 2 2 2`` for
+    ``2 1 2 2 2 2``). What is left faces every check a copy faces (bands, vouching, the vote): the
+    rule takes a pulse away, it never makes a copy ok that its own timing does not. Pulses are taken
+    left to right, each against the last kept pulse. Dynamic timing (the caller's scheme)."""
+    edges = np.asarray(edges)
+    n = edges.size // 2
+    if n < 3 or inserted is None:
+        return np.zeros(0, dtype=np.int64)
+    ins_fall = np.asarray(inserted, dtype=bool)[1:2 * n:2]
+    L = cb.link
+    J2 = 2 * L.jitter_us
+    r, f = edges[0:2 * n:2].astype(np.int64), edges[1:2 * n:2].astype(np.int64)
+
+    def inner(d):
+        return abs(d - L.t_off) <= J2
+
+    def sym_gap(d):
+        return abs(d - L.t_off - L.B) <= J2
+
+    out: list[int] = []
+    a = 0  # the last kept pulse
+    for i in range(1, n - 1):
+        dl, dr, span = int(r[i] - f[a]), int(r[i + 1] - f[i]), int(r[i + 1] - f[a])
+        if ins_fall[i] and sym_gap(span) and inner(dl) and not inner(dr) and not sym_gap(dr):
+            out.append(i)
+        else:
+            a = i
+    return np.asarray(out, dtype=np.int64)
+
+
 def gap_pulse_pending(cb: Codebook, edges: np.ndarray, now_us: int) -> bool:
     """Whether the last pulses of ``edges`` (ending on a fall) may still turn out to be stray pulses
     in a copy gap (``gap_pulses``) once the next rise comes: for a pulse a before them, the pulses
