@@ -80,10 +80,10 @@ class Hooks:
             rx.decoders[tid]._tid = tid
             return r
 
-        def _add(dec, times, levels=None):
+        def _add(dec, times, levels=None, *more):
             if times.size and levels is not None:
                 hooks.edges[getattr(dec, "_tid", -1)].extend(zip(times.tolist(), levels.tolist()))
-            return orig_add(dec, times, levels)
+            return orig_add(dec, times, levels, *more)
 
         def _compact(rx):
             hooks.tracks.update(rx.track_obj)

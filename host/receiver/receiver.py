@@ -145,7 +145,8 @@ class Receiver:
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
                       "steps_run": 0, "kept_raw": 0, "kept_detect": 0, "clusters_over_P": 0, "hot_pixels": 0,
-                      "messages": 0, "dark_edges_dropped": 0, "gap_pulses_dropped": 0}
+                      "messages": 0, "dark_edges_dropped": 0, "gap_pulses_dropped": 0,
+                      "glued_pulses_dropped": 0}
         self.auth = self.replay = None
         if codebook.link.auth is not None:  # tags checked per copy, replays per receiver run
             self.auth = _auth.Verifier(key, codebook.fingerprint)  # self.cb's link is the receiver's
@@ -339,9 +340,10 @@ class Receiver:
             out += self._run_step()
         now = self.step * self.cfg.step_us
         for tid, dec in self.decoders.items():
-            had = dec.gap_pulses_dropped
+            had, had_g = dec.gap_pulses_dropped, dec.glued_pulses_dropped
             out += self._emit(tid, dec.poll(now, final=True), now)
             self.stats["gap_pulses_dropped"] += dec.gap_pulses_dropped - had
+            self.stats["glued_pulses_dropped"] += dec.glued_pulses_dropped - had_g  # transmissions.glued_pulses
         out += self._confirmed(self.ledids.run(now, final=True), now)
         out += self._count(self.vote.run(now, final=True))
         return out
@@ -646,9 +648,10 @@ class Receiver:
         out: list[Message] = []
         for tid, dec in list(self.decoders.items()):
             if dec.n:
-                had = dec.gap_pulses_dropped
+                had, had_g = dec.gap_pulses_dropped, dec.glued_pulses_dropped
                 out += self._emit(tid, dec.poll(end), end)
                 self.stats["gap_pulses_dropped"] += dec.gap_pulses_dropped - had  # transmissions.gap_pulses
+                self.stats["glued_pulses_dropped"] += dec.glued_pulses_dropped - had_g  # transmissions.glued_pulses
         return out
 
     # -- output ------------------------------------------------------------------------------
