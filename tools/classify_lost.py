@@ -15,6 +15,8 @@ decoder got from each (after the dark gate):
 - ``no_track``: some copy has no track within 8 px of the LED at its middle.
 - ``split``: the LED's true rises went mostly to more than one track (each of two tracks holds at least
   a quarter of the rises found).
+- ``few_rises``: the LED's main track (the one holding most of its true rises) holds fewer than half of
+  them: tracks near the LED, but its edges reached none of their decoders for most of the message.
 - ``stray_code_dark``: on the LED's main track (the one holding most of its rises) an extra rise (no true
   rise within 0.6 ms) inside a copy, t_off ± 2J after the decoder's fall before it: a stray pulse glued to a
   copy's pulse on a code dark (the class README "Modes 2 / body near props" left open).
@@ -38,7 +40,7 @@ from collections import defaultdict
 
 import numpy as np
 
-CLASSES = ("no_track", "split", "stray_code_dark", "stray_inside", "stray_gap", "missing", "other")
+CLASSES = ("no_track", "split", "few_rises", "stray_code_dark", "stray_inside", "stray_gap", "missing", "other")
 MATCH_US = 600  # a decoder rise within this of a true rise is that rise (well under t_p = 2 ms)
 NEAR_PX = 8.0
 
@@ -184,6 +186,8 @@ def classify_unit(cs, led, truth, hooks, at, link, msgs) -> tuple[str, list[str]
     falls = tw[1::2]
     extra_f = [int(x) for x in f if t_a - MATCH_US <= x <= t_b and (not falls.size or np.min(np.abs(falls - x)) > MATCH_US)]
     off = [int(np.min(np.abs(r - x))) for x in rises if r.size] + [int(np.min(np.abs(f - x))) for x in falls if f.size]
+    if cls is None and 2 * found < len(rises):
+        cls = "few_rises"
     if cls is None:
         cls = ("stray_code_dark" if extra_code else "stray_inside" if extra_in else "stray_gap" if extra_gap
                else "missing" if missing else "other")
