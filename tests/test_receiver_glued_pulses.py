@@ -112,3 +112,16 @@ def test_no_pulse_of_any_symbol_sequence_is_dropped_within_the_jitter_bound(msgs
     rng = np.random.default_rng(seed)
     moved = np.maximum.accumulate(e + rng.integers(-L.jitter_us, L.jitter_us + 1, e.size))
     assert glued_pulses(CB, moved, np.arange(moved.size) % 2 == 1).size == 0
+
+
+def test_the_receiver_hands_the_inserted_flags_through_the_dark_gate():
+    """``receiver._inserted``: the gate passes a suffix of a step's edges, or prepends a good pulse's rise
+    from an earlier step (not among this step's edges: found from a burst, so not inserted)."""
+    from npulse.host.receiver.receiver import _inserted
+
+    t_all = np.array([10, 20, 30, 40], dtype=np.int64)
+    ins_all = np.array([False, True, False, True])
+    assert _inserted(t_all, ins_all, t_all[1:]).tolist() == [True, False, True]
+    assert _inserted(t_all, ins_all, np.array([5, 10, 20, 30, 40])).tolist() == [False, False, True, False, True]
+    assert _inserted(t_all[:0], ins_all[:0], np.array([5])).tolist() == [False]
+    assert _inserted(t_all, ins_all, t_all[:0]).size == 0
