@@ -48,6 +48,10 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 GATE_PX = 20.0
+# a worker process is replaced after this many runs: each run leaves ~0.2 GB behind in its process
+# (session 11: two workers at 11-13 GB after ~65 runs each, killed by the kernel's OOM killer on this
+# 24 GB machine), so a long sweep must not keep one process
+RUNS_PER_WORKER = 8
 
 
 # --dense: the online period per configuration (s), about one packed transmission per slot
@@ -292,7 +296,7 @@ def main() -> None:
     if unknown:
         ap.error(f"unknown configuration(s) {', '.join(unknown)}; known: {', '.join(configs())}")
     jobs = [(names[i % len(names)], a.seeds + i, a.duration, a.dense) for i in range(a.runs)]
-    with ProcessPoolExecutor(a.jobs) as pool, open(a.output, "a") as out:
+    with ProcessPoolExecutor(a.jobs, max_tasks_per_child=RUNS_PER_WORKER) as pool, open(a.output, "a") as out:
         for r in pool.map(run_one, jobs):
             out.write(json.dumps(r) + "\n")
             out.flush()
