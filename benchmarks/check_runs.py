@@ -48,10 +48,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 GATE_PX = 20.0
-# a worker process is replaced after this many runs: each run leaves ~0.2 GB behind in its process
-# (session 11: two workers at 11-13 GB after ~65 runs each, killed by the kernel's OOM killer on this
-# 24 GB machine), so a long sweep must not keep one process
-RUNS_PER_WORKER = 8
+# the receiver's methods before ``_install_taps`` wrapped them (each run's taps wrap these, never the
+# previous run's taps: wrapped in turn, a worker's k-th run went through k taps and kept every earlier
+# run's log alive, ~0.2 GB a run: session 11's two workers reached 11-13 GB after ~65 runs each and
+# were killed by the OOM killer)
+_ORIGINAL: dict = {}
 
 
 # --dense: the online period per configuration (s), about one packed transmission per slot
@@ -85,7 +86,8 @@ def _install_taps(log: list):
     from npulse.host.receiver import stream_decode
 
     last_edges: dict[int, np.ndarray] = {}
-    poll0, emit0 = stream_decode.StreamDecoder.poll, rxmod.Receiver._emit
+    poll0 = _ORIGINAL.setdefault("poll", stream_decode.StreamDecoder.poll)
+    emit0 = _ORIGINAL.setdefault("emit", rxmod.Receiver._emit)
 
     def poll(self, now_us, final=False):
         edges = np.concatenate(self.parts) if self.parts else np.zeros(0, np.int64)
@@ -296,7 +298,7 @@ def main() -> None:
     if unknown:
         ap.error(f"unknown configuration(s) {', '.join(unknown)}; known: {', '.join(configs())}")
     jobs = [(names[i % len(names)], a.seeds + i, a.duration, a.dense) for i in range(a.runs)]
-    with ProcessPoolExecutor(a.jobs, max_tasks_per_child=RUNS_PER_WORKER) as pool, open(a.output, "a") as out:
+    with ProcessPoolExecutor(a.jobs) as pool, open(a.output, "a") as out:
         for r in pool.map(run_one, jobs):
             out.write(json.dumps(r) + "\n")
             out.flush()
