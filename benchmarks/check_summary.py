@@ -181,6 +181,14 @@ def per_message(cb, mode: int, lost: int, gained: int, n: int) -> dict:
     return out
 
 
+def _add_differences(out: dict, sent: list[int], got: list[int]) -> None:
+    """Add a copy's pulses lost and gained, symbol by symbol (sent and received counts of one
+    length), to ``out["lost"]`` and ``out["gained"]``."""
+    diff = [g - x for g, x in zip(got, sent)]
+    out["lost"] += -sum(v for v in diff if v < 0)
+    out["gained"] += sum(v for v in diff if v > 0)
+
+
 def cross_copies(cb, mode: int, rows: list[dict], eps_loss: float = 0.0, eps_gain: float = 0.0,
                  timed_copies: int = 0) -> dict:
     """Undetected timed copies that the per-pulse model does not explain, with their pulses and count
@@ -219,8 +227,7 @@ def cross_copies(cb, mode: int, rows: list[dict], eps_loss: float = 0.0, eps_gai
                 out["implausible"] += 1
             out["copies"] += 1
             out["pulses"] += sum(sent)
-            out["lost"] += -sum(v for v in diff if v < 0)
-            out["gained"] += sum(v for v in diff if v > 0)
+            _add_differences(out, sent, got)
             out["rows"].append(d)
     return out
 
@@ -274,9 +281,7 @@ def foreign_errors(rows: list[dict]) -> dict:
             out["foreign"] += 1
             out["pulses"] += sum(c["sent"])
             if len(c["counts"]) == len(c["sent"]):
-                diff = [g - x for g, x in zip(c["counts"], c["sent"])]
-                out["lost"] += -sum(v for v in diff if v < 0)
-                out["gained"] += sum(v for v in diff if v > 0)
+                _add_differences(out, c["sent"], c["counts"])
     return out
 
 
@@ -387,6 +392,14 @@ def markdown(res: dict) -> str:
     return "\n".join(out)
 
 
+def _print_kinds(pm: dict) -> None:
+    """The worst content per kind of a ``per_message`` result, one line each."""
+    for kind, row in pm["kinds"].items():
+        a = row["at_rate"]
+        print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "
+              f"<= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("files", nargs="+")
@@ -436,18 +449,12 @@ def main() -> None:
                 print(f"  of the undetected copies {xc['another_source']} are another LED's or drone's correct copy and "
                       f"{xc['implausible']} others are implausible under the model ({xc['lost']} lost, {xc['gained']} "
                       f"gained of the timed totals); without them:")
-                for kind, row in s["per_message_count_errors_only"]["kinds"].items():
-                    a = row["at_rate"]
-                    print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "
-                          f"<= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+                _print_kinds(s["per_message_count_errors_only"])
             if "per_message_without_foreign" in s:
                 f = s["foreign_copies"]
                 print(f"  {f['foreign']} of the {f['undetected']} undetected copies another LED sent at that time (the "
                       f"schedule; {f['lost']} lost, {f['gained']} gained of the timed totals); without them:")
-                for kind, row in s["per_message_without_foreign"]["kinds"].items():
-                    a = row["at_rate"]
-                    print(f"    {kind} (N = {row['copies']}): worst {a['worst']:.2g} {a['worst_counts']}; "
-                          f"<= 1e-6: {'yes' if row['meets_1e-6'] else 'NO'}")
+                _print_kinds(s["per_message_without_foreign"])
             sw = s["same_wrong"]
             print(f"  same wrong content: {sw['pairs_in_one_message']} pairs of undetected copies in one message "
                   f"({sw['pairs_same_counts']} with the same counts, {sw['pairs_same_counts_not_cross']} of them not another "
