@@ -48,6 +48,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 GATE_PX = 20.0
+# the receiver's methods before ``_install_taps`` wrapped them (each run's taps wrap these, never the
+# previous run's taps: wrapped in turn, a worker's k-th run went through k taps and kept every earlier
+# run's log alive, ~0.2 GB a run: session 11's two workers reached 11-13 GB after ~65 runs each and
+# were killed by the OOM killer)
+_ORIGINAL: dict = {}
 
 
 # --dense: the online period per configuration (s), about one packed transmission per slot
@@ -81,7 +86,8 @@ def _install_taps(log: list):
     from npulse.host.receiver import stream_decode
 
     last_edges: dict[int, np.ndarray] = {}
-    poll0, emit0 = stream_decode.StreamDecoder.poll, rxmod.Receiver._emit
+    poll0 = _ORIGINAL.setdefault("poll", stream_decode.StreamDecoder.poll)
+    emit0 = _ORIGINAL.setdefault("emit", rxmod.Receiver._emit)
 
     def poll(self, now_us, final=False):
         edges = np.concatenate(self.parts) if self.parts else np.zeros(0, np.int64)
