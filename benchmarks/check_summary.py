@@ -404,7 +404,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("files", nargs="+")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--markdown", action="store_true", help="the per-message table (README, issue 13)")
+    ap.add_argument("--markdown", action="store_true",
+                    help="the per-message table (issue 13: docs/results/integrity.md, 'Per message: the bound "
+                         "that agreement gives')")
     ap.add_argument("--foreign", action="store_true",
                     help="also the bound without the copies the run's schedule shows another LED sent (check_foreign)")
     a = ap.parse_args()

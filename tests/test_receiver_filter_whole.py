@@ -3,7 +3,8 @@ what ``filter_step`` runs with one worker) gives exactly what the general band k
 (``filters._filter_band`` with ``y0 = 0``, ``y1 = height``) gives: the masks, the detection
 indices, the count outside the sensor and every column of the pixel state, with hot pixels,
 refractory, events off the sensor, across calls (the hot pixels flagged in the counts,
-``PixelState.mark_hot``, for the whole-sensor kernel; the bit mask for the band kernel). No timing here (speed: README's benchmark table)."""
+``PixelState.mark_hot``, for the whole-sensor kernel; the bit mask for the band kernel). No timing here
+(speed: docs/results/measured.md, issue 17's branch speed fourth-pass row)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The sweep rule (host/receiver/sweeps.py) inside the filter's pass, on the filter's pixel rows
 (``filters.filter_and_sweep``), marks exactly the events that the rule on a table of its own
 (``SweepMask.run`` after ``filter_events``) marks: in one band or several, in any chunking, across a
-rebase of the rule's times. No timing here (speed: README's benchmark table)."""
+rebase of the rule's times. No timing here (speed: docs/results/measured.md, issue 17's branch speed3 row)."""
 
 from __future__ import annotations
 

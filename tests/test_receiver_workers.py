@@ -1,6 +1,6 @@
 """``workers``: the receiver's filter kernel over bands of the sensor's pixel rows on threads gives
 exactly what one pass gives (``filters.filter_events``), and so the same messages; ``--workers`` on
-the CLI. No timing here (speed: README's benchmark table, ``npulse bench --workers``)."""
+the CLI. No timing here (speed: README's "Measured" table and docs/results/measured.md, ``npulse bench --workers``)."""
 
 from __future__ import annotations
 

@@ -61,7 +61,8 @@ def make_state(time_offset: int = 0) -> np.ndarray:
 def decode_evt3(words, pos, word_base, out, n, cap, st, cnt, geo):
     """Decode EVT 3.0 words[pos:] into the records ``out`` (``EVENT_DTYPE``) from n; stop when < 12
     slots are free. Each event is written as one record (one base pointer, fixed field offsets):
-    ~1 ns per event less than four strided columns on bench-dense's words (README, issue 17).
+    ~1 ns per event less than four strided columns on bench-dense's words (issue 17: docs/results/
+    measured.md, the branch speed fourth-pass row, 'Measured, not done').
     ``geo`` (``rawwords.geometry_record``): events written with x >= ``geo[0]`` or y >= ``geo[1]``
     are counted in ``geo[2]``, the first one's index in ``out`` kept in ``geo[3]`` (while it is
     < 0): the stream's out-of-geometry count in this pass, not in a pass of its own."""
@@ -146,7 +147,8 @@ def decode_evt3(words, pos, word_base, out, n, cap, st, cnt, geo):
             flags |= 2
             if flags & 1 and i + 1 < nw:
                 # the usual pair, a row and one event on it (ADDR_Y, ADDR_X: 94 % of bench-dense's words),
-                # decoded in one pass of the loop: 8.4 -> 6.6 ns per event there (README, issue 17)
+                # decoded in one pass of the loop: 8.4 -> 6.6 ns per event there (commit d5f1164; issue 17's
+                # record, docs/results/measured.md, branch filterfast row: 8.83 -> 6.29-6.33 with the records)
                 w2 = np.int64(words[i + 1])
                 if w2 >> 12 == 0x2:
                     x = w2 & 0x7FF

@@ -11,7 +11,7 @@ before it was taken, so an event stream's chunk buffers in use are the consumer'
 ``nice``: the reading thread runs this much nicer than the thread that made it (Linux, where nice
 values are per thread; elsewhere ignored): with more threads than cores it gets the CPU when the
 stages it feeds wait, not in their place (on 2 cores, ``--workers 2`` runs the filter thread, the
-main thread and the reader: README, issue 17)."""
+main thread and the reader: issue 17, docs/results/measured.md, the branch workers2 row)."""
 
 from __future__ import annotations
 

@@ -100,7 +100,8 @@ class VoteConfig:
 # edge times are event times, not step times. So anything up to B (2 steps per detection window) keeps
 # every bound at the fast links; measured on the UAV at 20 m, t_p 100 us (seed 5001, 0-110 ms): 500 us
 # steps decode the same 8 of 8 messages in about half the wall time. B / 2 is kept: it is Table I's
-# 5 ms at the paper's link, and a rule that differs there needs Table I re-run (README, issue 14).
+# 5 ms at the paper's link, and a rule that differs there needs Table I re-run (issue 14: docs/results/
+# fast-link.md, "Where issue 14 stands", the step-length paragraph).
 LINK_RULES = {
     "step_us": ("B / 2", lambda L: L.B // 2),
     "detect_window_us": ("2 B", lambda L: 2 * L.B),

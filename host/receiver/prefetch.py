@@ -6,7 +6,8 @@ The receiver's per-pixel kernels read state at the pixel of each event, and even
 scene land on random pixels of a ~15 MB table: each read misses the cache, and a data-dependent
 branch right after it keeps the CPU from overlapping the misses itself. Prefetching the state of
 the event some tens of events ahead overlaps them (``filters._filter_band``: ~2.5x on
-``bench-dense``, README's benchmark table).
+``bench-dense``: docs/results/measured.md, issue 17's row "filter kernel alone", 217-284 -> 82-103
+ns/event).
 """
 
 from __future__ import annotations

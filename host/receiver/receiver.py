@@ -83,7 +83,8 @@ class Receiver:
     # are buffered from the step being run (more than the filter's lead, so it never runs dry)
     TAKE_AHEAD_STEPS = 2 * AHEAD_STEPS
     # ``decode_chunks``: the reading thread's nice value above the receiver's (``ReadAhead``): on 2 cores
-    # it reads when the filter or detect ... vote wait (bench-dense, --workers 2: 1.6 -> 1.7x, README)
+    # it reads when the filter or detect ... vote wait (bench-dense, --workers 2: 1.6 -> 1.7x; docs/results/
+    # measured.md, issue 17's branch workers2 row: reader nice 0 36-43 Mev/s, nice 5 / 10 / 19 ~45)
     READER_NICE = 10
 
     def __init__(self, codebook: Codebook, config: ReceiverConfig | None = None, key: bytes | None = None,

@@ -5,7 +5,8 @@ camera's ``[width, height]``), ``.live`` and ``close()`` (also a context manager
 SPEC:
 
 - ``-``: EVT 3.0 words on stdin (``fmt='evt2'`` for EVT 2.0), live (stdin.py);
-- ``dv://HOST:PORT``: a dv-processing network stream, live (dv.py; extra ``live``);
+- ``dv://HOST:PORT``: a DV network event stream, live (dv.py: npulse's own reader, dvnet.py; a compressed
+  stream through dv-processing's, extra ``live``);
 - ``metavision:`` / ``metavision:SERIAL`` / ``metavision:FILE.raw``: OpenEB (metavision.py);
 - a ROS 2 bag (``.db3``, ``.mcap``, or a bag folder with ``metadata.yaml``): the ``topic``'s
   event_camera_msgs/EventPacket or dvs_msgs/EventArray messages (rosbag.py; extra ``live``);

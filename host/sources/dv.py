@@ -19,7 +19,8 @@ event time, paced at their own time with ``realtime``. The writer's queue is bou
 drops packets when full, so a batch is queued only while fewer than ``max_queued`` (8) wait.
 dv-processing 2.1 has no numpy-to-EventStore constructor (``push_back`` per event: ~1.2 µs each),
 so its stores are built by its own AEDAT 4.0 reader from segment files that numpy writes
-(``dvstore.StoreMaker``), on a prefetch thread ahead of the paced sends (README: speed).
+(``dvstore.StoreMaker``), on a prefetch thread ahead of the paced sends (docs/results/live.md,
+"``npulse replay`` at speed").
 """
 
 from __future__ import annotations

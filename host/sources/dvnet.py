@@ -11,7 +11,8 @@ structs: int64 timestamp µs, int16 x, int16 y, uint8 polarity, 3 pad bytes), co
 when the header says so. The client sends nothing. The layout is the AEDAT 4.0 file's without the
 file magic (dvstore.py writes the same packets).
 
-Why not dv-processing on both ends (README, issue 16, measured): its Python API builds an
+Why not dv-processing on both ends (issue 16, measured: docs/results/live.md, "npulse's own dv stream
+(session 9)"): its Python API builds an
 ``EventStore`` only by ``push_back`` or through a file round trip, its writer and reader copy each
 packet again and its reader is polled; here a packet is one numpy fill into its framed buffer and
 one ``sendall`` per receiver, and the reader blocks in ``recv`` (no poll) and hands out a zero-copy

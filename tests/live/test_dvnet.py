@@ -160,7 +160,8 @@ def _packets(k: int, n: int = 50):
 
 def test_reader_keeps_every_packet_when_the_stream_ends_right_after_them():
     """dv-processing's NetworkReader lost 11-57 of 300 packets sent just before the server closed
-    (measured, README); npulse's reader hands out all of them, then ends."""
+    (measured: docs/results/live.md, "npulse's own dv stream (session 9)", 243 and 289 of 300 arrived);
+    npulse's reader hands out all of them, then ends."""
     pk = _packets(300)
     port = _serve_bytes([stream_header((320, 240))] + [bytes(framed_packet(p)) for p in pk])
     with DvSource(f"dv://127.0.0.1:{port}") as src:
