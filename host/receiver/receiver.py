@@ -144,6 +144,8 @@ class Receiver:
         self.vote = VoteStage(self.cb, res.hold_us, motion=self._displacement, min_agree=cfg.min_agree)
         # mode 3: an LED ID is ok only beside another LED's ID of the same transmission (ledids.py)
         self.ledids = LedIdStage(self.cb, cfg.scheme, margin_us=res.hold_us + cfg.step_us)
+        # a body's identified LEDs keep their layout (track.py ``Tracker._layout``): one transmission's span
+        self.tracker.layout_us = self.ledids.span if cfg.body_layout and self.ledids.on else None
         self.chunks: deque[tuple[np.ndarray, np.ndarray]] = deque()  # buffered (events, their t: chunktimes.chunk_view)
         self.step = None  # index of the next step to process
         self.stats = {"events": 0, "late_events": 0, "unsorted_chunks": 0, "out_of_view": 0, "steps": 0,
@@ -719,6 +721,8 @@ class Receiver:
                 track.proven_us = now
                 track.led_id = msg.content.led_id
                 msg = replace(msg, led_id=track.led_id)
+                if msg.position is not None:  # the body's layout (Tracker._layout)
+                    self.tracker.remember(track.led_id, msg.start_us, *msg.position)
             out.append(msg)
         return self._count(out)
 

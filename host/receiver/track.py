@@ -4,6 +4,7 @@ LEDs of one body share their motion, so a LED that is dark moves with the ones t
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -68,6 +69,8 @@ class Tracker:
         self.history_every = cfg.history_every_us
         self.hold_dark = cfg.hold_dark  # a LED's track that went dark keeps its place (``update``)
         self.dark_absorb_us: int | None = None  # ``_absorb_px`` (the receiver sets it from the link; None: off)
+        self.layout_us: int | None = None  # ``_layout`` (the receiver sets it from the link; None: off)
+        self.layout: dict[int, tuple[int, float, float]] = {}  # LED ID -> (t, x, y) when last confirmed
 
     def locked(self, tr: Track, t_us: int) -> bool:
         """A track is locked while its LED pulses: a good pulse within ``lock_us``."""
@@ -140,8 +143,75 @@ class Tracker:
             self.tracks.append(Track(self.next_id, c.x, c.y, last_seen_us=t_us, t_us=t_us, born_us=t_us,
                                      weight=c.weight, radius=c.radius, history=[(t_us, c.x, c.y)]))
             self.next_id += 1
+        if self.layout_us is not None:
+            self.tracks += self._layout(t_us, [tr for tr in self.tracks if tr.born_us == t_us or tr.reacquired_us == t_us])
         self.tracks = [tr for tr in self._merge(self.tracks, t_us) if self.alive(tr, t_us)]
         return self.tracks
+
+    def remember(self, led_id: int, t_us: int, x: float, y: float) -> None:
+        """Where the LED with ``led_id`` was when an ok LED ID message of it was confirmed (``_layout``)."""
+        self.layout[led_id] = (int(t_us), float(x), float(y))
+
+    def _layout(self, t_us: int, fresh: list[Track]) -> list[Track]:
+        """A body's identified LEDs keep their layout: when three or more tracks are born or re-found
+        in this step (``fresh``) where the last confirmed LED IDs' layout, moved as a rigid body, puts
+        three or more of its LEDs, a LED of that layout that no track holds gets a new track where the
+        layout puts it; returns the new tracks.
+
+        Rule: the layout is the image positions of the LED IDs last confirmed (``remember``: mode 3),
+        those within ``layout_us`` (a mode-3 transmission's span, set by the receiver) of the newest,
+        at least three. For every assignment of three or more fresh tracks to distinct layout LEDs a
+        similarity transform (rotation, scale, shift; least squares) maps the layout onto them; the
+        assignment is taken when each of its tracks is within ``merge_px`` of where the transform puts
+        its LED, the transform can be a rigid body's motion in the image (scale within 1.25x, rotation
+        within 20 degrees), and no other assignment of as many tracks also fits (a layout that fits two
+        ways says nothing). A layout LED not in the assignment gets a track at its mapped place unless
+        a track is within ``merge_px`` of it. The new track is tentative, as one a cluster makes: it
+        lives by its LED's pulses and clusters. Why (issue 12, uav-mode3 tuning seeds 2302, 2308, 2309,
+        2311): the LEDs of a mode-3 transmission start together, LED 1 with one pulse per copy, ~13
+        detection events, under the detector's threshold beside a blade 3-5 px off; the other three
+        LEDs' clusters made tracks in the transmission's first step, 1.5 s and ~40 px of drift from the
+        last transmission, and LED 1 had no track for copies 1-2: the ID was lost."""
+        if self.layout_us is None or len(fresh) < 3 or len(self.layout) < 3:
+            return []
+        newest = max(v[0] for v in self.layout.values())
+        ids = [k for k, v in sorted(self.layout.items()) if newest - v[0] <= self.layout_us]
+        if len(ids) < 3:
+            return []
+        src_all = np.array([complex(self.layout[k][1], self.layout[k][2]) for k in ids])
+        fresh = fresh[:6]  # the heaviest clusters come first; more is clutter (bounded work)
+        dst_all = np.array([complex(tr.x, tr.y) for tr in fresh])
+        fits = []
+        for n in range(min(len(ids), len(fresh)), 2, -1):
+            for cand in itertools.combinations(range(len(fresh)), n):
+                for assign in itertools.permutations(range(len(ids)), n):
+                    src, dst = src_all[list(assign)], dst_all[list(cand)]
+                    sm, dm = src.mean(), dst.mean()
+                    den = float(np.sum(np.abs(src - sm) ** 2))
+                    if den <= 0.0:
+                        continue
+                    a = complex(np.sum(np.conj(src - sm) * (dst - dm)) / den)
+                    if not (0.8 <= abs(a) <= 1.25) or abs(np.angle(a)) > np.radians(20.0):
+                        continue
+                    if np.max(np.abs(a * (src - sm) + dm - dst)) <= self.merge_px:
+                        fits.append((assign, a, sm, dm))
+            if fits:
+                break
+        if len(fits) != 1:
+            return []
+        assign, a, sm, dm = fits[0]
+        made = []
+        for k in range(len(ids)):
+            if k in assign:
+                continue
+            z = a * (src_all[k] - sm) + dm
+            if any(np.hypot(tr.x - z.real, tr.y - z.imag) < self.merge_px for tr in self.tracks):
+                continue
+            tr = Track(self.next_id, z.real, z.imag, last_seen_us=t_us, t_us=t_us, born_us=t_us, weight=0,
+                       radius=1.0, history=[(t_us, z.real, z.imag)])
+            self.next_id += 1
+            made.append(tr)
+        return made
 
     def _absorb_px(self, tr: Track, t_us: int) -> float:
         """How far from a locked track a cluster may be for the track to absorb it (px).
