@@ -179,22 +179,22 @@ class Tracker:
         if len(ids) < 3:
             return []
         src_all = np.array([complex(self.layout[k][1], self.layout[k][2]) for k in ids])
-        fresh = fresh[:6]  # the heaviest clusters come first; more is clutter (bounded work)
+        fresh = fresh[:6]  # bounded work: a step that makes more tracks than that is clutter's
         dst_all = np.array([complex(tr.x, tr.y) for tr in fresh])
         fits = []
         for n in range(min(len(ids), len(fresh)), 2, -1):
-            for cand in itertools.combinations(range(len(fresh)), n):
-                for assign in itertools.permutations(range(len(ids)), n):
-                    src, dst = src_all[list(assign)], dst_all[list(cand)]
-                    sm, dm = src.mean(), dst.mean()
-                    den = float(np.sum(np.abs(src - sm) ** 2))
-                    if den <= 0.0:
-                        continue
-                    a = complex(np.sum(np.conj(src - sm) * (dst - dm)) / den)
-                    if not (0.8 <= abs(a) <= 1.25) or abs(np.angle(a)) > np.radians(20.0):
-                        continue
-                    if np.max(np.abs(a * (src - sm) + dm - dst)) <= self.merge_px:
-                        fits.append((assign, a, sm, dm))
+            pairs = [(c, p) for c in itertools.combinations(range(len(fresh)), n)
+                     for p in itertools.permutations(range(len(ids)), n)]
+            src = src_all[np.array([p for _, p in pairs])]
+            dst = dst_all[np.array([c for c, _ in pairs])]
+            src0 = src - src.mean(axis=1, keepdims=True)
+            dst0 = dst - dst.mean(axis=1, keepdims=True)
+            den = np.sum(np.abs(src0) ** 2, axis=1)
+            a = np.sum(np.conj(src0) * dst0, axis=1) / np.where(den > 0, den, 1.0)
+            ok = ((den > 0) & (np.abs(a) >= 0.8) & (np.abs(a) <= 1.25) & (np.abs(np.angle(a)) <= np.radians(20.0))
+                  & (np.max(np.abs(a[:, None] * src0 - dst0), axis=1) <= self.merge_px))
+            fits = [(pairs[i][1], complex(a[i]), complex(src[i].mean()), complex(dst[i].mean()))
+                    for i in np.flatnonzero(ok)]
             if fits:
                 break
         if len(fits) != 1:

@@ -1,0 +1,101 @@
+"""A body's identified LEDs keep their layout (host/receiver/track.py ``Tracker._layout``, issue 12).
+
+The tracker remembers where the last confirmed LED IDs were; when three or more tracks are born in one
+step where that layout, moved as a rigid body, puts three of its LEDs, the fourth LED gets a track at
+its place (its one-pulse copy is under the detector's threshold beside a blade)."""
+
+from __future__ import annotations
+
+import cmath
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from npulse.host.receiver.detect import Cluster
+from npulse.host.receiver.track import Tracker
+
+LAYOUT = {1: (690.8, 439.3), 2: (713.4, 400.9), 3: (700.1, 374.5), 4: (679.2, 395.5)}  # uav-mode3 2302 at 1.7 s
+
+
+def _tracker() -> Tracker:
+    tk = Tracker()
+    tk.layout_us = 200_000
+    for k, (x, y) in LAYOUT.items():
+        tk.remember(k, 1_700_000, x, y)
+    return tk
+
+
+def _moved(k: int, shift: complex, turn_deg: float = 0.0, scale: float = 1.0) -> tuple[float, float]:
+    c = np.mean([complex(*v) for v in LAYOUT.values()])
+    z = (complex(*LAYOUT[k]) - c) * scale * cmath.exp(1j * np.radians(turn_deg)) + c + shift
+    return z.real, z.imag
+
+
+def _clusters(ids, **move) -> list[Cluster]:
+    return [Cluster(*_moved(k, **move), 30, 1.0) for k in ids]
+
+
+def test_the_missing_led_gets_a_track_where_the_layout_puts_it():
+    tk = _tracker()
+    tracks = tk.update(_clusters((2, 3, 4), shift=complex(-35.0, 19.0), turn_deg=8.0), 3_202_500)
+    assert len(tracks) == 4
+    x, y = _moved(1, shift=complex(-35.0, 19.0), turn_deg=8.0)
+    made = [tr for tr in tracks if tr.weight == 0]
+    assert len(made) == 1
+    assert np.hypot(made[0].x - x, made[0].y - y) < 0.5
+    assert made[0].born_us == 3_202_500 and Tracker.tentative(made[0])
+
+
+def test_without_the_rule_no_track_is_made():
+    tk = _tracker()
+    tk.layout_us = None
+    assert len(tk.update(_clusters((2, 3, 4), shift=complex(-35.0, 19.0)), 3_202_500)) == 3
+
+
+def test_two_fresh_tracks_are_not_enough():
+    tk = _tracker()
+    assert len(tk.update(_clusters((2, 3), shift=complex(-35.0, 19.0)), 3_202_500)) == 2
+
+
+def test_fresh_tracks_in_no_rigid_motion_of_the_layout_make_nothing():
+    tk = _tracker()
+    c = _clusters((2, 3, 4), shift=complex(-35.0, 19.0))
+    c[0] = Cluster(c[0].x + 12.0, c[0].y - 9.0, 30, 1.0)  # one of them elsewhere: a blade, not the body
+    assert len(tk.update(c, 3_202_500)) == 3
+
+
+@pytest.mark.parametrize("turn_deg, scale", [(35.0, 1.0), (0.0, 1.6)])
+def test_a_turn_or_zoom_no_body_makes_in_a_transmission_gap_makes_nothing(turn_deg, scale):
+    tk = _tracker()
+    assert len(tk.update(_clusters((2, 3, 4), shift=complex(5.0, 5.0), turn_deg=turn_deg, scale=scale), 3_202_500)) == 3
+
+
+def test_a_stale_layout_entry_is_not_used():
+    tk = _tracker()
+    tk.remember(1, 100_000, *LAYOUT[1])  # LED 1 last confirmed long before the others: not one layout
+    assert len(tk.update(_clusters((2, 3, 4), shift=complex(-35.0, 19.0)), 3_202_500)) == 3
+
+
+def test_a_track_already_at_the_place_gets_no_twin():
+    tk = _tracker()
+    x, y = _moved(1, shift=complex(-35.0, 19.0))
+    tk.update([], 3_000_000)
+    from npulse.host.receiver.track import Track
+    tk.tracks.append(Track(99, x + 1.0, y, last_good_us=2_990_000, last_seen_us=2_990_000, t_us=3_000_000))
+    tracks = tk.update(_clusters((2, 3, 4), shift=complex(-35.0, 19.0)), 3_202_500)
+    assert len(tracks) == 4 and not [tr for tr in tracks if tr.weight == 0 and tr.born_us == 3_202_500]
+
+
+@settings(max_examples=60, deadline=None)
+@given(dx=st.floats(-200, 200), dy=st.floats(-200, 200), turn=st.floats(-15, 15), scale=st.floats(0.85, 1.15),
+       missing=st.sampled_from([1, 2, 3, 4]))
+def test_any_rigid_motion_within_the_bounds_places_the_missing_led(dx, dy, turn, scale, missing):
+    tk = _tracker()
+    ids = [k for k in LAYOUT if k != missing]
+    move = dict(shift=complex(dx, dy), turn_deg=turn, scale=scale)
+    tracks = tk.update(_clusters(ids, **move), 3_202_500)
+    made = [tr for tr in tracks if tr.weight == 0]
+    x, y = _moved(missing, **move)
+    assert len(made) == 1 and np.hypot(made[0].x - x, made[0].y - y) < 0.5
