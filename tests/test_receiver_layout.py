@@ -99,3 +99,12 @@ def test_any_rigid_motion_within_the_bounds_places_the_missing_led(dx, dy, turn,
     made = [tr for tr in tracks if tr.weight == 0]
     x, y = _moved(missing, **move)
     assert len(made) == 1 and np.hypot(made[0].x - x, made[0].y - y) < 0.5
+
+
+def test_a_layout_too_small_to_tell_its_leds_apart_is_not_used():
+    tk = Tracker()
+    tk.layout_us = 200_000
+    small = {1: (600.0, 400.0), 2: (606.0, 400.0), 3: (606.0, 406.0), 4: (600.0, 406.0)}  # a far body: 6 px apart
+    for k, (x, y) in small.items():
+        tk.remember(k, 1_700_000, x, y)
+    assert len(tk.update([Cluster(x + 20.0, y, 30, 1.0) for k, (x, y) in small.items() if k != 1], 3_202_500)) == 3

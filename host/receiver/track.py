@@ -165,7 +165,8 @@ class Tracker:
         assignment is taken when each of its tracks is within ``merge_px`` of where the transform puts
         its LED, the transform can be a rigid body's motion in the image (scale within 1.25x, rotation
         within 20 degrees), and no other assignment of as many tracks also fits (a layout that fits two
-        ways says nothing). A layout LED not in the assignment gets a track at its mapped place unless
+        ways says nothing); a layout whose LEDs are closer than 2 ``merge_px`` to each other is not used
+        (within that, which LED a track is cannot be told from where it is: a far body). A layout LED not in the assignment gets a track at its mapped place unless
         a track is within ``merge_px`` of it. The new track is tentative, as one a cluster makes: it
         lives by its LED's pulses and clusters. Why (issue 12, uav-mode3 tuning seeds 2302, 2308, 2309,
         2311): the LEDs of a mode-3 transmission start together, LED 1 with one pulse per copy, ~13
@@ -179,6 +180,9 @@ class Tracker:
         if len(ids) < 3:
             return []
         src_all = np.array([complex(self.layout[k][1], self.layout[k][2]) for k in ids])
+        gaps = np.abs(src_all[:, None] - src_all[None, :])[np.triu_indices(len(ids), 1)]
+        if np.min(gaps) < 2 * self.merge_px:  # LEDs this close cannot be told apart by where they are
+            return []
         fresh = fresh[:6]  # bounded work: a step that makes more tracks than that is clutter's
         dst_all = np.array([complex(tr.x, tr.y) for tr in fresh])
         fits = []
