@@ -64,6 +64,7 @@ class TrackConfig:
     follow_max_dt_us: int = 50_000
     correct_max_dt_us: int = 200_000
     hold_dark: bool = False
+    body_shift: bool = True  # locked tracks that absorb clusters displaced alike move together (track.py)
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,7 @@ class ReceiverConfig:
     # not move it; it keeps its place, moved only by its LED's own bursts (host/receiver/track.py). Off by
     # default: on the fast link's tuning seeds it changed no message count (Tracker.update's docstring)
     hold_dark: bool = False
+    body_shift: bool = True  # locked tracks that absorb clusters displaced alike move together (track.py ``_body_shift``)
     # True: a locked track that has not carried an ok message and whose last good pulse is older than a copy
     # gap (t_off + G + t_on + 4J: its LED is not inside a transmission) absorbs only a cluster within merge_px;
     # a cluster farther is another source and gets a track of its own (track.py ``Tracker.update``; dynamic

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 import weakref
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
@@ -721,8 +721,9 @@ class Receiver:
                 track.proven_us = now
                 track.led_id = msg.content.led_id
                 msg = replace(msg, led_id=track.led_id)
-                if msg.position is not None:  # the body's layout (Tracker._layout)
-                    self.tracker.remember(track.led_id, msg.start_us, *msg.position)
+                at = self._first_position(track, msg.start_us)
+                if at is not None:  # the body's layout (Tracker._layout): every LED where its first copy began
+                    self.tracker.remember(track.led_id, *at)
             out.append(msg)
         return self._count(out)
 
@@ -761,6 +762,13 @@ class Receiver:
         i = bisect_right(tr.history, t_us, key=lambda h: h[0]) - 1
         t, x, y = tr.history[max(i, 0)]
         return (x, y), t
+
+    @staticmethod
+    def _first_position(tr: Track, t_us: int) -> tuple[int, float, float] | None:
+        """The first (t, x, y) of the track's history at or after ``t_us`` (None: none): in mode 3 every
+        LED's first copy starts at the transmission's start, so these are one moment's layout."""
+        i = bisect_left(tr.history, t_us, key=lambda h: h[0])
+        return tr.history[i] if i < len(tr.history) else None
 
     def _warn(self, key: str, text: str) -> None:
         if key not in self._warned:

@@ -69,6 +69,7 @@ class Tracker:
         self.history_every = cfg.history_every_us
         self.hold_dark = cfg.hold_dark  # a LED's track that went dark keeps its place (``update``)
         self.dark_absorb_us: int | None = None  # ``_absorb_px`` (the receiver sets it from the link; None: off)
+        self.body_shift = cfg.body_shift  # ``_body_shift``
         self.layout_us: int | None = None  # ``_layout`` (the receiver sets it from the link; None: off)
         self.layout: dict[int, tuple[int, float, float]] = {}  # LED ID -> (t, x, y) when last confirmed
 
@@ -111,6 +112,7 @@ class Tracker:
         (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
         not by clusters between them."""
         free = list(clusters)
+        absorbed = []  # (track, cluster - prediction): the body's motion, where three or more agree (``_body_shift``)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within its gate (``_absorb_px``)
             if not self.locked(tr, t_us) or not free:
                 continue
@@ -118,8 +120,11 @@ class Tracker:
             d = [np.hypot(c.x - px, c.y - py) for c in free]
             i = int(np.argmin(d))
             if d[i] <= self._absorb_px(tr, t_us):
-                free.pop(i)
+                c = free.pop(i)
                 tr.last_seen_us = t_us
+                absorbed.append((tr, c.x - px, c.y - py))
+        if self.body_shift:
+            self._body_shift(absorbed, t_us)
         clusters = free
         live = [tr for tr in self.tracks if self.tentative(tr) or (self.hold_dark is False and not self.locked(tr, t_us))]
         tracks = live
@@ -216,6 +221,47 @@ class Tracker:
             self.next_id += 1
             made.append(tr)
         return made
+
+    def _body_shift(self, absorbed: list[tuple[Track, float, float]], t_us: int) -> None:
+        """Locked tracks are not moved by clusters, but a rigid body's are, together: when three or
+        more locked tracks absorbed clusters in this step displaced from their predictions alike, that
+        is their body's motion, and they (and the locked tracks within ``kite_px`` of them that absorbed
+        none: their body's dark LEDs) move by the median displacement.
+
+        Rule: the displacements (cluster minus prediction) of three or more of the absorbing tracks are
+        within ``merge_px / 2`` of their median (half the distance at which two tracks are one LED: closer
+        than that, two displacements are one motion), and the median is at least ``merge_px / 2`` (a
+        smaller one the tracks' own bursts follow, inside their discs). A blade's clusters beside a
+        LED's locked tracks lie at offsets of their own, not the same for three tracks; a track that
+        disagrees is not moved. The velocity takes the shift as an alpha-beta residual (``velocity_gain``,
+        over gaps under ``follow_max_dt_us``). Why (issue 12, uav-mode3 tuning seed 2311 at 6.2 s): the
+        UAV's LEDs moved at 170-250 px/s, 6 px in a 31 ms copy gap; their locked tracks had one or two
+        burst centroids of copy 1 to learn a velocity from (48 px/s of the 200) and stood 6-8 px from
+        their LEDs at copy 2, outside their discs, while each absorbed its LED's cluster: all four IDs
+        of that transmission lost."""
+        took = {tr.id for tr, _, _ in absorbed}
+        absorbed = [x for x in absorbed if self.proven(x[0])]
+        if len(absorbed) < 2:
+            return
+        d = np.array([(dx, dy) for _, dx, dy in absorbed])
+        med = np.median(d, axis=0)
+        half = self.merge_px / 2
+        agree = np.hypot(d[:, 0] - med[0], d[:, 1] - med[1]) <= half
+        if np.count_nonzero(agree) < 2 or np.hypot(med[0], med[1]) < half:
+            return
+        movers = [tr for (tr, _, _), a in zip(absorbed, agree) if a]
+        cx, cy = np.mean([(tr.x, tr.y) for tr in movers], axis=0)
+        movers += [tr for tr in self.tracks if tr.id not in took and self.locked(tr, t_us)
+                   and np.hypot(tr.x - cx, tr.y - cy) <= self.cfg.kite_px]
+        for tr in movers:
+            px, py = tr.predict(t_us)
+            dt = t_us - tr.t_us
+            tr.x, tr.y = px + float(med[0]), py + float(med[1])
+            if 0 < dt < self.follow_max_dt:
+                tr.vx += self.b * float(med[0]) / dt
+                tr.vy += self.b * float(med[1]) / dt
+            tr.t_us = t_us
+            tr.record(t_us, self.history_every)
 
     def _absorb_px(self, tr: Track, t_us: int) -> float:
         """How far from a locked track a cluster may be for the track to absorb it (px).
