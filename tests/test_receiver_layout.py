@@ -2,7 +2,8 @@
 
 The tracker remembers where the last confirmed LED IDs were; when three or more tracks are born in one
 step where that layout, moved as a rigid body, puts three of its LEDs, the fourth LED gets a track at
-its place (its one-pulse copy is under the detector's threshold beside a blade)."""
+its place (its one-pulse copy is under the detector's threshold beside a blade). Locked tracks of one body
+move together when two or more proven ones absorb clusters displaced alike (``Tracker._body_shift``)."""
 
 from __future__ import annotations
 
@@ -108,3 +109,55 @@ def test_a_layout_too_small_to_tell_its_leds_apart_is_not_used():
     for k, (x, y) in small.items():
         tk.remember(k, 1_700_000, x, y)
     assert len(tk.update([Cluster(x + 20.0, y, 30, 1.0) for k, (x, y) in small.items() if k != 1], 3_202_500)) == 3
+
+
+def _locked_body(t_us: int) -> Tracker:
+    from npulse.host.receiver.track import Track
+
+    tk = Tracker()
+    for i, (x, y) in enumerate(LAYOUT.values()):
+        tk.tracks.append(Track(i, x, y, last_good_us=t_us - 4000, last_seen_us=t_us - 4000, t_us=t_us - 4000,
+                               proven_us=t_us - 1_000_000))
+    tk.next_id = len(LAYOUT)
+    return tk
+
+
+def test_a_body_whose_leds_moved_in_a_copy_gap_moves_its_locked_tracks_together():
+    """uav-mode3 2311 at 6.24 s: the LEDs moved 6 px in a copy gap; two of them pulse again (their
+    clusters 6.5 px from the locked tracks), the other two are still dark: all four move."""
+    t = 6_237_500
+    tk = _locked_body(t)
+    xs = list(LAYOUT.values())
+    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    tracks = tk.update(clusters, t)
+    assert len(tracks) == 4
+    for tr, (x, y) in zip(sorted(tracks, key=lambda tr: tr.id), xs):
+        assert abs(tr.x - (x + 6.55)) < 0.1 and abs(tr.y - (y - 0.65)) < 0.1
+
+
+def test_clusters_displaced_differently_move_no_locked_track():
+    t = 6_237_500
+    tk = _locked_body(t)
+    xs = list(LAYOUT.values())
+    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 1.0, xs[1][1] + 5.0, 60, 1.0)]
+    tracks = tk.update(clusters, t)
+    assert [(tr.x, tr.y) for tr in sorted(tracks, key=lambda tr: tr.id)] == xs
+
+
+def test_tracks_that_never_carried_an_ok_message_are_not_evidence_of_the_body():
+    t = 6_237_500
+    tk = _locked_body(t)
+    for tr in tk.tracks:
+        tr.proven_us = None
+    xs = list(LAYOUT.values())
+    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
+
+
+def test_without_body_shift_locked_tracks_stay():
+    t = 6_237_500
+    tk = _locked_body(t)
+    tk.body_shift = False
+    xs = list(LAYOUT.values())
+    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
