@@ -161,3 +161,18 @@ def test_without_body_shift_locked_tracks_stay():
     xs = list(LAYOUT.values())
     clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
     assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
+
+
+def test_the_missing_leds_own_track_moves_to_its_place_instead_of_a_twin():
+    """uav-mode3 2308 at 4.70 s: LED 1's track (its ID decoded) was dragged 9 px off by blade bursts."""
+    from npulse.host.receiver.track import Track
+
+    tk = _tracker()
+    x, y = _moved(1, shift=complex(-35.0, 19.0))
+    tk.tracks.append(Track(7, x - 9.0, y - 2.0, last_good_us=1_750_000, last_seen_us=3_190_000, t_us=3_190_000,
+                           led_id=1, proven_us=1_800_000))
+    tk.next_id = 8
+    tracks = tk.update(_clusters((2, 3, 4), shift=complex(-35.0, 19.0)), 3_202_500)
+    own = [tr for tr in tracks if tr.id == 7]
+    assert len(tracks) == 4 and len(own) == 1
+    assert np.hypot(own[0].x - x, own[0].y - y) < 0.5 and own[0].reacquired_us == 3_202_500
