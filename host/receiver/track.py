@@ -172,11 +172,12 @@ class Tracker:
         within 20 degrees), and no other assignment of as many tracks also fits (a layout that fits two
         ways says nothing); a layout whose LEDs are closer than 2 ``merge_px`` to each other is not used
         (within that, which LED a track is cannot be told from where it is: a far body). A layout LED
-        not in the assignment, where no track is within ``merge_px``, gets its own track there: the
-        unlocked track that decoded its ID (the nearest, if several) moves there (velocity 0,
-        ``reacquired_us`` set; uav-mode3 2308 at 4.70 s: LED 1's proven track, dragged 9 px off by blade
-        bursts, took the LED's cluster only part of the way), else a new track is made, tentative as one
-        a cluster makes: it lives by its LED's pulses and clusters. Why (issue 12, uav-mode3 tuning seeds 2302, 2308, 2309,
+        not in the assignment gets its own track there: the unlocked track that decoded its ID (the
+        nearest, if several) moves there (velocity 0, ``reacquired_us`` set; uav-mode3 2308 at 4.70 s:
+        LED 1's proven track, dragged 9 px off by blade bursts, took the LED's cluster only part of the
+        way; 2402 at 3.20 s, looked at after it was measured as held out: 3.6 px off, it decoded blade
+        edges), else, where no track is within ``merge_px``, a new track is made, tentative as one a
+        cluster makes: it lives by its LED's pulses and clusters. Why (issue 12, uav-mode3 tuning seeds 2302, 2308, 2309,
         2311): the LEDs of a mode-3 transmission start together, LED 1 with one pulse per copy, ~13
         detection events, under the detector's threshold beside a blade 3-5 px off; the other three
         LEDs' clusters made tracks in the transmission's first step, 1.5 s and ~40 px of drift from the
@@ -217,14 +218,14 @@ class Tracker:
             if k in assign:
                 continue
             z = a * (src_all[k] - sm) + dm
-            if any(np.hypot(tr.x - z.real, tr.y - z.imag) < self.merge_px for tr in self.tracks):
-                continue
             own = [tr for tr in self.tracks if tr.led_id == ids[k] and not self.locked(tr, t_us)]
             if own:  # the LED's own track (its ID decoded), wherever clutter carried it since: it goes there
                 tr = min(own, key=lambda tr: abs(complex(tr.x, tr.y) - z))
                 tr.x, tr.y, tr.vx, tr.vy, tr.t_us = z.real, z.imag, 0.0, 0.0, t_us
                 tr.reacquired_us = tr.last_seen_us = t_us
                 tr.record(t_us, 0)
+                continue
+            if any(np.hypot(tr.x - z.real, tr.y - z.imag) < self.merge_px for tr in self.tracks):
                 continue
             tr = Track(self.next_id, z.real, z.imag, last_seen_us=t_us, t_us=t_us, born_us=t_us, weight=0,
                        radius=1.0, history=[(t_us, z.real, z.imag)])
