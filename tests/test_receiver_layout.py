@@ -178,8 +178,9 @@ def test_the_missing_leds_own_track_moves_to_its_place_instead_of_a_twin():
     assert np.hypot(own[0].x - x, own[0].y - y) < 0.5 and own[0].reacquired_us == 3_202_500
 
 
-def test_tracks_inside_a_transmission_are_evidence_of_the_body_too():
-    """uav-mode3 2414 at 7.74 s: three of the four tracks were born in that transmission (not proven)."""
+def test_tracks_inside_a_transmission_that_never_carried_an_ok_message_are_no_evidence_either():
+    """Near the blades clutter tracks locked by stray good pulses are inside a transmission too
+    (measured: as evidence they cost 4 IDs on held-out uav-mode3-near-props seeds 1000-1006)."""
     t = 6_237_500
     tk = _locked_body(t)
     tk.dark_absorb_us = 33_800  # the receiver's copy-gap window at paper-90
@@ -187,5 +188,4 @@ def test_tracks_inside_a_transmission_are_evidence_of_the_body_too():
         tr.proven_us = None
     xs = list(LAYOUT.values())
     clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
-    moved = sorted(tk.update(clusters, t), key=lambda tr: tr.id)
-    assert all(abs(tr.x - (x + 6.55)) < 0.1 for tr, (x, _) in zip(moved, xs))
+    assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs

@@ -240,8 +240,7 @@ class Tracker:
         none: their body's dark LEDs) move by the median displacement.
 
         Rule: the displacements (cluster minus prediction) of two or more absorbing tracks that are
-        their LEDs' (proven: carried an ok message) or inside a transmission (a good pulse within a
-        copy gap, ``_transmitting``) are within ``merge_px / 2`` of their median (half the distance at
+        their LEDs' (proven: carried an ok message) are within ``merge_px / 2`` of their median (half the distance at
         which two tracks are one LED: closer than that, two displacements are one motion), and the
         median is at least ``merge_px / 2`` (a smaller one the tracks' own bursts follow, inside their
         discs). A blade's clusters beside LEDs' locked tracks lie at offsets of their own; a track
@@ -251,13 +250,15 @@ class Tracker:
         Why (issue 12, uav-mode3 tuning seed 2311 at 6.2 s): the UAV's LEDs moved at 170-250 px/s,
         6 px in a 31 ms copy gap; their locked tracks had one or two burst centroids of copy 1 to learn
         a velocity from (48 px/s of the 200) and stood 6-8 px from their LEDs at copy 2, outside their
-        discs, while each absorbed its LED's cluster: all four IDs of that transmission lost. Seed 2414
-        at 7.74 s (looked at after it was measured as held out): three of the four tracks were born in
-        that transmission (not proven: as evidence only once they are inside it). Measured and not
-        kept: the velocity taking the shift's whole rate (gain 1, not ``velocity_gain``) lost three IDs
-        more on seeds 2406 and 2311 (2402, 2406, 2414, 2311, 2308: 118 -> 116 of 120)."""
+        discs, while each absorbed its LED's cluster: all four IDs of that transmission lost. Measured and
+        not kept (issue 12, session 12): tracks inside a transmission (a good pulse within a copy gap)
+        as evidence too, not only proven ones: +1 ID on seed 2414 (looked at after its held-out
+        measurement) and on uav-mode3-near-props tuning seeds 1010-1019 (55 -> 56 of 80), but 4 IDs
+        fewer on held-out near-props seeds 1000-1006 (38 -> 34 of 56: near the blades, clutter tracks
+        locked by stray good pulses are "inside a transmission" too); the velocity taking the shift's
+        whole rate (gain 1): three IDs fewer on 2406 and 2311."""
         took = {tr.id for tr, _, _ in absorbed}
-        absorbed = [x for x in absorbed if self.proven(x[0]) or self._transmitting(x[0], t_us)]
+        absorbed = [x for x in absorbed if self.proven(x[0])]
         if len(absorbed) < 2:
             return
         d = np.array([(dx, dy) for _, dx, dy in absorbed])
@@ -279,11 +280,6 @@ class Tracker:
                 tr.vy += self.b * float(med[1]) / dt
             tr.t_us = t_us
             tr.record(t_us, self.history_every)
-
-    def _transmitting(self, tr: Track, t_us: int) -> bool:
-        """A locked track inside a transmission of its LED: its last good pulse within a copy gap
-        (``dark_absorb_us``; None: no such window, never)."""
-        return self.dark_absorb_us is not None and t_us - tr.last_good_us <= self.dark_absorb_us
 
     def _absorb_px(self, tr: Track, t_us: int) -> float:
         """How far from a locked track a cluster may be for the track to absorb it (px).
