@@ -204,7 +204,7 @@ class ReceiverConfig:
     # a cluster farther is another source and gets a track of its own (track.py ``Tracker.update``; dynamic
     # timing only; False: off, for comparison)
     dark_absorb: bool = True
-    body_layout: bool = True  # mode 3: a LED not re-found moves with its re-found partners (track.py ``_layout``)
+    body_layout: bool = True  # mode 3: the layout of the last confirmed LED IDs places a LED no track holds (track.py ``_layout``)
     reacquire_after_us: int | None = None  # a track re-found by a cluster after this long unseen jumps to it
     # (None: 2 G_T, 200 ms)
     follow_max_dt_us: int | None = None  # a LED's own bursts update its velocity only across gaps shorter than

@@ -112,7 +112,7 @@ class Tracker:
         (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
         not by clusters between them."""
         free = list(clusters)
-        absorbed = []  # (track, cluster - prediction): the body's motion, where three or more agree (``_body_shift``)
+        absorbed = []  # (track, cluster - prediction): the body's motion where two proven ones agree (``_body_shift``)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within its gate (``_absorb_px``)
             if not self.locked(tr, t_us) or not free:
                 continue
@@ -177,8 +177,9 @@ class Tracker:
         LED 1's proven track, dragged 9 px off by blade bursts, took the LED's cluster only part of the
         way; 2402 at 3.20 s, looked at after it was measured as held out: 3.6 px off, it decoded blade
         edges), else, where no track is within ``merge_px``, a new track is made, tentative as one a
-        cluster makes: it lives by its LED's pulses and clusters. Why (issue 12, uav-mode3 tuning seeds 2302, 2308, 2309,
-        2311): the LEDs of a mode-3 transmission start together, LED 1 with one pulse per copy, ~13
+        cluster makes: it lives by its LED's pulses and clusters.
+
+        Why (issue 12, uav-mode3 tuning seeds 2302, 2308, 2309, 2311): the LEDs of a mode-3 transmission start together, LED 1 with one pulse per copy, ~13
         detection events, under the detector's threshold beside a blade 3-5 px off; the other three
         LEDs' clusters made tracks in the transmission's first step, 1.5 s and ~40 px of drift from the
         last transmission, and LED 1 had no track for copies 1-2: the ID was lost."""
@@ -240,9 +241,9 @@ class Tracker:
         none: their body's dark LEDs) move by the median displacement.
 
         Rule: the displacements (cluster minus prediction) of two or more absorbing tracks that are
-        their LEDs' (proven: carried an ok message) are within ``merge_px / 2`` of their median (half the distance at
-        which two tracks are one LED: closer than that, two displacements are one motion), and the
-        median is at least ``merge_px / 2`` (a smaller one the tracks' own bursts follow, inside their
+        their LEDs' (proven: carried an ok message) are within ``merge_px / 2`` of their median (half
+        the distance at which two tracks are one LED: closer than that, two displacements are one
+        motion), and the median is at least ``merge_px / 2`` (a smaller one the tracks' own bursts follow, inside their
         discs). A blade's clusters beside LEDs' locked tracks lie at offsets of their own; a track
         that disagrees is not moved. The velocity takes the shift as an alpha-beta residual
         (``velocity_gain``, over gaps under ``follow_max_dt_us``).
