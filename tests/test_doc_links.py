@@ -7,6 +7,7 @@ Absolute URLs (``https:``, ``mailto:``) are not checked (no network in the tests
 
 from __future__ import annotations
 
+import functools
 import re
 import shutil
 import subprocess
@@ -36,7 +37,8 @@ def _lines(path: Path):
             yield n, line
 
 
-def anchors(path: Path) -> set[str]:
+@functools.lru_cache(maxsize=None)
+def anchors(path: Path) -> frozenset[str]:
     seen: dict[str, int] = {}
     out = set()
     for _, line in _lines(path):
@@ -46,7 +48,7 @@ def anchors(path: Path) -> set[str]:
             k = seen.get(s, 0)
             seen[s] = k + 1
             out.add(s if k == 0 else f"{s}-{k}")
-    return out
+    return frozenset(out)
 
 
 def links(path: Path):

@@ -122,13 +122,18 @@ def _locked_body(t_us: int) -> Tracker:
     return tk
 
 
+def _two_moved(xs) -> list[Cluster]:
+    """The clusters of the body's first two LEDs, 6.7 and 6.4 px off their locked tracks (one motion)."""
+    return [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+
+
 def test_a_body_whose_leds_moved_in_a_copy_gap_moves_its_locked_tracks_together():
     """uav-mode3 2311 at 6.24 s: the LEDs moved 6 px in a copy gap; two of them pulse again (their
     clusters 6.5 px from the locked tracks), the other two are still dark: all four move."""
     t = 6_237_500
     tk = _locked_body(t)
     xs = list(LAYOUT.values())
-    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    clusters = _two_moved(xs)
     tracks = tk.update(clusters, t)
     assert len(tracks) == 4
     for tr, (x, y) in zip(sorted(tracks, key=lambda tr: tr.id), xs):
@@ -150,7 +155,7 @@ def test_tracks_that_never_carried_an_ok_message_are_not_evidence_of_the_body():
     for tr in tk.tracks:
         tr.proven_us = None
     xs = list(LAYOUT.values())
-    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    clusters = _two_moved(xs)
     assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
 
 
@@ -159,7 +164,7 @@ def test_without_body_shift_locked_tracks_stay():
     tk = _locked_body(t)
     tk.body_shift = False
     xs = list(LAYOUT.values())
-    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    clusters = _two_moved(xs)
     assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
 
 
@@ -187,5 +192,5 @@ def test_tracks_inside_a_transmission_that_never_carried_an_ok_message_are_no_ev
     for tr in tk.tracks:
         tr.proven_us = None
     xs = list(LAYOUT.values())
-    clusters = [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
+    clusters = _two_moved(xs)
     assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs

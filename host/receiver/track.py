@@ -144,11 +144,8 @@ class Tracker:
         else:
             new = list(clusters)
         tracks = self.tracks
-        for c in new:
-            self.tracks.append(Track(self.next_id, c.x, c.y, last_seen_us=t_us, t_us=t_us, born_us=t_us,
-                                     weight=c.weight, radius=c.radius, history=[(t_us, c.x, c.y)]))
-            self.next_id += 1
-        if self.layout_us is not None:
+        self.tracks += [self._spawn(c.x, c.y, t_us, c.weight, c.radius) for c in new]
+        if self.layout_us is not None and len(self.layout) >= 3:
             self.tracks += self._layout(t_us, [tr for tr in self.tracks if tr.born_us == t_us or tr.reacquired_us == t_us])
         self.tracks = [tr for tr in self._merge(self.tracks, t_us) if self.alive(tr, t_us)]
         return self.tracks
@@ -222,17 +219,27 @@ class Tracker:
             own = [tr for tr in self.tracks if tr.led_id == ids[k] and not self.locked(tr, t_us)]
             if own:  # the LED's own track (its ID decoded), wherever clutter carried it since: it goes there
                 tr = min(own, key=lambda tr: abs(complex(tr.x, tr.y) - z))
-                tr.x, tr.y, tr.vx, tr.vy, tr.t_us = z.real, z.imag, 0.0, 0.0, t_us
-                tr.reacquired_us = tr.last_seen_us = t_us
+                self._jump(tr, z.real, z.imag, t_us)
+                tr.last_seen_us = t_us
                 tr.record(t_us, 0)
                 continue
             if any(np.hypot(tr.x - z.real, tr.y - z.imag) < self.merge_px for tr in self.tracks):
                 continue
-            tr = Track(self.next_id, z.real, z.imag, last_seen_us=t_us, t_us=t_us, born_us=t_us, weight=0,
-                       radius=1.0, history=[(t_us, z.real, z.imag)])
-            self.next_id += 1
-            made.append(tr)
+            made.append(self._spawn(z.real, z.imag, t_us, 0, 1.0))
         return made
+
+    def _spawn(self, x: float, y: float, t_us: int, weight: int, radius: float) -> Track:
+        """A new (tentative) track at (x, y), born at ``t_us``, with the next id."""
+        tr = Track(self.next_id, x, y, last_seen_us=t_us, t_us=t_us, born_us=t_us, weight=weight, radius=radius,
+                   history=[(t_us, x, y)])
+        self.next_id += 1
+        return tr
+
+    @staticmethod
+    def _jump(tr: Track, x: float, y: float, t_us: int) -> None:
+        """Re-found after a long dark: the track goes to (x, y) with velocity 0 (``reacquired_us``)."""
+        tr.x, tr.y, tr.vx, tr.vy, tr.t_us = x, y, 0.0, 0.0, t_us
+        tr.reacquired_us = t_us
 
     def _body_shift(self, absorbed: list[tuple[Track, float, float]], t_us: int) -> None:
         """Locked tracks are not moved by clusters, but a rigid body's are, together: when two or
@@ -428,8 +435,7 @@ class Tracker:
 
     def _correct(self, tr: Track, c: Cluster, t_us: int, pred) -> None:
         if t_us - tr.last_seen_us >= self.reacquire_after:  # long unseen: old position and motion say little
-            tr.x, tr.y, tr.vx, tr.vy, tr.t_us = c.x, c.y, 0.0, 0.0, t_us
-            tr.reacquired_us = t_us
+            self._jump(tr, c.x, c.y, t_us)
             every = 0
         else:
             self._alpha_beta(tr, c.x, c.y, t_us, pred, self.correct_max_dt)
