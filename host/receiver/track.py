@@ -258,7 +258,9 @@ class Tracker:
         Why (issue 12, uav-mode3 tuning seed 2311 at 6.2 s): the UAV's LEDs moved at 170-250 px/s,
         6 px in a 31 ms copy gap; their locked tracks had one or two burst centroids of copy 1 to learn
         a velocity from (48 px/s of the 200) and stood 6-8 px from their LEDs at copy 2, outside their
-        discs, while each absorbed its LED's cluster: all four IDs of that transmission lost. Measured and
+        discs, while each absorbed its LED's cluster: all four IDs of that transmission lost (regained by
+        this rule's first version; lost again with the final rule set of the session, both rules
+        together: not resolved, see docs/results/receiver.md, "Session 12"). Measured and
         not kept (issue 12, session 12): tracks inside a transmission (a good pulse within a copy gap)
         as evidence too, not only proven ones: +1 ID on seed 2414 (looked at after its held-out
         measurement) and on uav-mode3-near-props tuning seeds 1010-1019 (55 -> 56 of 80), but 4 IDs
