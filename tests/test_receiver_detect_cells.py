@@ -96,3 +96,30 @@ def test_fused_grid_kernel_gives_the_numpy_path_clusters(seed, density, tau, min
     fused = detect_grid(H, 4, tau, min_events, cells=live, index=index)
     assert fused == detect_grid(H, 4, tau, min_events, cells=live) and not index.any()
     assert fused == detect_grid(H, 4, tau, min_events)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 6))
+def test_a_clusters_time_is_its_events_mean_time(seed, steps):
+    """``Cluster.t_us``: the mean time of the window's events at the cluster (DetectStage's time
+    histogram), for a LED blob whose events come at random times over a few steps; the count and
+    time histograms go back to zero when every step has left the window."""
+    rng = np.random.default_rng(seed)
+    cfg = ReceiverConfig().detect
+    stage = DetectStage(cfg, 64, 48, 4)
+    times = []
+    clusters = []
+    for k in range(steps):
+        n = int(rng.integers(20, 60))
+        ev = np.zeros(n, dtype=EVENT_DTYPE)
+        ev["x"] = rng.integers(30, 32, n)
+        ev["y"] = rng.integers(20, 22, n)
+        ev["t"] = np.sort(rng.integers(k * 5000, (k + 1) * 5000, n)) + 10**9
+        times.append(ev["t"])
+        clusters, _ = stage.run(ev)
+    window = np.concatenate(times[-4:])
+    assert len(clusters) == 1
+    assert abs(clusters[0].t_us - window.mean()) < 1e-3
+    for _ in range(4):
+        stage.run(np.zeros(0, dtype=EVENT_DTYPE))
+    assert not stage.hist.any() and not stage.hist_t.any()

@@ -194,3 +194,34 @@ def test_tracks_inside_a_transmission_that_never_carried_an_ok_message_are_no_ev
     xs = list(LAYOUT.values())
     clusters = _two_moved(xs)
     assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
+
+
+def test_a_window_centroid_that_lags_a_moving_body_is_no_shift():
+    """uav-yaw360-mode3 1650000 (dense): the LEDs move ~300 px/s; a 20 ms window's cluster lies where
+    they were ~7 ms earlier (2-3 px behind), while the locked tracks' predictions are right. Compared
+    with the prediction at the cluster's own time (its events' mean time) there is no displacement,
+    and the tracks stay on their predictions; the same clusters timed at the step did shift them."""
+    t = 6_237_500
+    v = (0.3, -0.1)  # px per µs x 1e3: 300 px/s, -100 px/s
+    for timed in (True, False):
+        tk = _locked_body(t)
+        for tr in tk.tracks:
+            tr.vx, tr.vy = v[0] / 1e3, v[1] / 1e3
+        xs = [tr.predict(t) for tr in tk.tracks]
+        t_c = t - 7_500
+        clusters = [Cluster(x - 7.5 * v[0], y - 7.5 * v[1], 60, 1.0, t_c if timed else None) for x, y in xs[:2]]
+        moved = [np.hypot(*np.subtract(tr.predict(t), xy)) for tr, xy in zip(sorted(tk.update(clusters, t), key=lambda tr: tr.id), xs)]
+        if timed:
+            assert max(moved) < 1e-6
+        else:
+            assert min(moved) > 2.0
+
+
+def test_a_timed_cluster_displaced_from_the_prediction_at_its_time_still_shifts_the_body():
+    t = 6_237_500
+    tk = _locked_body(t)
+    xs = list(LAYOUT.values())
+    clusters = [Cluster(c.x, c.y, c.weight, c.radius, t - 7_500) for c in _two_moved(xs)]
+    tracks = tk.update(clusters, t)
+    for tr, (x, y) in zip(sorted(tracks, key=lambda tr: tr.id), xs):  # the tracks have no velocity
+        assert abs(tr.x - (x + 6.55)) < 0.1 and abs(tr.y - (y - 0.65)) < 0.1

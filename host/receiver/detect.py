@@ -4,7 +4,7 @@ then clustering — a grid / connected-components path, or DBSCAN as in the pape
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -19,6 +19,7 @@ class Cluster:
     y: float
     weight: int  # events in the cluster
     radius: float  # weighted RMS radius, px
+    t_us: float | None = None  # mean time of its events (DetectStage: the window's cells about its centre); None: unknown
 
 
 def led_sized(clusters: list[Cluster], max_radius_px: float | None) -> list[Cluster]:
@@ -342,6 +343,46 @@ def _step_cells(x, y, bin_px, w, scratch):
 
 
 @njit(cache=True, nogil=True)
+def _step_time_sums(x, y, t, t0, bin_px, w, cells, scratch):
+    """Per cell of ``cells`` (one step's, from ``_step_cells``): the sum of its events' times minus
+    ``t0`` (µs, as float64: integer sums, exact below 2^53); ``scratch`` (int32) zero before and after."""
+    for j in range(cells.size):
+        scratch[cells[j]] = j + 1
+    sums = np.zeros(cells.size)
+    for i in range(x.size):
+        c = (np.int64(y[i]) // bin_px) * w + np.int64(x[i]) // bin_px
+        sums[scratch[c] - 1] += np.float64(t[i] - t0)
+    for j in range(cells.size):
+        scratch[cells[j]] = 0
+    return sums
+
+
+@njit(cache=True, nogil=True)
+def _cluster_times(hist, hist_t, xs, ys, rs, bin_px):
+    """Mean event time (minus the stage's ``t0``) per cluster: over the window's cells whose centre
+    lies within max(1.5, 2 r) px of the cluster's centre (its events; ``nan`` where none)."""
+    h, w = hist.shape
+    out = np.empty(xs.size)
+    for k in range(xs.size):
+        reach = max(1.5, 2.0 * rs[k])
+        c0 = max(0, int(np.floor((xs[k] - reach + 0.5) / bin_px)))
+        c1 = min(w - 1, int(np.floor((xs[k] + reach + 0.5) / bin_px)))
+        r0 = max(0, int(np.floor((ys[k] - reach + 0.5) / bin_px)))
+        r1 = min(h - 1, int(np.floor((ys[k] + reach + 0.5) / bin_px)))
+        n = 0.0
+        s = 0.0
+        for r in range(r0, r1 + 1):
+            cy = (r + 0.5) * bin_px - 0.5
+            for c in range(c0, c1 + 1):
+                cx = (c + 0.5) * bin_px - 0.5
+                if hist[r, c] > 0 and (cx - xs[k]) ** 2 + (cy - ys[k]) ** 2 <= reach * reach:
+                    n += hist[r, c]
+                    s += hist_t[r, c]
+        out[k] = s / n if n > 0 else np.nan
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _union(parts, scratch):
     """The cells that occur in any array of ``parts``, each once, in the order first met (the set
     ``np.unique`` of their concatenation gives, unsorted: the detectors sort the cells they keep);
@@ -366,7 +407,8 @@ def _union(parts, scratch):
 class DetectStage:
     """Stage 2: a sparse sliding histogram over the detection window (per step only the touched
     cells are added, and subtracted when the step leaves the window), then the registered detector,
-    then the LED-sized clusters, heaviest first, at most ``max_clusters``.
+    then the LED-sized clusters, heaviest first, at most ``max_clusters``, each with the mean time of
+    its events (``Cluster.t_us``: a second histogram holds the window's event times per cell).
 
     ``run(det) -> (clusters, over_P)``: ``over_P`` when more candidates than P were found."""
 
@@ -376,20 +418,28 @@ class DetectStage:
         w, h = -(-width // cfg.bin_px), -(-height // cfg.bin_px)
         self.hist = np.zeros((h, w), dtype=np.int32)
         self.scratch = np.zeros(h * w, dtype=np.int32)  # zero between calls (_step_cells, _union)
-        self.steps: deque = deque()  # (cells, counts) of each step in the window
+        self.hist_t = np.zeros((h, w))  # per cell: the sum of its window events' times - t0 (µs)
+        self.t0: int | None = None  # the first event's time: the times' origin
+        self.steps: deque = deque()  # (cells, counts, time sums) of each step in the window
         self.window: deque = deque()  # the window's events (detectors that read them)
 
     def run(self, det: np.ndarray) -> tuple[list[Cluster], bool]:
         cfg = self.cfg
         flat = self.hist.reshape(-1)
         w = self.hist.shape[1]
+        flat_t = self.hist_t.reshape(-1)
         cells, counts = _step_cells(det["x"], det["y"], cfg.bin_px, w, self.scratch)
+        if self.t0 is None and det.size:
+            self.t0 = int(det["t"][0])
+        sums = _step_time_sums(det["x"], det["y"], det["t"], self.t0 or 0, cfg.bin_px, w, cells, self.scratch)
         flat[cells] += counts.astype(np.int32)
-        self.steps.append((cells, counts))
+        flat_t[cells] += sums
+        self.steps.append((cells, counts, sums))
         if len(self.steps) > self.n_hist:
-            old_cells, old_counts = self.steps.popleft()
+            old_cells, old_counts, old_sums = self.steps.popleft()
             flat[old_cells] -= old_counts.astype(np.int32)
-        live = _union(tuple(c for c, _ in self.steps), self.scratch)
+            flat_t[old_cells] -= old_sums
+        live = _union(tuple(c for c, _, _ in self.steps), self.scratch)
         if live.size == 0:
             return [], False
         win = None
@@ -402,4 +452,10 @@ class DetectStage:
         over = len(clusters) > cfg.leds
         clusters = led_sized(clusters, cfg.max_cluster_radius_px)
         clusters.sort(key=lambda c: -c.weight)
-        return clusters[: cfg.max_clusters], over
+        clusters = clusters[: cfg.max_clusters]
+        if clusters:
+            ts = _cluster_times(self.hist, self.hist_t, np.array([c.x for c in clusters]),
+                                np.array([c.y for c in clusters]), np.array([c.radius for c in clusters]),
+                                float(cfg.bin_px))
+            clusters = [c if np.isnan(t) else replace(c, t_us=self.t0 + float(t)) for c, t in zip(clusters, ts.tolist())]
+        return clusters, over

@@ -112,7 +112,7 @@ class Tracker:
         (12 and 11 of 16 ok, on and off): there the dark LEDs' tracks were carried off by ``share``, within their transmissions,
         not by clusters between them."""
         free = list(clusters)
-        absorbed = []  # (track, cluster - prediction): the body's motion where two proven ones agree (``_body_shift``)
+        absorbed = []  # (track, cluster - prediction at the cluster's time): the body's motion where two proven ones agree (``_body_shift``)
         for tr in self.tracks:  # each locked track absorbs the one nearest cluster within its gate (``_absorb_px``)
             if not self.locked(tr, t_us) or not free:
                 continue
@@ -122,7 +122,8 @@ class Tracker:
             if d[i] <= self._absorb_px(tr, t_us):
                 c = free.pop(i)
                 tr.last_seen_us = t_us
-                absorbed.append((tr, c.x - px, c.y - py))
+                qx, qy = (px, py) if c.t_us is None else tr.predict(c.t_us)
+                absorbed.append((tr, c.x - qx, c.y - qy))
         if self.body_shift:
             self._body_shift(absorbed, t_us)
         clusters = free
@@ -247,7 +248,9 @@ class Tracker:
         is their body's motion, and they (and the locked tracks within ``kite_px`` of them that absorbed
         none: their body's dark LEDs) move by the median displacement.
 
-        Rule: the displacements (cluster minus prediction) of two or more absorbing tracks that are
+        Rule: the displacements (cluster minus the track's prediction at the cluster's time,
+        ``Cluster.t_us``, the mean time of its events: a detection window's centroid shows where a moving
+        LED was on average over the window, not at the step) of two or more absorbing tracks that are
         their LEDs' (proven: carried an ok message) are within ``merge_px / 2`` of their median (half
         the distance at which two tracks are one LED: closer than that, two displacements are one
         motion), and the median is at least ``merge_px / 2`` (a smaller one the tracks' own bursts follow, inside their
