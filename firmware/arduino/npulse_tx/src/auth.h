@@ -16,7 +16,8 @@
 // counter starts at R and R + kAuthCounterBlock is written to the older slot before any counter >= R
 // is sent; whenever the counter reaches the reservation, the next one is written first. A torn write
 // leaves the other slot, whose reservation still covers every counter sent. Wear: one 8-byte slot
-// write per kAuthCounterBlock messages, alternating slots (SPEC and firmware/README: lifetime).
+// write per kAuthCounterBlock messages and per boot, alternating slots (protocol/SPEC.md Sect. 1, Authentication, "Firmware key and
+// counter (EEPROM)": Wear).
 // Without a key (erased EEPROM) messages are signed with the all-zero key: a receiver with the real
 // key reports them unauthenticated.
 #pragma once
