@@ -269,7 +269,19 @@ class Tracker:
         measurement) and on uav-mode3-near-props tuning seeds 1010-1019 (55 -> 56 of 80), but 4 IDs
         fewer on held-out near-props seeds 1000-1006 (38 -> 34 of 56: near the blades, clutter tracks
         locked by stray good pulses are "inside a transmission" too); the velocity taking the shift's
-        whole rate (gain 1): three IDs fewer on 2406 and 2311."""
+        whole rate (gain 1): three IDs fewer on 2406 and 2311.
+
+        Why the cluster's time (issue 12, session 13; docs/results/receiver.md, "Session 13"): at 360
+        degrees/s of yaw (``benchmarks/check_runs.py`` ``uav-yaw360-mode3``, dense, seed 1650000) the LEDs
+        move ~300 px/s and a 20 ms window's centroid lies 2-3 px behind them, while the locked tracks'
+        predictions at the step were right: read as a displacement, the shift moved 13 of 20 absorbing
+        tracks farther from their LEDs (7 closer), and the shift cost IDs against no shift at all (811
+        against 861 of 1,344 on seeds 1650000-1650005); timed, 852 (fresh seeds 1660000-1660002: 475,
+        no shift 472, step-timed 443). Measured and not kept (session 13): tracks born in one step with
+        two or more others locked now (a transmission's first copy) as evidence when no two proven ones
+        absorb: +3 IDs on the looked-at unseen seed 2609, but on fresh seeds the same count (uav-mode3
+        2620-2638: 455 of 456 both ways, +1 and -1), one ID fewer on held-out near-props 1000-1009 (52
+        against 53 of 80), and on three dense runs yaw +2, 60 m -4."""
         took = {tr.id for tr, _, _ in absorbed}
         absorbed = [x for x in absorbed if self.proven(x[0])]
         if len(absorbed) < 2:
