@@ -4,7 +4,7 @@ then clustering — a grid / connected-components path, or DBSCAN as in the pape
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -457,5 +457,6 @@ class DetectStage:
             ts = _cluster_times(self.hist, self.hist_t, np.array([c.x for c in clusters]),
                                 np.array([c.y for c in clusters]), np.array([c.radius for c in clusters]),
                                 float(cfg.bin_px))
-            clusters = [c if np.isnan(t) else replace(c, t_us=self.t0 + float(t)) for c, t in zip(clusters, ts.tolist())]
+            t0 = self.t0
+            clusters = [c if t != t else Cluster(c.x, c.y, c.weight, c.radius, t0 + t) for c, t in zip(clusters, ts.tolist())]
         return clusters, over
