@@ -1,5 +1,5 @@
 """The detection stage's histogram bookkeeping without sorts (host/receiver/detect.py): a step's
-touched cells and counts (``_step_cells``) and the window's live cells (``_union``) are
+touched cells, counts and time sums (``_step_cells``) and the window's live cells (``_union``) are
 what ``np.unique`` gives; the sliding histogram equals one built from the window's events."""
 
 from __future__ import annotations
@@ -29,11 +29,14 @@ def test_step_cells_and_live_cells_are_what_unique_gives(seed, n, bin_px):
     parts = []
     for _ in range(3):
         ev = _det(rng, int(rng.integers(0, n + 1)), W, H)
-        cells, counts = _step_cells(ev["x"], ev["y"], bin_px, w, scratch)
+        ev["t"] = rng.integers(0, 5000, ev.size)
+        cells, counts, sums = _step_cells(ev["x"], ev["y"], ev["t"], 0, bin_px, w, scratch)
         k = (ev["y"].astype(np.int64) // bin_px) * w + ev["x"].astype(np.int64) // bin_px
         want_cells, want_counts = np.unique(k, return_counts=True)
         order = np.argsort(cells)
         assert np.array_equal(cells[order], want_cells) and np.array_equal(counts[order], want_counts)
+        assert np.array_equal(sums[order], np.bincount(np.searchsorted(want_cells, k), weights=ev["t"],
+                                                       minlength=want_cells.size))
         assert not scratch.any()
         parts.append(cells)
     live = _union(tuple(parts), scratch)

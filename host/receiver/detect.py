@@ -322,39 +322,28 @@ def _grid_moments(flat, cells, tau, w, index, bin_px, min_events):
 
 
 @njit(cache=True, nogil=True)
-def _step_cells(x, y, bin_px, w, scratch):
-    """(cells, counts) of one step's detection events: each histogram cell they touch once (in the
-    order first touched) and its count of them; ``scratch`` (int32, one per cell) is zero before
-    and after. What ``np.unique(cell, return_counts=True)`` gives, but for the order, without a sort."""
+def _step_cells(x, y, t, t0, bin_px, w, scratch):
+    """(cells, counts, time sums) of one step's detection events: each histogram cell they touch once
+    (in the order first touched), its count of them and the sum of their times minus ``t0`` (µs, as
+    float64: integer sums, exact below 2^53); ``scratch`` (int32, one per cell) is zero before and
+    after. What ``np.unique(cell, return_counts=True)`` gives, but for the order, without a sort."""
     n = x.size
     cells = np.empty(n, dtype=np.int64)
+    counts = np.zeros(n, dtype=np.int64)
+    sums = np.zeros(n)
     m = 0
     for i in range(n):
         c = (np.int64(y[i]) // bin_px) * w + np.int64(x[i]) // bin_px
         if scratch[c] == 0:
             cells[m] = c
             m += 1
-        scratch[c] += 1
-    counts = np.empty(m, dtype=np.int64)
+            scratch[c] = m
+        j = scratch[c] - 1
+        counts[j] += 1
+        sums[j] += np.float64(t[i] - t0)
     for j in range(m):
-        counts[j] = scratch[cells[j]]
         scratch[cells[j]] = 0
-    return cells[:m], counts
-
-
-@njit(cache=True, nogil=True)
-def _step_time_sums(x, y, t, t0, bin_px, w, cells, scratch):
-    """Per cell of ``cells`` (one step's, from ``_step_cells``): the sum of its events' times minus
-    ``t0`` (µs, as float64: integer sums, exact below 2^53); ``scratch`` (int32) zero before and after."""
-    for j in range(cells.size):
-        scratch[cells[j]] = j + 1
-    sums = np.zeros(cells.size)
-    for i in range(x.size):
-        c = (np.int64(y[i]) // bin_px) * w + np.int64(x[i]) // bin_px
-        sums[scratch[c] - 1] += np.float64(t[i] - t0)
-    for j in range(cells.size):
-        scratch[cells[j]] = 0
-    return sums
+    return cells[:m], counts[:m], sums[:m]
 
 
 @njit(cache=True, nogil=True)
@@ -428,10 +417,9 @@ class DetectStage:
         flat = self.hist.reshape(-1)
         w = self.hist.shape[1]
         flat_t = self.hist_t.reshape(-1)
-        cells, counts = _step_cells(det["x"], det["y"], cfg.bin_px, w, self.scratch)
         if self.t0 is None and det.size:
             self.t0 = int(det["t"][0])
-        sums = _step_time_sums(det["x"], det["y"], det["t"], self.t0 or 0, cfg.bin_px, w, cells, self.scratch)
+        cells, counts, sums = _step_cells(det["x"], det["y"], det["t"], self.t0 or 0, cfg.bin_px, w, self.scratch)
         flat[cells] += counts.astype(np.int32)
         flat_t[cells] += sums
         self.steps.append((cells, counts, sums))
