@@ -127,6 +127,12 @@ def _two_moved(xs) -> list[Cluster]:
     return [Cluster(xs[0][0] + 6.7, xs[0][1], 60, 1.0), Cluster(xs[1][0] + 6.4, xs[1][1] - 1.3, 60, 1.0)]
 
 
+def _assert_moved_by_the_median(tracks, xs) -> None:
+    """All four tracks moved by the median of ``_two_moved``'s displacements, (6.55, -0.65) px."""
+    for tr, (x, y) in zip(sorted(tracks, key=lambda tr: tr.id), xs):
+        assert abs(tr.x - (x + 6.55)) < 0.1 and abs(tr.y - (y - 0.65)) < 0.1
+
+
 def test_a_body_whose_leds_moved_in_a_copy_gap_moves_its_locked_tracks_together():
     """uav-mode3 2311 at 6.24 s: the LEDs moved 6 px in a copy gap; two of them pulse again (their
     clusters 6.5 px from the locked tracks), the other two are still dark: all four move."""
@@ -136,8 +142,7 @@ def test_a_body_whose_leds_moved_in_a_copy_gap_moves_its_locked_tracks_together(
     clusters = _two_moved(xs)
     tracks = tk.update(clusters, t)
     assert len(tracks) == 4
-    for tr, (x, y) in zip(sorted(tracks, key=lambda tr: tr.id), xs):
-        assert abs(tr.x - (x + 6.55)) < 0.1 and abs(tr.y - (y - 0.65)) < 0.1
+    _assert_moved_by_the_median(tracks, xs)
 
 
 def test_clusters_displaced_differently_move_no_locked_track():
@@ -149,9 +154,14 @@ def test_clusters_displaced_differently_move_no_locked_track():
     assert [(tr.x, tr.y) for tr in sorted(tracks, key=lambda tr: tr.id)] == xs
 
 
-def test_tracks_that_never_carried_an_ok_message_are_not_evidence_of_the_body():
+@pytest.mark.parametrize("dark_absorb_us", [None, 33_800])  # 33.8 ms: the receiver's copy-gap window at paper-90
+def test_tracks_that_never_carried_an_ok_message_are_not_evidence_of_the_body(dark_absorb_us):
+    """Not even inside a transmission (``dark_absorb_us`` set): near the blades clutter tracks locked by
+    stray good pulses are inside a transmission too (measured: as evidence they cost 4 IDs on held-out
+    uav-mode3-near-props seeds 1000-1006)."""
     t = 6_237_500
     tk = _locked_body(t)
+    tk.dark_absorb_us = dark_absorb_us
     for tr in tk.tracks:
         tr.proven_us = None
     xs = list(LAYOUT.values())
@@ -183,19 +193,6 @@ def test_the_missing_leds_own_track_moves_to_its_place_instead_of_a_twin():
     assert np.hypot(own[0].x - x, own[0].y - y) < 0.5 and own[0].reacquired_us == 3_202_500
 
 
-def test_tracks_inside_a_transmission_that_never_carried_an_ok_message_are_no_evidence_either():
-    """Near the blades clutter tracks locked by stray good pulses are inside a transmission too
-    (measured: as evidence they cost 4 IDs on held-out uav-mode3-near-props seeds 1000-1006)."""
-    t = 6_237_500
-    tk = _locked_body(t)
-    tk.dark_absorb_us = 33_800  # the receiver's copy-gap window at paper-90
-    for tr in tk.tracks:
-        tr.proven_us = None
-    xs = list(LAYOUT.values())
-    clusters = _two_moved(xs)
-    assert [(tr.x, tr.y) for tr in sorted(tk.update(clusters, t), key=lambda tr: tr.id)] == xs
-
-
 def test_a_window_centroid_that_lags_a_moving_body_is_no_shift():
     """uav-yaw360-mode3 1650000 (dense): the LEDs move ~300 px/s; a 20 ms window's cluster lies where
     they were ~7 ms earlier (2-3 px behind), while the locked tracks' predictions are right. Compared
@@ -223,5 +220,4 @@ def test_a_timed_cluster_displaced_from_the_prediction_at_its_time_still_shifts_
     xs = list(LAYOUT.values())
     clusters = [Cluster(c.x, c.y, c.weight, c.radius, t - 7_500) for c in _two_moved(xs)]
     tracks = tk.update(clusters, t)
-    for tr, (x, y) in zip(sorted(tracks, key=lambda tr: tr.id), xs):  # the tracks have no velocity
-        assert abs(tr.x - (x + 6.55)) < 0.1 and abs(tr.y - (y - 0.65)) < 0.1
+    _assert_moved_by_the_median(tracks, xs)  # the tracks have no velocity
